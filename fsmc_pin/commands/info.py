@@ -1,0 +1,69 @@
+"""``fsmc-pin info ROBOT``: joints, limits, friction, masses, M at neutral."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from ._common import add_robot_arguments, format_table, robot_from_args
+
+NAME = "info"
+HELP = "describe a robot: joints, limits, friction, masses, M(q) at the neutral pose"
+ORDER = 10
+
+
+def add_arguments(parser) -> None:
+    add_robot_arguments(parser)
+    parser.add_argument("--json", action="store_true", help="print JSON instead of tables")
+
+
+def _num(x) -> str:
+    if x is None:
+        return "-"
+    return f"{x:.4g}"
+
+
+def run(args) -> int:
+    robot = robot_from_args(args)
+    desc = robot.describe()
+    if args.json:
+        print(json.dumps(desc, indent=2))
+        return 0
+    print(f"robot {desc['name']}  ({desc['urdf']})")
+    print(f"nq = {desc['nq']}, nv = {desc['nv']}, total moving mass = {desc['total_mass']:.4g} kg")
+    if desc["locked_joints"]:
+        print("locked joints: " + ", ".join(desc["locked_joints"]))
+    print(f"gravity = {desc['gravity']} m/s^2")
+    print()
+    rows = [
+        [
+            j["name"],
+            j["type"],
+            _num(j["lower"]),
+            _num(j["upper"]),
+            _num(j["velocity_limit"]),
+            _num(j["effort_limit"]),
+            _num(j["viscous"]),
+            _num(j["coulomb"]),
+            _num(j["body_mass"]),
+        ]
+        for j in desc["joints"]
+    ]
+    headers = [
+        "joint",
+        "type",
+        "lower",
+        "upper",
+        "vel.lim",
+        "effort",
+        "viscous",
+        "coulomb",
+        "body kg",
+    ]
+    print(format_table(headers, rows))
+    print()
+    print("M(q) at the neutral pose [kg m^2 / kg]:")
+    with np.printoptions(precision=4, suppress=True, linewidth=120):
+        print(np.array(desc["mass_matrix_neutral"]))
+    return 0

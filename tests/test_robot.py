@@ -1,0 +1,239 @@
+"""load_robot and Robot: every fixed-base arm, perturbation, friction, bad input."""
+
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import fsmc_pin
+from fsmc_pin import InputError, RobotModelError, load_robot
+from fsmc_pin.robot import example_robot_data_names
+
+PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
+
+
+def _locks(name):
+    return PANDA_FINGERS if name.startswith("panda") else ()
+
+
+@pytest.mark.parametrize("name", example_robot_data_names() + ["two_link_payload", "scara3"])
+def test_every_fixed_base_arm_loads_and_id_inverts_fd(name):
+    robot = load_robot(name, locked_joints=_locks(name))
+    assert robot.nv >= 1 and robot.nq >= robot.nv
+    assert len(robot.joint_names) == robot.nv
+    rng = np.random.default_rng(42)
+    # Give every arm some friction so that H(q') is part of the round trip.
+    robot = robot.with_friction(viscous=0.3, coulomb=0.7)
+    for _ in range(20):
+        q = robot.random_configuration(rng)
+        v = rng.uniform(-1, 1, robot.nv)
+        tau = rng.uniform(-10, 10, robot.nv)
+        a = robot.forward_dynamics(q, v, tau)
+        np.testing.assert_allclose(robot.inverse_dynamics(q, v, a), tau, rtol=0, atol=1e-9)
+        # The disturbance enters with the sign of eq. (1): it opposes tau.
+        td = rng.uniform(-1, 1, robot.nv)
+        a_d = robot.forward_dynamics(q, v, tau, tau_d=td)
+        np.testing.assert_allclose(robot.inverse_dynamics(q, v, a_d), tau - td, atol=1e-9)
+
+
+def test_representative_arms_have_the_expected_structure():
+    ur5 = load_robot("ur5")
+    assert (ur5.nq, ur5.nv) == (6, 6)
+    panda = load_robot("panda", locked_joints=PANDA_FINGERS)
+    assert (panda.nq, panda.nv) == (7, 7)
+    assert not any("finger" in n for n in panda.joint_names)
+    kinova = load_robot("kinova")
+    assert kinova.nq != kinova.nv
+    assert "continuous" in kinova.joint_types
+    # A continuous joint has no position limit; joint coordinates round-trip.
+    lo, hi = kinova.position_limits
+    k = kinova.joint_types.index("continuous")
+    assert lo[k] == -np.inf and hi[k] == np.inf
+    theta = np.linspace(-1.0, 1.0, kinova.nv)
+    np.testing.assert_allclose(kinova.joint_coordinates(kinova.configuration(theta)), theta)
+    # Methods accept joint coordinates where nq != nv.
+    np.testing.assert_allclose(
+        kinova.mass_matrix(theta), kinova.mass_matrix(kinova.configuration(theta))
+    )
+
+
+def test_mass_matrix_is_symmetric_and_matches_crba_applied_to_unit_accelerations():
+    robot = load_robot("ur5")
+    rng = np.random.default_rng(0)
+    q = robot.random_configuration(rng)
+    M = robot.mass_matrix(q)
+    np.testing.assert_allclose(M, M.T, atol=0)
+    v0 = np.zeros(robot.nv)
+    G = robot.gravity(q)
+    for i in range(robot.nv):
+        e = np.zeros(robot.nv)
+        e[i] = 1.0
+        # RNEA with v = 0 and a = e_i is G + M e_i: an independent column of M.
+        col = robot.inverse_dynamics(q, v0, e) - G
+        np.testing.assert_allclose(M[:, i], col, atol=1e-10)
+
+
+def test_ur5_mesh_uris_resolve():
+    robot = load_robot("ur5")
+    visual, _ = robot.geometry_models()
+    assert visual.ngeoms > 0
+    for g in visual.geometryObjects:
+        if g.meshPath:
+            assert os.path.isfile(g.meshPath), g.meshPath
+
+
+def test_perturbed_returns_new_robot_and_leaves_original_untouched():
+    robot = load_robot("two_link_payload")
+    masses = robot.body_masses.copy()
+    inertia0 = robot.model.inertias[1].inertia.copy()
+    p = robot.perturbed(mass=0.15, friction=0.15)
+    assert p is not robot and p.model is not robot.model
+    np.testing.assert_allclose(robot.body_masses, masses)
+    np.testing.assert_allclose(robot.model.inertias[1].inertia, inertia0)
+    np.testing.assert_allclose(p.body_masses, 1.15 * masses)
+    np.testing.assert_allclose(p.model.inertias[1].inertia, 1.15 * inertia0)
+    np.testing.assert_allclose(p.viscous, 1.15 * robot.viscous)
+    np.testing.assert_allclose(p.coulomb, 1.15 * robot.coulomb)
+    # Scaling every body by f scales M and G by f (the kinematics is unchanged).
+    q = np.array([0.3, -0.8])
+    np.testing.assert_allclose(p.mass_matrix(q), 1.15 * robot.mass_matrix(q), rtol=1e-12)
+    np.testing.assert_allclose(p.gravity(q), 1.15 * robot.gravity(q), rtol=1e-12)
+
+
+def test_perturbed_per_link_and_seeded():
+    robot = load_robot("scara3")
+    p = robot.perturbed(mass={"link2": -0.1, "joint3": 0.2})
+    np.testing.assert_allclose(p.body_masses, robot.body_masses * [1.0, 0.9, 1.2])
+    a = robot.perturbed(mass=0.14, friction=0.14, seed=7)
+    b = robot.perturbed(mass=0.14, friction=0.14, seed=7)
+    c = robot.perturbed(mass=0.14, friction=0.14, seed=8)
+    np.testing.assert_array_equal(a.body_masses, b.body_masses)
+    assert not np.array_equal(a.body_masses, c.body_masses)
+    f = np.array(a.perturbation["mass_factors"])
+    assert np.all((f >= 0.86) & (f <= 1.14))
+    with pytest.raises(InputError, match="link9"):
+        robot.perturbed(mass={"link9": 0.1})
+
+
+def test_coulomb_at_rest_is_zero_and_smooth_option():
+    robot = load_robot("two_link_payload")
+    np.testing.assert_array_equal(robot.friction_torque(np.zeros(2)), np.zeros(2))
+    smooth = load_robot("two_link_payload", coulomb_velocity_scale=0.01)
+    v = np.array([0.005, -1.0])
+    expected = 0.1 * v + 0.1 * np.tanh(v / 0.01)
+    np.testing.assert_allclose(smooth.friction_torque(v), expected)
+
+
+# --- bad input ----------------------------------------------------------------
+
+ARM = """<?xml version="1.0"?>
+<robot name="bad">
+  <link name="base"/>
+  <joint name="j1" type="{jtype}">
+    <parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="10" velocity="1"/>
+  </joint>
+  <link name="l1">
+    <inertial><mass value="{mass}"/>
+      <inertia ixx="{ixx}" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
+  </link>
+</robot>
+"""
+
+
+def _write(tmp_path, text, name="arm.urdf"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize(
+    "text, pattern",
+    [
+        (ARM.format(jtype="floating", mass=1, ixx=0.1), "joint 'j1' is floating"),
+        (ARM.format(jtype="planar", mass=1, ixx=0.1), "joint 'j1' is planar"),
+        (ARM.format(jtype="revolute", mass=-1, ixx=0.1), "link 'l1' has mass -1"),
+        (ARM.format(jtype="revolute", mass=1, ixx=-5), "link 'l1' has an inertia that is not"),
+        (ARM.format(jtype="fixed", mass=1, ixx=0.1), "no movable joint"),
+        (ARM.format(jtype="prismatic", mass=0, ixx=0), "joint 'j1' moves nothing massive"),
+        ("<robot name='x'><link name='a'></robot>", "malformed XML"),
+    ],
+)
+def test_bad_urdf_raises_one_line_naming_the_fault(tmp_path, text, pattern):
+    path = _write(tmp_path, text)
+    with pytest.raises(RobotModelError, match=pattern) as info:
+        load_robot(path)
+    msg = str(info.value)
+    assert "\n" not in msg
+    assert "arm.urdf" in msg
+
+
+def test_missing_file_unknown_name_and_locked_joint(tmp_path):
+    with pytest.raises(RobotModelError, match="nope.urdf: no such file"):
+        load_robot(tmp_path / "nope.urdf")
+    with pytest.raises(RobotModelError, match="unknown robot 'ur55'.*ur5"):
+        load_robot("ur55")
+    with pytest.raises(RobotModelError, match="locked joint 'finger' does not exist"):
+        load_robot("panda", locked_joints=["finger"])
+
+
+def test_bad_state_vectors_are_named():
+    robot = load_robot("two_link_payload")
+    with pytest.raises(InputError, match="q: expected 2 values"):
+        robot.mass_matrix([0.0, 0.0, 0.0])
+    with pytest.raises(InputError, match="v: joint2 is nan"):
+        robot.coriolis_matrix([0.0, 0.0], [0.0, np.nan])
+    with pytest.raises(InputError, match="tau: expected 2 values"):
+        robot.forward_dynamics([0, 0], [0, 0], [1.0])
+    with pytest.raises(InputError, match="q: joint2 is inf"):
+        robot.gravity([0.0, np.inf])
+
+
+def test_example_robot_data_dir_honours_environment(tmp_path, monkeypatch):
+    real = fsmc_pin.example_robot_data_dir()
+    assert (real / "ur_description").is_dir()
+    monkeypatch.setenv("EXAMPLE_ROBOT_DATA_MODEL_DIR", str(tmp_path / "missing"))
+    with pytest.raises(RobotModelError, match="EXAMPLE_ROBOT_DATA_MODEL_DIR"):
+        fsmc_pin.example_robot_data_dir()
+
+
+def _cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "fsmc_pin.cli", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+@pytest.mark.parametrize("name", ["two_link_payload", "scara3", "ur5"])
+def test_cli_info_prints_a_table(name):
+    res = _cli("info", name)
+    assert res.returncode == 0, res.stderr
+    robot = load_robot(name)
+    for joint in robot.joint_names:
+        assert joint in res.stdout
+    assert "M(q) at the neutral pose" in res.stdout
+
+
+def test_cli_info_json_and_lock():
+    import json
+
+    res = _cli(
+        "info", "panda", "--lock", "panda_finger_joint1", "--lock", "panda_finger_joint2", "--json"
+    )
+    assert res.returncode == 0, res.stderr
+    desc = json.loads(res.stdout)
+    assert desc["nv"] == 7
+    assert len(desc["mass_matrix_neutral"]) == 7
+
+
+def test_cli_bad_input_is_one_line_no_traceback(tmp_path):
+    bad = _write(tmp_path, textwrap.dedent("<robot><link name='a'>"), "broken.urdf")
+    for args in (("info", "ur55"), ("info", str(bad)), ("info", "panda", "--lock", "xyz")):
+        res = _cli(*args)
+        assert res.returncode == 2
+        assert "Traceback" not in res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1
+        assert "error:" in res.stderr
