@@ -1,0 +1,106 @@
+"""``fsmc-pin check ROBOT``: the paper's dynamics properties, checked on an arm.
+
+Prints one table row per property (value, largest relative error, tolerance,
+sample count, pass/fail) and, with ``--json FILE``, writes the same as one
+object per property. Exit status: 0 when every check passes, 1 when one
+fails, 2 on bad input.
+"""
+
+from __future__ import annotations
+
+from ..errors import InputError
+from ._common import add_robot_arguments, robot_from_args, write_json
+
+NAME = "check"
+HELP = "check Properties 1-6 and the linear parameterization (eq. 18) on an arm"
+ORDER = 20
+
+
+def add_arguments(parser) -> None:
+    add_robot_arguments(parser)
+    parser.add_argument(
+        "--samples",
+        type=int,
+        default=1000,
+        metavar="N",
+        help="random states drawn from the joint and velocity limits (default 1000)",
+    )
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="random seed (default 0)")
+    parser.add_argument("--json", metavar="FILE", help="also write the results to FILE (JSON)")
+    parser.add_argument(
+        "--disturbance-bound",
+        type=float,
+        metavar="D",
+        help="D+ of Property 5 [N m], the assumed bound of ||tau_d||",
+    )
+    parser.add_argument(
+        "--reaching-gain",
+        metavar="K",
+        help="FSMC reaching gain k (one value or one per joint, comma separated): "
+        "report the margin min(k)/9 - (rho + D+) of eq. (31)",
+    )
+    parser.add_argument(
+        "--acceleration-bound",
+        type=float,
+        default=0.0,
+        metavar="A",
+        help="bound of ||qr''|| [rad/s^2] in rho (default 0)",
+    )
+    parser.add_argument(
+        "--default-velocity",
+        type=float,
+        default=1.0,
+        metavar="V",
+        help="speed [rad/s] sampled for joints without a velocity limit (default 1)",
+    )
+    parser.add_argument(
+        "--slotine-li-samples",
+        type=int,
+        default=64,
+        metavar="N",
+        help="samples for the column-by-column Slotine-Li regressor (default 64)",
+    )
+    parser.add_argument(
+        "--no-refine",
+        action="store_true",
+        help="report the sampled maxima without local refinement",
+    )
+
+
+def _parse_gain(text):
+    if text is None:
+        return None
+    try:
+        vals = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise InputError(
+            f"--reaching-gain {text}: not a number or a comma-separated list"
+        ) from None
+    return vals[0] if len(vals) == 1 else vals
+
+
+def run(args) -> int:
+    from ..properties import check_properties, format_report
+
+    if args.slotine_li_samples < 1:
+        raise InputError(f"--slotine-li-samples {args.slotine_li_samples}: must be >= 1")
+    gain = _parse_gain(args.reaching_gain)
+    robot = robot_from_args(args)
+    report = check_properties(
+        robot,
+        samples=args.samples,
+        seed=args.seed,
+        disturbance_bound=args.disturbance_bound,
+        reaching_gain=gain,
+        acceleration_bound=args.acceleration_bound,
+        default_velocity=args.default_velocity,
+        slotine_li_samples=args.slotine_li_samples,
+        refine=not args.no_refine,
+    )
+    print(format_report(report))
+    if args.json:
+        doc = report.to_dict()
+        doc["robot"] = robot.name
+        doc["locked_joints"] = sorted(robot.locked_joints)
+        write_json(args.json, doc)
+    return 0 if report.passed else 1
