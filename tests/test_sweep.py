@@ -1,0 +1,317 @@
+"""Monte Carlo sweeps: durable store, resume after a real kill, Dask = local pool, divergence."""
+
+import json
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fsmc_pin import InputError, load_robot
+from fsmc_pin.sweep import (
+    SAMPLES,
+    load_records,
+    open_store,
+    resolve_params,
+    run_sample,
+    run_sweep,
+    sample_seed,
+)
+
+# A two-link scenario with the full schema: a sane PD and a PD whose damping is
+# far beyond what a 1 kHz zero-order hold can take (kd dt / M >> 2), so that
+# every one of its runs blows up numerically while the sane one tracks.
+SCENARIO = """
+name = "sweep_test"
+description = "two-link arm, short runs, one sane and one unstable controller"
+duration = {duration}
+
+[robot]
+spec = "two_link_payload"
+locked_joints = []
+coulomb_velocity_scale = 0.0
+viscous = 0.1
+coulomb = 0.1
+
+[perturbation]
+mass = 0.15
+inertia = 0.15
+friction = 0.15
+seed = "none"
+
+[disturbance]
+kind = "sine"
+amplitude = 5.0
+omega = 3.0
+phase = 0.0
+joints = "all"
+
+[reference]
+kind = "paper_two_link"
+
+[initial]
+q0 = [0.0, 0.0]
+v0 = [0.0, 0.0]
+
+[simulation]
+dt = 0.001
+substeps = 1
+saturate = false
+noise_q = 0.0
+noise_v = 0.0
+noise_seed = "none"
+
+[controllers.pd]
+kp = 55.0
+kd = 22.0
+
+[controllers.pd_wild]
+controller = "pd"
+kp = 55.0
+kd = 20000.0
+"""
+
+
+def _scenario(tmp_path, duration=0.5, name="scenario.toml"):
+    path = tmp_path / name
+    path.write_text(SCENARIO.format(duration=duration))
+    return str(path)
+
+
+def _lines(path):
+    return Path(path, SAMPLES).read_bytes().splitlines()
+
+
+def _metrics_only(records):
+    """Everything of a record that the computation determines (not wall time)."""
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in records]
+
+
+def test_sample_seed_depends_on_seed_and_index_only():
+    seeds = {sample_seed(7, i) for i in range(100)}
+    assert len(seeds) == 100
+    assert sample_seed(7, 3) == sample_seed(7, 3)
+    assert sample_seed(7, 3) != sample_seed(8, 3)
+
+
+def test_record_metrics_belong_to_the_recorded_plant(tmp_path):
+    """Rebuild sample 3's plant from its recorded factors and recompute IAE by hand."""
+    from fsmc_pin.controllers import make_controller
+    from fsmc_pin.simulate import SineDisturbance, simulate
+    from fsmc_pin.trajectories import paper_two_link_reference
+
+    params = resolve_params(_scenario(tmp_path), samples=5, controllers=["pd"], seed=11)
+    rec = run_sample(params, 3)
+    assert rec["index"] == 3 and rec["seed"] == sample_seed(11, 3)
+    fm = np.array(rec["plant"]["mass_factors"])
+    ff = np.array(rec["plant"]["friction_factors"])
+    # Each body's factor is drawn in [1 - 0.15, 1 + 0.15], inertia with its mass.
+    assert np.all(np.abs(fm - 1) <= 0.15) and np.all(np.abs(ff - 1) <= 0.15)
+    assert rec["plant"]["inertia_factors"] == rec["plant"]["mass_factors"]
+    assert not np.allclose(fm, 1.15)
+
+    nominal = load_robot("two_link_payload").with_friction(viscous=0.1, coulomb=0.1)
+    plant = nominal.perturbed(mass=fm - 1, friction=ff - 1)  # unseeded: factors 1 + p exactly
+    res = simulate(
+        plant,
+        make_controller("pd", nominal, kp=55.0, kd=22.0, dt=1e-3),
+        paper_two_link_reference(),
+        0.5,
+        disturbance=SineDisturbance(5.0, 3.0),
+        saturate=False,
+    )
+    e = np.abs(res.qd - res.q)
+    iae = ((e[1:] + e[:-1]) / 2 * np.diff(res.t)[:, None]).sum(axis=0)
+    m = rec["runs"]["pd"]["metrics"]
+    np.testing.assert_allclose([m["iae.joint1"], m["iae.joint2"]], iae, rtol=1e-9)
+    np.testing.assert_allclose(m["iae.total"], iae.sum(), rtol=1e-9)
+    effort = (((res.tau[1:] ** 2 + res.tau[:-1] ** 2) / 2) * np.diff(res.t)[:, None]).sum(0)
+    np.testing.assert_allclose(m["effort.total"], effort.sum(), rtol=1e-9)
+    # Computed alone, in another order, the sample is the same.
+    again = run_sample(params, 3)
+    assert _metrics_only([again]) == _metrics_only([rec])
+
+
+def test_divergence_is_recorded_not_retried_and_the_sweep_completes(tmp_path):
+    params = resolve_params(_scenario(tmp_path), samples=4, seed=0)
+    assert params["controllers"] == ["pd", "pd_wild"]
+    out = tmp_path / "out"
+    summary = run_sweep(params, out, workers=1, progress=False)
+    wild = summary["controllers"]["pd_wild"]
+    sane = summary["controllers"]["pd"]
+    assert wild["failures"] == 4 and wild["samples"] == 4 and wild["metrics"] == {}
+    assert all("diverged" in f["reason"] for f in wild["diverged"])
+    assert sane["failures"] == 0 and sane["metrics"]["iae.total"]["n"] == 4
+    _, records = load_records(out)
+    for rec in records:
+        run = rec["runs"]["pd_wild"]
+        assert run["diverged"] and run["joint"] in ("joint1", "joint2") and run["time"] > 0
+    # Running the same command again recomputes nothing: diverged samples count as done.
+    before = Path(out, SAMPLES).read_bytes()
+    again = run_sweep(params, out, workers=1, progress=False)
+    assert Path(out, SAMPLES).read_bytes() == before
+    assert again == summary
+    md = Path(out, "summary.md").read_text()
+    assert "**4 diverged**" in md and "sample 0:" in md
+    assert Path(out, "boxplots.png").read_bytes()[:4] == b"\x89PNG"
+    assert Path(out, "histograms.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_summary_statistics_match_the_records(tmp_path):
+    params = resolve_params(_scenario(tmp_path), samples=6, controllers=["pd"], seed=3)
+    summary = run_sweep(params, tmp_path / "out", workers=1, progress=False)
+    _, records = load_records(tmp_path / "out")
+    vals = [r["runs"]["pd"]["metrics"]["iae.total"] for r in records]
+    s = summary["controllers"]["pd"]["metrics"]["iae.total"]
+    assert s["n"] == 6
+    assert s["mean"] == pytest.approx(statistics.fmean(vals), rel=1e-12)
+    assert s["std"] == pytest.approx(statistics.stdev(vals), rel=1e-9)
+    assert s["p50"] == pytest.approx(statistics.median(vals), rel=1e-12)
+    assert s["worst"] == max(vals) and vals[s["worst_index"]] == max(vals)
+    # Linear-interpolation percentiles, written out: p5 of 6 values is at rank 0.25.
+    v = sorted(vals)
+    assert s["p5"] == pytest.approx(v[0] + 0.25 * (v[1] - v[0]), rel=1e-12)
+    assert s["p95"] == pytest.approx(v[4] + 0.75 * (v[5] - v[4]), rel=1e-12)
+
+
+def test_torn_last_line_is_cut_and_that_sample_recomputed(tmp_path):
+    params = resolve_params(_scenario(tmp_path), samples=3, controllers=["pd"], seed=5)
+    ref_dir, out = tmp_path / "ref", tmp_path / "out"
+    reference = run_sweep(params, ref_dir, workers=1, progress=False)
+    lines = _lines(ref_dir)
+    # A sweep killed while writing sample 1's line: sample 0 whole, half of sample 1.
+    out.mkdir()
+    Path(ref_dir, "manifest.json").replace(out / "manifest.json")
+    Path(out, SAMPLES).write_bytes(lines[0] + b"\n" + lines[1][: len(lines[1]) // 2])
+    resumed = run_sweep(params, out, workers=1, progress=False)
+    assert resumed == reference
+    got = _lines(out)
+    assert got[0] == lines[0]
+    assert sorted(json.loads(x)["index"] for x in got) == [0, 1, 2]
+
+
+def test_changed_command_on_the_same_folder_is_refused(tmp_path):
+    scen = _scenario(tmp_path)
+    out = tmp_path / "out"
+    run_sweep(resolve_params(scen, samples=2, controllers=["pd"]), out, workers=1, progress=False)
+    changed = resolve_params(scen, samples=2, controllers=["pd"], seed=1)
+    with pytest.raises(InputError, match=r"different sweep .*seed: 0 in DIR, 1 now"):
+        open_store(out, changed)
+    changed = resolve_params(scen, samples=2, controllers=["pd"], perturb={"mass": 0.3})
+    with pytest.raises(InputError, match=r"perturb: .*0\.3"):
+        run_sweep(changed, out, workers=1, progress=False)
+    # An edited scenario file is a changed command too.
+    Path(scen).write_text(SCENARIO.format(duration=0.5).replace("kd = 22.0", "kd = 23.0"))
+    with pytest.raises(InputError, match="scenario file's content changed"):
+        run_sweep(resolve_params(scen, samples=2, controllers=["pd"]), out, workers=1)
+    # The CLI reports it in one line, exit status 2.
+    proc = subprocess.run(
+        [sys.executable, "-m", "fsmc_pin.cli", "sweep", scen, "-n", "2", "-c", "pd", "--seed", "4"]
+        + ["--out", str(out), "--no-progress"],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2
+    assert "different sweep" in proc.stderr and "seed: 0 in DIR, 4 now" in proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_bad_options_are_one_line_errors(tmp_path):
+    scen = _scenario(tmp_path)
+    with pytest.raises(InputError, match="no controller 'smx'"):
+        resolve_params(scen, samples=2, controllers=["smx"])
+    with pytest.raises(InputError, match="unknown quantity 'massx'"):
+        resolve_params(scen, samples=2, perturb={"massx": 0.1})
+    with pytest.raises(InputError, match=r"fraction in \[0, 1\)"):
+        resolve_params(scen, samples=2, perturb={"mass": 1.5})
+    with pytest.raises(InputError, match="--samples 0"):
+        resolve_params(scen, samples=0)
+    with pytest.raises(InputError, match="whole number of samples"):
+        resolve_params(scen, samples=2, duration=0.0005)
+
+
+def _cli(scen, out, *extra):
+    return [
+        sys.executable,
+        "-m",
+        "fsmc_pin.cli",
+        "sweep",
+        scen,
+        "--samples",
+        "40",
+        "--controller",
+        "pd",
+        "--seed",
+        "9",
+        "--out",
+        str(out),
+        *extra,
+    ]
+
+
+def test_killed_sweep_resumes_to_the_same_summary_each_sample_once(tmp_path):
+    scen = _scenario(tmp_path, duration=1.0)
+    killed, whole = tmp_path / "killed", tmp_path / "whole"
+    proc = subprocess.Popen(
+        _cli(scen, killed, "--workers", "2"),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,  # its own process group: the kill takes the pool too
+    )
+    store = killed / SAMPLES
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        if store.exists() and store.read_bytes().count(b"\n") >= 4:
+            break
+        time.sleep(0.005)
+    os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.wait(timeout=30) == -signal.SIGKILL
+    survived = store.read_bytes()
+    n_before = survived.count(b"\n")
+    assert 4 <= n_before < 40, "the sweep must be killed part-way"
+    assert not Path(killed, "summary.json").exists()
+
+    # The same command again finishes the missing samples only.
+    proc = subprocess.run(
+        _cli(scen, killed, "--workers", "2"), capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "40/40 samples" in proc.stderr and "left" in proc.stderr
+    after = store.read_bytes()
+    complete = survived[: survived.rfind(b"\n") + 1]
+    assert after.startswith(complete), "finished samples are never rewritten"
+    indices = [json.loads(x)["index"] for x in after.splitlines()]
+    assert sorted(indices) == list(range(40)), "each sample exactly once"
+
+    # An uninterrupted sweep, in this process, sequentially: the same summary.
+    params = json.loads(Path(killed, "manifest.json").read_text())["params"]
+    reference = run_sweep(params, whole, workers=1, progress=False)
+    assert json.loads(Path(killed, "summary.json").read_text()) == reference
+    assert _metrics_only(load_records(killed)[1]) == _metrics_only(load_records(whole)[1])
+
+
+def test_dask_local_cluster_gives_the_local_pool_metrics(tmp_path):
+    from dask import distributed
+
+    params = resolve_params(_scenario(tmp_path, duration=0.3), samples=6, seed=2)
+    local = run_sweep(params, tmp_path / "local", workers=2, progress=False)
+    with distributed.LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        remote = run_sweep(
+            params, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False
+        )
+    assert remote == local
+    assert _metrics_only(load_records(tmp_path / "dask")[1]) == _metrics_only(
+        load_records(tmp_path / "local")[1]
+    )
+    assert remote["controllers"]["pd_wild"]["failures"] == 6
