@@ -419,3 +419,17 @@ def _engine(s_n: np.ndarray, ds_n: np.ndarray, sup_n: np.ndarray, table, kf) -> 
         for name, arr in (("s", s_n), ("ds", ds_n), ("s (supervisor)", sup_n)):
             if np.isnan(arr).any():
                 raise _nan_error(name, arr)
+
+
+def _table_into(s_n: np.ndarray, ds_n: np.ndarray, table) -> None:
+    """Table 1 only, in place on 1-D float64 arrays (FuzzySMC's hot path)."""
+    k = _kernels()
+    if k:
+        bad = k["_table_loop"](s_n, ds_n, table)
+    else:  # pragma: no cover - numba is a dependency
+        table[:] = fsmc_table_reference(s_n, ds_n)
+        bad = 0
+    if bad:
+        for name, arr in (("s", s_n), ("ds", ds_n)):
+            if np.isnan(arr).any():
+                raise _nan_error(name, arr)
