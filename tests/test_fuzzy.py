@@ -292,3 +292,15 @@ def test_engine_hot_path_matches_public_functions():
     np.testing.assert_allclose(kf, fuzzy.supervisor_gain_reference(z), atol=1e-15)
     with pytest.raises(InputError, match="supervisor"):
         fuzzy._engine(s, ds, np.full(7, np.nan), table, kf)
+
+
+def test_where_eq27_fails_are_the_two_wedges():
+    # errata: s u_f > 0 exactly where s, ds have opposite signs and |ds| > |s|
+    x = np.linspace(-1, 1, 201)
+    S, D = np.meshgrid(x, x, indexing="ij")
+    su = S * -fuzzy.fsmc_table(S, D)
+    wedge = (S * D < 0) & (np.abs(D) > np.abs(S) + 1e-9)
+    assert np.all(su[wedge] > 0)
+    assert np.all(su[~wedge] <= 1e-15)
+    # on ds = 0 the table is the identity inside [-1, 1]: s u_f = -s^2, not -|s|
+    np.testing.assert_allclose(fuzzy.fsmc_table(x, 0.0), x, atol=1e-15)
