@@ -26,13 +26,18 @@ def test_bundled_scenarios_hold_the_paper_setup():
         "joints": None,
     }
     assert two.duration == 20.0 and two.initial == {"q0": [0.0, 0.0], "v0": [0.0, 0.0]}
-    for label in ("fsmc", "smc"):
-        assert two.controllers[label]["params"] == {"kp": 55.0, "kd": 22.0, "k": 50.0}
+    paper = {"kp": 55.0, "kd": 22.0, "k": 50.0}
+    assert two.controllers["smc"]["params"] == paper
+    fsmc = two.controllers["fsmc"]["params"]
+    assert {k: fsmc[k] for k in paper} == paper
+    # The normalization the paper does not give is a named key, not a hidden default.
+    assert {"s_scale", "ds_scale", "ds_cutoff_hz"} <= set(fsmc)
     assert set(two.controllers) >= {"smc_bl", "fuzzy_smc", "pd", "pd_gravity", "ctc"}
     assert two.make_reference().describe() == paper_two_link_reference().describe()
     scara = load_scenario("paper_scara")
     assert scara.robot["spec"] == "scara3" and scara.perturbation["mass"] == 0.14
-    assert scara.controllers["fsmc"]["params"] == {"kp": 500.0, "kd": 30.0, "k": 500.0}
+    fsmc = scara.controllers["fsmc"]["params"]
+    assert {k: fsmc[k] for k in ("kp", "kd", "k")} == {"kp": 500.0, "kd": 30.0, "k": 500.0}
     assert scara.controllers["smc"]["params"] == {"kp": 500.0, "kd": 30.0, "k": 500.0}
     assert scara.make_reference().describe() == paper_scara_reference().describe()
     assert scara.robot["coulomb"] == 12.0
