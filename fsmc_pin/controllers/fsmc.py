@@ -52,7 +52,7 @@ __all__ = [
 #: Provisional normalization of s [rad/s or m/s] (until the tuning study).
 DEFAULT_S_SCALE = 1.0
 #: Provisional normalization of s' [rad/s^2 or m/s^2] (until the tuning study).
-DEFAULT_DS_SCALE = 10.0
+DEFAULT_DS_SCALE = 100.0
 #: Provisional cut-off [Hz] of the low-pass on the backward difference of s.
 DEFAULT_DS_CUTOFF_HZ = 50.0
 
