@@ -631,8 +631,13 @@ def _pool_context():
 
     # forkserver: workers start from a clean single-threaded server, safe
     # even if the caller holds threads (a Dask client, a test runner).
-    methods = mp.get_all_start_methods()
-    return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+    if "forkserver" not in mp.get_all_start_methods():
+        return mp.get_context("spawn")
+    ctx = mp.get_context("forkserver")
+    # The server imports the heavy modules once; every worker is forked from
+    # it with Pinocchio and the simulator already loaded.
+    ctx.set_forkserver_preload(["fsmc_pin.simulate", "fsmc_pin.scenarios", "fsmc_pin.metrics"])
+    return ctx
 
 
 def _run_local(runner, params, indices, workers) -> Iterable[dict]:

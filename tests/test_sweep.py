@@ -315,3 +315,35 @@ def test_dask_local_cluster_gives_the_local_pool_metrics(tmp_path):
         load_records(tmp_path / "local")[1]
     )
     assert remote["controllers"]["pd_wild"]["failures"] == 6
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_bundled_arm_scenarios_follow_the_documented_gain_rule_and_sweep(name, tmp_path):
+    """docs/arms.md: kp = M_ii(q*) wn^2, kd = 2 zeta M_ii wn, k above the gravity torque."""
+    from fsmc_pin.scenarios import load_scenario
+
+    sc = load_scenario(name)
+    robot = sc.nominal_robot()
+    if name == "panda":
+        assert robot.nv == 7 and "panda_finger_joint1" not in robot.joint_names
+    pose = np.asarray(sc.reference["offset"], dtype=float)
+    lo, hi = robot.position_limits
+    amp = max(abs(t[1]) for t in sc.reference["terms"])
+    assert np.all(pose - amp > lo) and np.all(pose + amp < hi), "pose well inside the limits"
+    # Not singular: the 6 x nv tool Jacobian has full rank 6, well conditioned.
+    import pinocchio as pin
+
+    m, d = robot.model, robot.data
+    J = pin.computeFrameJacobian(m, d, robot.configuration(pose), m.nframes - 1, pin.WORLD)
+    sv = np.linalg.svd(J, compute_uv=False)
+    assert sv[5] > 0.1 * sv[0]
+    M = robot.mass_matrix(pose)
+    g = sc.controllers["fsmc"]["params"]
+    np.testing.assert_allclose(np.asarray(g["kp"]) / np.diag(M), 400.0, rtol=1e-3)
+    np.testing.assert_allclose(np.asarray(g["kd"]) / np.diag(M), 40.0, rtol=1e-3)
+    assert np.all(np.asarray(g["k"]) > np.abs(robot.gravity(pose)))
+    params = resolve_params(name, samples=2, controllers=["fsmc", "smc"], duration=0.2)
+    summary = run_sweep(params, tmp_path / "out", workers=1, progress=False)
+    for c in summary["controllers"].values():
+        assert c["failures"] == 0
+        assert c["metrics"]["iae.total"]["worst"] < 0.1 * robot.nv * 0.2  # < 0.1 rad mean error

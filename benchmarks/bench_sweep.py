@@ -1,0 +1,91 @@
+"""Sweep throughput: simulated seconds per wall second, paper_two_link with the FSMC.
+
+Times, in one run of this script and on the same samples:
+
+1. ``sequential``: a plain loop in this process that builds each sample's
+   perturbed plant and calls :func:`fsmc_pin.simulate.simulate` directly,
+   no store, no pool (the baseline);
+2. ``sweep, 1 worker``: :func:`fsmc_pin.sweep.run_sweep` in this process
+   (store, fsync per sample, metrics, reports);
+3. ``sweep, K workers``: the same through the local process pool, K = 2 by
+   default (``--workers``).
+
+Throughput = samples x duration / wall time. The issue's target is >= 400
+simulated s per wall s for N = 64 on a 2-core machine; the per-run speed of
+``simulate`` bounds it: K workers can give at most K times the sequential
+figure.
+
+Usage::
+
+    python benchmarks/bench_sweep.py [--samples 64] [--duration 20] [--workers 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import tempfile
+import time
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--samples", type=int, default=64)
+    ap.add_argument("--duration", type=float, default=None, help="[s], default the scenario's")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--scenario", default="paper_two_link")
+    ap.add_argument("--controller", default="fsmc")
+    args = ap.parse_args(argv)
+
+    from fsmc_pin.sweep import _Context, resolve_params, run_sweep, sample_seed
+
+    params = resolve_params(
+        args.scenario,
+        samples=args.samples,
+        controllers=[args.controller],
+        seed=0,
+        duration=args.duration,
+    )
+    ctx = _Context(params)
+    sim_s = args.samples * ctx.duration
+    print(
+        f"{args.scenario}, controller {args.controller}, N = {args.samples}, "
+        f"{ctx.duration:g} s each ({sim_s:g} simulated s per configuration), "
+        f"{os.cpu_count()} cores"
+    )
+
+    rows = []
+
+    # 1. The baseline: simulate() in a loop, nothing else.
+    t0 = time.perf_counter()
+    for i in range(args.samples):
+        plant = ctx.nominal.perturbed(**params["perturb"], seed=sample_seed(params["seed"], i))
+        ctx.run(args.controller, plant, sample_seed(params["seed"], i))
+    rows.append(("sequential simulate() loop", 1, time.perf_counter() - t0))
+
+    tmp = tempfile.mkdtemp(prefix="bench_sweep_")
+    try:
+        for k in sorted({1, args.workers}):
+            out = os.path.join(tmp, f"w{k}")
+            t0 = time.perf_counter()
+            run_sweep(params, out, workers=k, progress=False)
+            rows.append((f"sweep, {k} worker{'s' if k > 1 else ''}", k, time.perf_counter() - t0))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+    base = rows[0][2]
+    one = next(w for label, k, w in rows if label.startswith("sweep") and k == 1)
+    print(f"{'configuration':<30} {'wall s':>8} {'sim s / wall s':>15} {'vs sequential':>14}")
+    for label, _, wall in rows:
+        print(f"{label:<30} {wall:8.2f} {sim_s / wall:15.1f} {base / wall:14.2f}x")
+    k = max(r[1] for r in rows)
+    if k > 1:
+        wk = next(w for label, kk, w in rows if label.startswith("sweep") and kk == k)
+        print(f"scaling 1 -> {k} workers: {one / wk:.2f}x (ideal {k}x)")
+    print("target: 400 sim s / wall s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
