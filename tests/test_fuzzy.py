@@ -304,3 +304,13 @@ def test_where_eq27_fails_are_the_two_wedges():
     assert np.all(su[~wedge] <= 1e-15)
     # on ds = 0 the table is the identity inside [-1, 1]: s u_f = -s^2, not -|s|
     np.testing.assert_allclose(fuzzy.fsmc_table(x, 0.0), x, atol=1e-15)
+
+
+def test_importing_the_controllers_does_not_import_numba():
+    # numba takes ~1 s to import; it is loaded on the first fuzzy evaluation only.
+    import subprocess
+    import sys
+
+    code = "import sys, fsmc_pin.controllers; print('numba' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
