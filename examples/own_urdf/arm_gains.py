@@ -131,7 +131,7 @@ def scenario_toml(robot, gains: dict, *, name: str, spec: str, locks=(), duratio
 # k = margin (max|G_i| + M_ii a_max + F_v v_max + F_c + d_i).
 
 name = "{name}"
-description = "{spec}: small sinusoids around a non-singular pose, gains scaled to the arm"
+description = "{robot.name}: small sinusoids around a non-singular pose, gains scaled to the arm"
 duration = {duration:g}
 
 [robot]
@@ -236,13 +236,21 @@ def main(argv=None) -> int:
         print(f"{key:>12} = {_vec(g[key])}")
     print(f"{'ctc kp, kd':>12} = {g['ctc_kp']:g}, {g['ctc_kd']:g}")
     if args.toml:
+        import os
+
         from fsmc_pin.commands._common import write_atomic
 
+        spec = args.robot
+        if os.path.isfile(spec):
+            # Relative to the scenario file, which is where the loader resolves it.
+            spec = os.path.relpath(
+                os.path.abspath(spec), os.path.dirname(os.path.abspath(args.toml))
+            )
         text = scenario_toml(
             robot,
             g,
             name=args.name or robot.name,
-            spec=args.robot,
+            spec=spec,
             locks=args.lock,
             duration=args.duration,
         )
