@@ -645,6 +645,57 @@ class Robot:
             perturbation=record,
         )
 
+    def with_point_mass(self, body: str, mass: float, position) -> Robot:
+        """A copy with a point mass added to (or, if negative, removed from) a body.
+
+        Used to vary the paper's payload: ``two_link_payload`` carries mp =
+        0.5 kg at (1, 0, 0) in the frame of ``joint2``, so
+        ``with_point_mass("joint2", 0.5, [1, 0, 0])`` gives mp = 1 kg and
+        ``-0.5`` gives no payload. The change is made on the body's dynamic
+        parameters, which are linear in the masses, so adding and removing
+        the same point mass restores the original exactly.
+
+        Parameters
+        ----------
+        body : str
+            A moving joint's name or a link name (its body).
+        mass : float
+            Mass to add [kg]; negative removes.
+        position : array_like, shape (3,)
+            Where, in the frame of the body's joint [m].
+        """
+        names = self.joint_names
+        jname = body if body in names else self._link_to_joint().get(body)
+        if jname is None:
+            raise InputError(
+                f"body '{body}' is neither a joint nor a link of '{self.name}' "
+                f"(joints: {', '.join(names)})"
+            )
+        mass = float(mass)
+        pos = np.asarray(position, dtype=float)
+        if pos.shape != (3,) or not np.all(np.isfinite(pos)) or not math.isfinite(mass):
+            raise InputError(f"point mass: mass {mass} at {position} is not finite 3-D data")
+        jid = self.model.getJointId(jname)
+        model = self.model.copy()
+        point = pin.Inertia(abs(mass), pos, np.zeros((3, 3))).toDynamicParameters()
+        phi = model.inertias[jid].toDynamicParameters() + math.copysign(1.0, mass) * point
+        if phi[0] <= 0:
+            raise InputError(
+                f"point mass: body of '{jname}' would have mass {phi[0]:.4g} kg (must stay > 0)"
+            )
+        model.inertias[jid] = pin.Inertia.FromDynamicParameters(phi)
+        return Robot(
+            model,
+            name=self.name,
+            urdf_path=self.urdf_path,
+            package_dirs=self.package_dirs,
+            viscous=self.viscous,
+            coulomb=self.coulomb,
+            locked_joints=self.locked_joints,
+            coulomb_velocity_scale=self.coulomb_velocity_scale,
+            perturbation=self.perturbation,
+        )
+
     def with_friction(self, viscous=None, coulomb=None, coulomb_velocity_scale=None) -> Robot:
         """A copy with other friction coefficients (None keeps the current ones)."""
         return Robot(

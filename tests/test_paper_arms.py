@@ -148,3 +148,18 @@ def test_paper_arm_equation_of_motion(name):
         tau = M(q) @ a + N(q, v) @ v + G(q) + robot.viscous * v + robot.coulomb * np.sign(v)
         np.testing.assert_allclose(robot.inverse_dynamics(q, v, a), tau, rtol=0, atol=1e-10)
         np.testing.assert_allclose(robot.forward_dynamics(q, v, tau), a, rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("mp", [0.0, 1.0])
+def test_payload_variants_match_closed_form(mp):
+    """with_point_mass changes the payload; the closed form with that mp must follow."""
+    global MP
+    robot = load_robot("two_link_payload").with_point_mass("joint2", mp - 0.5, [1.0, 0.0, 0.0])
+    saved, MP = MP, mp
+    try:
+        for q, v in _states(robot, 6):
+            np.testing.assert_allclose(robot.mass_matrix(q), two_link_M(q), atol=1e-12)
+            np.testing.assert_allclose(robot.coriolis_matrix(q, v), two_link_N(q, v), atol=1e-12)
+            np.testing.assert_allclose(robot.gravity(q), two_link_G(q), atol=1e-12)
+    finally:
+        MP = saved
