@@ -347,3 +347,20 @@ def test_bundled_arm_scenarios_follow_the_documented_gain_rule_and_sweep(name, t
     for c in summary["controllers"].values():
         assert c["failures"] == 0
         assert c["metrics"]["iae.total"]["worst"] < 0.1 * robot.nv * 0.2  # < 0.1 rad mean error
+
+
+def test_own_urdf_example_runs_end_to_end(tmp_path):
+    script = Path(__file__).resolve().parent.parent / "examples" / "own_urdf" / "run_my_arm.py"
+    proc = subprocess.run(
+        [sys.executable, str(script), "--out", str(tmp_path), "--samples", "2"]
+        + ["--duration", "0.2"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert json.loads((tmp_path / "check.json").read_text())["passed"] is True
+    assert len(list((tmp_path / "run").glob("my_arm_*.npz"))) == 7
+    summary = json.loads((tmp_path / "sweep" / "summary.json").read_text())
+    assert set(summary["controllers"]) == {"fsmc", "smc"}
+    assert all(c["failures"] == 0 for c in summary["controllers"].values())
