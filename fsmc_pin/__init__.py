@@ -12,6 +12,30 @@ from .robot import Robot, example_robot_data_dir, known_robot_names, load_robot
 
 __version__ = "0.1.0"
 
+# The rest of the public API is imported on first use, so that `import fsmc_pin`
+# (and `fsmc-pin info`) stays quick.
+_LAZY = {
+    "simulate": ("simulate", "simulate"),
+    "Result": ("result", "Result"),
+    "load_result": ("result", "load_result"),
+    "load_scenario": ("scenarios", "load_scenario"),
+    "bundled_scenarios": ("scenarios", "bundled_scenarios"),
+    "make_controller": ("controllers", "make_controller"),
+    "metrics": ("metrics", None),
+    "trajectories": ("trajectories", None),
+}
+
+
+def __getattr__(name):
+    if name not in _LAZY:
+        raise AttributeError(f"module 'fsmc_pin' has no attribute {name!r}")
+    import importlib
+
+    module, attr = _LAZY[name]
+    mod = importlib.import_module(f".{module}", __name__)
+    return mod if attr is None else getattr(mod, attr)
+
+
 __all__ = [
     "FsmcError",
     "GainError",
@@ -24,4 +48,5 @@ __all__ = [
     "known_robot_names",
     "load_robot",
     "__version__",
+    *_LAZY,
 ]
