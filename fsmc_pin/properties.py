@@ -11,7 +11,7 @@ Properties 1-6 (eq. 2-7) and the linear parameterization of eq. (18).
 
 Every bound is an *estimate*: the maximum over seeded random samples of the
 joint-limit box (continuous joints: the whole circle) and the velocity box,
-refined by a bounded local maximization (L-BFGS-B) from the worst samples.
+refined by a bounded local maximization (compass search) from the worst samples.
 It is a lower estimate of the true supremum, not a certificate.
 
 Norms: the Euclidean norm for vectors, the induced 2-norm (largest singular
@@ -58,7 +58,7 @@ __all__ = [
 ]
 
 #: Relative tolerances of the identity checks. Finite differences (Property
-#: 2 consistency, Property 6) carry a relative error ~1e-10 with the step
+#: 2 consistency, Property 6) carry a relative error below ~1e-10 with the stencil
 #: used here; the other identities are exact up to rounding.
 TOLERANCES = {
     "symmetry": 1e-9,
@@ -77,14 +77,18 @@ TOLERANCES = {
 #: so kr_min = k_min / 9 (the paper prints 0.1 k_min, eq. 28).
 KF_MIN = 1.0 / 9.0
 
-# Central finite-difference step [rad or m] in joint coordinates: truncation
-# ~h^2 and rounding ~eps/h balance near 1e-5 (relative error ~1e-10).
-_FD_STEP = 1e-5
+# Step [rad or m] of the fourth-order central difference in joint
+# coordinates: truncation ~h^4 and rounding ~eps/h balance near 1e-3. A
+# second-order stencil (h ~ 1e-5) left errors of 1e-7 on arms whose M varies
+# little (double pendulum): rounding of the constant part of M.
+_FD_STEP = 1e-3
 # Default speed [rad/s or m/s] for joints whose URDF gives no usable
 # velocity limit (0 or missing), and default half-range of an unlimited
 # prismatic joint [m].
 DEFAULT_VELOCITY = 1.0
 _DEFAULT_PRISMATIC_RANGE = 1.0
+# Evaluation budget of one local refinement (one start).
+_REFINE_EVALS = 400
 # Relative threshold on singular values (columns normalized) for the
 # numerical rank of a stacked regressor.
 _RANK_RTOL = 1e-9
@@ -654,23 +658,57 @@ def _velocity_box(vlim, nv, names, default, notes, overridden):
 # ---------------------------------------------------------------------------
 
 
-def _refine(fun, starts, lo, hi, maxiter):
-    """Local maximization of fun from each start within [lo, hi]; returns the best value."""
-    from scipy.optimize import minimize
+def _derivative(fun, x, d, h):
+    """Directional derivative of fun at x along d, fourth-order central difference."""
+    return (8 * (fun(x + h * d) - fun(x - h * d)) - (fun(x + 2 * h * d) - fun(x - 2 * h * d))) / (
+        12 * h
+    )
 
+
+def _refine(fun, starts, lo, hi, max_evals):
+    """Local maximization of fun from each start within the box [lo, hi].
+
+    Compass (pattern) search: try +-step along each coordinate, move on any
+    improvement, halve the step otherwise. It needs no gradient, which suits
+    the objectives here (largest eigenvalue, 2-norm: not smooth where two
+    singular values cross), and it makes no BLAS calls (OpenBLAS threads
+    woken by a quasi-Newton method on tiny vectors cost more than the model
+    evaluations on a loaded 2-core machine).
+
+    Returns
+    -------
+    best : float
+        The largest value found (-inf if none is finite).
+    nfev : int
+        Number of evaluations of fun.
+    """
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    width = hi - lo
     best, nfev = -np.inf, 0
-    bounds = list(zip(lo, hi))
     for x0 in starts:
-        res = minimize(
-            lambda x: -fun(x),
-            np.clip(x0, lo, hi),
-            method="L-BFGS-B",
-            bounds=bounds,
-            options={"maxiter": maxiter},
-        )
-        nfev += int(res.nfev)
-        if np.isfinite(res.fun):
-            best = max(best, -float(res.fun))
+        x = np.clip(np.asarray(x0, float), lo, hi)
+        fx = fun(x)
+        nfev += 1
+        step = 0.05 * width
+        used = 0
+        while used < max_evals and np.max(step / width) > 1e-7:
+            moved = False
+            for k in range(x.size):
+                for sgn in (1.0, -1.0):
+                    y = x.copy()
+                    y[k] = min(max(y[k] + sgn * step[k], lo[k]), hi[k])
+                    if y[k] == x[k]:
+                        continue
+                    fy = fun(y)
+                    used += 1
+                    if fy > fx:
+                        x, fx, moved = y, fy, True
+                        break
+            if not moved:
+                step = step / 2
+        nfev += used
+        if np.isfinite(fx):
+            best = max(best, float(fx))
     return best, nfev
 
 
@@ -837,14 +875,10 @@ def check_properties(
         Gs[i] = dyn.G(th)
         # Property 6: M' by central differences along the motion.
         nrm = float(np.linalg.norm(v))
-        step = v * (h / nrm)
-        Mp, Mm = dyn.M(th + step), dyn.M(th - step)
-        Md = (Mp - Mm) * (nrm / (2 * h))
+        Md = _derivative(dyn.M, th, v / nrm, h) * nrm
         Mdot[i] = Md
         # Property 2: Euler-Lagrange Coriolis vector from M alone.
-        grad = np.empty(nv)
-        for k in range(nv):
-            grad[k] = v @ (dyn.M(th + h * eye[k]) - dyn.M(th - h * eye[k])) @ v / (2 * h)
+        grad = np.array([v @ _derivative(dyn.M, th, eye[k], h) @ v for k in range(nv)])
         cEL[i] = Md @ v - 0.5 * grad
         if is_robot:
             q = dyn.conf(th)
@@ -869,7 +903,7 @@ def check_properties(
     notes = list(dyn.notes)
     notes.append(
         "bounds are estimates: maxima over the samples"
-        + (", refined by L-BFGS-B from the 3 worst samples" if refine else "")
+        + (", refined by a compass search from the 3 worst samples" if refine else "")
         + "; norms: Euclidean (vectors), induced 2-norm (matrices)"
     )
     nstart = 3
@@ -883,8 +917,12 @@ def check_properties(
     k1, lmin = float(lam_max.max()), float(lam_min.min())
     d1 = {"k1_sampled": k1, "min_eigenvalue_sampled": lmin}
     if refine:
-        r1, n1 = _refine(lambda x: _eig_sym(dyn.M(x))[-1], TH[worst(lam_max)], lo, hi, 30)
-        r2, n2 = _refine(lambda x: -_eig_sym(dyn.M(x))[0], TH[worst(-lam_min)], lo, hi, 30)
+        r1, n1 = _refine(
+            lambda x: _eig_sym(dyn.M(x))[-1], TH[worst(lam_max)], lo, hi, _REFINE_EVALS
+        )
+        r2, n2 = _refine(
+            lambda x: -_eig_sym(dyn.M(x))[0], TH[worst(-lam_min)], lo, hi, _REFINE_EVALS
+        )
         k1, lmin = max(k1, r1), min(lmin, -r2)
         d1["refine_evaluations"] = n1 + n2
     Mref = Mops if is_robot else Ms
@@ -932,8 +970,8 @@ def check_properties(
 
         lo2, hi2 = np.concatenate([lo, -vl]), np.concatenate([hi, vl])
         Vv = np.where(V >= 0, vl, -vl)
-        r1, n1 = _refine(unit_fun, np.hstack([TH, V])[worst(per_unit)], lo2, hi2, 30)
-        r2, n2 = _refine(box_fun, np.hstack([TH, Vv])[worst(nNv)], lo2, hi2, 30)
+        r1, n1 = _refine(unit_fun, np.hstack([TH, V])[worst(per_unit)], lo2, hi2, _REFINE_EVALS)
+        r2, n2 = _refine(box_fun, np.hstack([TH, Vv])[worst(nNv)], lo2, hi2, _REFINE_EVALS)
         k2u, k2 = max(k2u, r1), max(k2, r2)
         d2["refine_evaluations"] = n1 + n2
     Nv = np.einsum("sij,sj->si", Ns, V)
@@ -1008,7 +1046,7 @@ def check_properties(
     k4 = float(nG.max())
     d4 = {"k4_sampled": k4}
     if refine:
-        r, n = _refine(lambda x: np.linalg.norm(dyn.G(x)), TH[worst(nG)], lo, hi, 30)
+        r, n = _refine(lambda x: np.linalg.norm(dyn.G(x)), TH[worst(nG)], lo, hi, _REFINE_EVALS)
         k4 = max(k4, r)
         d4["refine_evaluations"] = n
     d4["k4"] = k4
