@@ -76,6 +76,7 @@ def test_failing_reaching_gain_gives_exit_1(tmp_path, capsys):
         ["check", "two_link_payload", "--reaching-gain", "1,2,3"],
         ["check", "two_link_payload", "--reaching-gain", "abc"],
         ["check", "two_link_payload", "--disturbance-bound", "-1"],
+        ["check", "two_link_payload", "--velocity-limit", "0,1"],
         ["check", "no_such_robot"],
         ["check", "panda", "--lock", "no_such_joint"],
     ],
@@ -84,3 +85,17 @@ def test_bad_input_exit_2(argv, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("fsmc-pin check: error:") and "\n" not in err
+
+
+def test_velocity_limit_option_scales_k2(tmp_path):
+    # N is linear in q': halving the velocity box halves k2 over the box and
+    # leaves k2 per unit velocity unchanged.
+    docs = []
+    for v in ("2", "1"):
+        out = tmp_path / f"v{v}.json"
+        argv = ["check", "two_link_payload", "--samples", "80", "--velocity-limit", v]
+        assert main([*argv, "--json", str(out)]) == 0
+        docs.append(json.loads(out.read_text())["properties"][1]["details"])
+    assert docs[0]["velocity_box"] == [2.0, 2.0]
+    assert docs[0]["k2"] == pytest.approx(2 * docs[1]["k2"], rel=1e-6)
+    assert docs[0]["k2_per_unit_velocity"] == pytest.approx(docs[1]["k2_per_unit_velocity"])

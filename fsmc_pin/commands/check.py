@@ -47,6 +47,12 @@ def add_arguments(parser) -> None:
         help="bound of ||qr''|| [rad/s^2] in rho (default 0)",
     )
     parser.add_argument(
+        "--velocity-limit",
+        metavar="V",
+        help="sample velocities in +-V [rad/s or m/s] instead of the URDF limits "
+        "(one value or one per joint, comma separated)",
+    )
+    parser.add_argument(
         "--default-velocity",
         type=float,
         default=1.0,
@@ -67,15 +73,13 @@ def add_arguments(parser) -> None:
     )
 
 
-def _parse_gain(text):
+def _parse_list(text, option):
     if text is None:
         return None
     try:
         vals = [float(x) for x in text.split(",")]
     except ValueError:
-        raise InputError(
-            f"--reaching-gain {text}: not a number or a comma-separated list"
-        ) from None
+        raise InputError(f"{option} {text}: not a number or a comma-separated list") from None
     return vals[0] if len(vals) == 1 else vals
 
 
@@ -84,7 +88,8 @@ def run(args) -> int:
 
     if args.slotine_li_samples < 1:
         raise InputError(f"--slotine-li-samples {args.slotine_li_samples}: must be >= 1")
-    gain = _parse_gain(args.reaching_gain)
+    gain = _parse_list(args.reaching_gain, "--reaching-gain")
+    vlim = _parse_list(args.velocity_limit, "--velocity-limit")
     robot = robot_from_args(args)
     report = check_properties(
         robot,
@@ -93,6 +98,7 @@ def run(args) -> int:
         disturbance_bound=args.disturbance_bound,
         reaching_gain=gain,
         acceleration_bound=args.acceleration_bound,
+        velocity_limits=vlim,
         default_velocity=args.default_velocity,
         slotine_li_samples=args.slotine_li_samples,
         refine=not args.no_refine,
