@@ -137,31 +137,13 @@ BLOCKS = {
     "two_link": lambda: run_cli(["check", "two_link_payload"]),
     "scara3": lambda: run_cli(["check", "scara3"]),
     "closed_form": closed_form_table,
-    # The paper's gains and disturbance d = 5 sin(3t) on every joint
-    # (||tau_d|| <= 5 sqrt(n)); speeds of its references (|qd'| < 1 rad/s).
+    # The paper's gains and disturbance d = 5 sin(3t) on every joint, from
+    # the bundled scenarios; velocity boxes around the speeds of its references.
     "reaching_two_link": lambda: run_cli(
-        [
-            "check",
-            "two_link_payload",
-            "--disturbance-bound",
-            "7.071",
-            "--reaching-gain",
-            "50",
-            "--velocity-limit",
-            "1",
-        ]
+        "check two_link_payload --scenario paper_two_link --velocity-limit 1".split()
     ),
     "reaching_scara3": lambda: run_cli(
-        [
-            "check",
-            "scara3",
-            "--disturbance-bound",
-            "8.660",
-            "--reaching-gain",
-            "500",
-            "--velocity-limit",
-            "3",
-        ]
+        "check scara3 --scenario paper_scara --velocity-limit 3".split()
     ),
 }
 

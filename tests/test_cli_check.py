@@ -78,6 +78,7 @@ def test_failing_reaching_gain_gives_exit_1(tmp_path, capsys):
         ["check", "two_link_payload", "--disturbance-bound", "-1"],
         ["check", "two_link_payload", "--velocity-limit", "0,1"],
         ["check", "no_such_robot"],
+        ["check", "two_link_payload", "--scenario", "no_such_scenario"],
         ["check", "panda", "--lock", "no_such_joint"],
     ],
 )
@@ -99,3 +100,18 @@ def test_velocity_limit_option_scales_k2(tmp_path):
     assert docs[0]["velocity_box"] == [2.0, 2.0]
     assert docs[0]["k2"] == pytest.approx(2 * docs[1]["k2"], rel=1e-6)
     assert docs[0]["k2_per_unit_velocity"] == pytest.approx(docs[1]["k2_per_unit_velocity"])
+
+
+def test_scenario_gives_disturbance_bound_and_gain(tmp_path):
+    # paper_two_link: d = 5 sin(3t) on both joints -> ||tau_d|| <= 5 sqrt(2);
+    # the paper's k = 50 -> kr_min = 50 / 9.
+    out = tmp_path / "s.json"
+    argv = ["check", "two_link_payload", "--scenario", "paper_two_link", "--samples", "40"]
+    assert main([*argv, "--json", str(out)]) == 1  # eq. (31) fails with the paper's k
+    props = {p["name"]: p for p in json.loads(out.read_text())["properties"]}
+    assert props["property_5"]["value"] == pytest.approx(5 * 2**0.5)
+    assert props["reaching_gain"]["details"]["kr_min"] == pytest.approx(50 / 9)
+    # An explicit --disturbance-bound wins over the scenario's.
+    assert main([*argv, "--disturbance-bound", "1", "--json", str(out)]) == 1
+    props = {p["name"]: p for p in json.loads(out.read_text())["properties"]}
+    assert props["property_5"]["value"] == 1.0

@@ -8,6 +8,8 @@ fails, 2 on bad input.
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..errors import InputError
 from ._common import add_robot_arguments, robot_from_args, write_json
 
@@ -32,6 +34,12 @@ def add_arguments(parser) -> None:
         type=float,
         metavar="D",
         help="D+ of Property 5 [N m], the assumed bound of ||tau_d||",
+    )
+    parser.add_argument(
+        "--scenario",
+        metavar="SCENARIO",
+        help="take D+ (peak of its sine disturbance) and, unless --reaching-gain is given, "
+        "k of its 'fsmc' controller from a scenario (bundled name or TOML file)",
     )
     parser.add_argument(
         "--reaching-gain",
@@ -83,6 +91,28 @@ def _parse_list(text, option):
     return vals[0] if len(vals) == 1 else vals
 
 
+def _from_scenario(spec, nv):
+    """(D+, k or None) of a scenario: the peak norm of its disturbance, its FSMC gain."""
+    import math
+
+    from ..scenarios import load_scenario
+
+    scenario = load_scenario(spec)
+    d = scenario.make_disturbance()
+    if d is None:
+        bound = 0.0
+    else:
+        # All joints share sin(omega t + phase): the norm peaks where sin = 1.
+        t = (math.pi / 2 - d.phase) / d.omega if d.omega != 0 else 0.0
+        bound = float(np.linalg.norm(d.sample([t], nv)[0]))
+    k = None
+    for entry in scenario.controllers.values():
+        if entry["controller"] == "fsmc" and "k" in entry["params"]:
+            k = entry["params"]["k"]
+            break
+    return bound, k
+
+
 def run(args) -> int:
     from ..properties import check_properties, format_report
 
@@ -91,11 +121,16 @@ def run(args) -> int:
     gain = _parse_list(args.reaching_gain, "--reaching-gain")
     vlim = _parse_list(args.velocity_limit, "--velocity-limit")
     robot = robot_from_args(args)
+    bound = args.disturbance_bound
+    if args.scenario is not None:
+        scen_bound, scen_k = _from_scenario(args.scenario, robot.nv)
+        bound = scen_bound if bound is None else bound
+        gain = scen_k if gain is None else gain
     report = check_properties(
         robot,
         samples=args.samples,
         seed=args.seed,
-        disturbance_bound=args.disturbance_bound,
+        disturbance_bound=bound,
         reaching_gain=gain,
         acceleration_bound=args.acceleration_bound,
         velocity_limits=vlim,
