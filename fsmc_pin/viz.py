@@ -404,11 +404,15 @@ class _OfflineWindow:
 # host only: meshcat's own ``meshcat-server`` calls tornado's listen(port) with
 # no address, i.e. on every interface, and uses the host only in the URL.
 _SERVER_SCRIPT = r"""
+import os
 import sys
+
+import tornado.ioloop
 from meshcat.servers.zmqserver import ZMQWebSocketBridge
 
 host = sys.argv[1]
 port = int(sys.argv[2]) if sys.argv[2] else None
+parent = int(sys.argv[3])
 
 
 class Bridge(ZMQWebSocketBridge):
@@ -423,9 +427,16 @@ class Bridge(ZMQWebSocketBridge):
         return app
 
 
+def check_parent():
+    # Exit with the process that started us, however it ended.
+    if os.getppid() != parent:
+        os._exit(0)
+
+
 bridge = Bridge(host=host, port=port)
 print("zmq_url=" + bridge.zmq_url, flush=True)
 print("web_url=" + bridge.web_url, flush=True)
+tornado.ioloop.PeriodicCallback(check_parent, 1000).start()
 bridge.run()
 """
 
@@ -446,14 +457,23 @@ def start_server(host: str = DEFAULT_HOST, port: int | None = None, *, timeout: 
     Returns
     -------
     (subprocess.Popen, str, str)
-        The server process, its ZMQ URL and its web URL.
+        The server process, its ZMQ URL and its web URL. The server exits
+        by itself when this process ends.
     """
     if not isinstance(host, str) or not re.fullmatch(r"[A-Za-z0-9.\-]+", host):
         raise InputError(f"--host {host!r}: not a host name or IPv4 address")
     if port is not None and not (isinstance(port, int) and 0 < port < 65536):
         raise InputError(f"--port {port!r}: must be an integer in 1..65535")
     proc = subprocess.Popen(
-        [sys.executable, "-u", "-c", _SERVER_SCRIPT, host, "" if port is None else str(port)],
+        [
+            sys.executable,
+            "-u",
+            "-c",
+            _SERVER_SCRIPT,
+            host,
+            "" if port is None else str(port),
+            str(os.getpid()),
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         stdin=subprocess.DEVNULL,

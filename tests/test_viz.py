@@ -393,3 +393,28 @@ def test_live_server_listens_on_loopback_only():
 def test_start_server_rejects_bad_host():
     with pytest.raises(InputError, match="--host"):
         start_server("bad host; rm")
+
+
+# -- the notebook example -------------------------------------------------------
+
+
+def test_notebook_example_runs_and_shows_the_scene_inline(tmp_path, monkeypatch):
+    import json
+
+    from IPython.display import HTML
+
+    nb = json.loads((Path(__file__).parent.parent / "examples/view_in_notebook.ipynb").read_text())
+    code = ["".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code"]
+    assert "DURATION = 5.0" in code[0]
+    code[0] = code[0].replace("DURATION = 5.0", "DURATION = 0.5")  # keep the test fast
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(code[0], namespace)
+    # the cell's value is its last expression: the inline viewer
+    *body, last = code[1].strip().splitlines()
+    exec("\n".join(body), namespace)
+    cell = eval(last, namespace)
+    assert isinstance(cell, HTML)
+    assert "<iframe srcdoc=" in cell.data and "MeshCat.Viewer" in cell.data
+    exec(code[2], namespace)
+    assert (tmp_path / "two_link.html").is_file()

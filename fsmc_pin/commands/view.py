@@ -7,6 +7,8 @@ disk, offline); without it a meshcat server is started on 127.0.0.1 (or
 
 from __future__ import annotations
 
+import signal
+import sys
 import time
 import webbrowser
 from pathlib import Path
@@ -121,6 +123,8 @@ def run(args) -> int:
         if args.open:
             webbrowser.open(path.resolve().as_uri())
         return 0
+    # A plain `kill` (SIGTERM) must stop the server too, as Ctrl-C does.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     with viewer:
         url = viewer.play(fps=args.fps, speed=args.speed, host=args.host, port=args.port)
         print(f"meshcat viewer: {url}", flush=True)
