@@ -187,7 +187,6 @@ def test_html_key_frames_follow_closed_form_kinematics(two_link, speed):
 
 def test_html_scara_tip_and_paths(scara):
     t, q, qd = synthetic(scara, duration=1.0)
-    html = Viewer()
     viewer = Viewer()
     viewer.add(scara, t, q, qd, label="a")
     html = viewer.static_html(fps=20)
