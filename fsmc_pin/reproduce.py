@@ -1,0 +1,1191 @@
+"""Reproduce the paper's Sec. 5 end to end: Table 3, Figures 4-5, a verdict on every claim.
+
+:func:`reproduce` runs both experiments of the paper (the two-link arm with
+payload, Sec. 5.1, and the three-link SCARA, Sec. 5.2, as the bundled
+scenarios ``paper_two_link`` and ``paper_scara``) with every controller of
+the registry, then the runs a verdict needs (the same controllers on the
+*unperturbed* plant, for robustness) and the runs of a sensitivity study
+over what the paper does not print (payload mass, the SCARA Coulomb
+coefficient, the FSMC normalization factors and the s' filter). Runs are
+independent and go to a process pool. Everything lands in one folder:
+
+=======================  ====================================================
+``table3.md/.json``      IAE per joint of FSMC and SMC, chattering index and
+                         effort beside it (the paper's Table 3, rebuilt)
+``context.md/.json``     the same metrics for smc_bl, fuzzy_smc, pd,
+                         pd_gravity, ctc
+``claims.md/.json``      each claim of the paper, our number, a verdict
+``sensitivity.md/.json`` the claims' outcome under each varied assumption
+``fig*.png``             Figures 4-5 (two-link), the SCARA figures, kr(t),
+                         the IAE bar chart
+``*_animation.html``     one self-contained animation per robot (FSMC, SMC)
+``runs/*.npz``           every run (:meth:`fsmc_pin.result.Result.load`), so
+                         every number can be recomputed
+``report.md``            all of the above as one page
+``summary.json``         every run's metrics, the assumptions, the timings
+=======================  ====================================================
+
+How each claim is made measurable (the thresholds are assumptions too and
+are listed with the others, :data:`CLAIM_THRESHOLDS`):
+
+* **smaller IAE**: FSMC's IAE (eq. 32) is below SMC's on every joint.
+* **faster response**: the settling time, the time after which ``|e|``
+  stays below ``band`` for the rest of the run, is no later for FSMC than
+  for SMC on every joint and earlier on at least one.
+* **same effort except at the start**: ``int tau^2 dt`` over
+  ``[t_start, T]`` differs from SMC's by at most ``effort_tol`` (relative) on
+  every joint.
+* **no chattering**: the share of FSMC's torque power above 10 Hz
+  (:func:`fsmc_pin.metrics.high_frequency_share`) is below ``hf_max`` on
+  every joint.
+* **robust to the parameter change**: FSMC's IAE (summed over the joints)
+  on the perturbed plant is at most ``robust_max`` times the one on the
+  nominal plant (same disturbance, same reference).
+
+A claim is *confirmed* if it holds on both robots under the baseline
+assumptions and under every varied assumption, *refuted* if it fails at the
+baseline and under every variation, and *depends on* the named assumptions
+whose variation changes the outcome otherwise.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import copy
+import inspect
+import math
+import multiprocessing
+import os
+import shutil
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = [
+    "reproduce",
+    "plan_runs",
+    "RunSpec",
+    "execute_run",
+    "run_metrics",
+    "settling_time",
+    "evaluate_claims",
+    "ROBOTS",
+    "MAIN_CONTROLLERS",
+    "CONTEXT_CONTROLLERS",
+    "CLAIMS",
+    "CLAIM_THRESHOLDS",
+    "QUICK_DURATION",
+]
+
+#: key -> (bundled scenario, title used in tables and figures).
+ROBOTS = {
+    "two_link": ("paper_two_link", "two-link arm with payload (Sec. 5.1)"),
+    "scara": ("paper_scara", "three-link SCARA (Sec. 5.2)"),
+}
+#: The comparison of the paper: proposed adaptive FSMC against conventional SMC.
+MAIN_CONTROLLERS = ("fsmc", "smc")
+#: Context controllers (second table).
+CONTEXT_CONTROLLERS = ("smc_bl", "fuzzy_smc", "pd", "pd_gravity", "ctc")
+#: Display names.
+LABELS = {
+    "fsmc": "FSMC (adaptive)",
+    "smc": "SMC",
+    "smc_bl": "SMC, boundary layer",
+    "fuzzy_smc": "fuzzy SMC (fixed kr)",
+    "pd": "PD",
+    "pd_gravity": "PD + gravity",
+    "ctc": "computed torque",
+}
+
+#: The claims of Sec. 5, in order: key -> short statement.
+CLAIMS = {
+    "iae": "smaller tracking error (IAE) than SMC on both robots",
+    "response": "faster response than SMC",
+    "effort": "about the same control effort as SMC except at the start",
+    "chattering": "no chattering",
+    "robust": "robust to the parameter change (15 % / 14 %)",
+}
+
+#: The thresholds that turn each claim into a yes/no (assumptions, listed in the report).
+CLAIM_THRESHOLDS = {
+    "band": 0.05,  # [rad or m] settling band of the response claim
+    "t_start": 1.0,  # [s] "the start": effort is compared on [t_start, T]
+    "effort_tol": 0.2,  # relative difference of int tau^2 dt still "the same"
+    "hf_max": 0.05,  # share of torque power above 10 Hz still "chattering-free"
+    "robust_max": 1.2,  # IAE(perturbed) / IAE(nominal plant) still "robust"
+}
+
+#: Simulated time of ``--quick`` runs [s] (smoke test; the figures are not the paper's).
+QUICK_DURATION = 1.0
+
+# The FSMC parameters varied in the sensitivity study (0.5x and 2x the value in use).
+_NORM_PARAMS = ("s_scale", "ds_scale", "ds_cutoff_hz")
+_NORM_FACTORS = (0.5, 2.0)
+_PAYLOADS = (0.0, 1.0)  # [kg]; the URDF carries 0.5 kg, the baseline
+_URDF_PAYLOAD = 0.5  # [kg] mp inside urdf/two_link_payload.urdf
+_COULOMB_ALT = 1.2  # [N m, N] the suspected typo of the printed 12
+
+
+# -- what is run ---------------------------------------------------------------
+@dataclass(frozen=True)
+class RunSpec:
+    """One closed-loop run of the study.
+
+    Attributes
+    ----------
+    robot : str
+        Key of :data:`ROBOTS`.
+    label : str
+        Controller label of the scenario (its ``[controllers.<label>]`` table).
+    variant : str
+        ``"baseline"`` or the name of a sensitivity variant (``"mp=1"``...).
+    plant : str
+        ``"perturbed"`` (the paper's changed plant) or ``"nominal"`` (the
+        plant equals the controller's nominal model; for the robustness claim).
+    duration : float
+        Simulated time [s].
+    payload : float or None
+        Two-link payload mass [kg]; None keeps the URDF's.
+    coulomb : float or None
+        Coulomb coefficient of every joint [N m or N]; None keeps the scenario's.
+    params : tuple of (name, value)
+        Controller parameters overriding the scenario's.
+    signals : bool
+        Keep the controller's internal signals (kr, s, ...) in the saved file.
+    """
+
+    robot: str
+    label: str
+    variant: str = "baseline"
+    plant: str = "perturbed"
+    duration: float = 20.0
+    payload: float | None = None
+    coulomb: float | None = None
+    params: tuple = ()
+    signals: bool = False
+
+    @property
+    def stem(self) -> str:
+        """File name of the saved run (without ``.npz``)."""
+        v = self.variant.replace("=", "").replace(" ", "").replace(".", "p")
+        return f"{self.robot}_{v}_{self.plant}_{self.label}"
+
+
+def _fsmc_value(scenario, name: str):
+    """The value of an FSMC parameter in use: the scenario's, else the controller default."""
+    params = scenario.controllers["fsmc"]["params"]
+    if name in params:
+        return params[name]
+    from .controllers import fsmc
+
+    sig = inspect.signature(fsmc.AdaptiveFSMC.__init__).parameters
+    if name in sig and sig[name].default is not inspect.Parameter.empty:
+        return sig[name].default
+    return getattr(fsmc, "DEFAULT_" + name.upper(), None)
+
+
+def _scaled(value, factor):
+    if value is None:
+        return None
+    if isinstance(value, list):
+        return [float(x) * factor for x in value]
+    if isinstance(value, (int, float)) and math.isfinite(value):
+        return float(value) * factor
+    return None
+
+
+def sensitivity_variants(quick: bool = False) -> list[dict]:
+    """The varied assumptions: dicts with name, robots, assumption and run options."""
+    from .scenarios import load_scenario
+
+    out = []
+    payloads = (1.0,) if quick else _PAYLOADS
+    for mp in payloads:
+        out.append(
+            dict(
+                name=f"mp={mp:g}",
+                assumption=f"payload mass mp = {_URDF_PAYLOAD:g} kg",
+                robots=("two_link",),
+                payload=mp,
+            )
+        )
+    out.append(
+        dict(
+            name=f"Fc={_COULOMB_ALT:g}",
+            assumption="SCARA Coulomb coefficient 12 as printed",
+            robots=("scara",),
+            coulomb=_COULOMB_ALT,
+        )
+    )
+    if quick:
+        return out
+    scen = {k: load_scenario(v[0]) for k, v in ROBOTS.items()}
+    for name in _NORM_PARAMS:
+        for f in _NORM_FACTORS:
+            per_robot = {}
+            for key, sc in scen.items():
+                value = _scaled(_fsmc_value(sc, name), f)
+                if value is not None:
+                    per_robot[key] = value
+            if not per_robot:
+                continue  # e.g. ds_cutoff_hz None (no filter): nothing to scale
+            out.append(
+                dict(
+                    name=f"{name}x{f:g}",
+                    assumption=f"FSMC {name} (value in use)",
+                    robots=tuple(per_robot),
+                    fsmc_params=per_robot,
+                    param=name,
+                )
+            )
+    return out
+
+
+def plan_runs(quick: bool = False, duration: float | None = None) -> list[RunSpec]:
+    """Every run of the study, longest first (model-based SCARA runs are the slow ones)."""
+    from .scenarios import load_scenario
+
+    specs = []
+    for key, (scen_name, _) in ROBOTS.items():
+        sc = load_scenario(scen_name)
+        T = duration if duration is not None else (QUICK_DURATION if quick else sc.duration)
+        for label in MAIN_CONTROLLERS + CONTEXT_CONTROLLERS:
+            specs.append(RunSpec(key, label, duration=T, signals=label in MAIN_CONTROLLERS))
+        for label in MAIN_CONTROLLERS:
+            specs.append(RunSpec(key, label, plant="nominal", duration=T))
+        for var in sensitivity_variants(quick):
+            if key not in var["robots"]:
+                continue
+            labels = MAIN_CONTROLLERS if "fsmc_params" not in var else ("fsmc",)
+            params = ()
+            if "fsmc_params" in var:
+                params = ((var["param"], var["fsmc_params"][key]),)
+            for label in labels:
+                for plant in ("perturbed", "nominal"):
+                    specs.append(
+                        RunSpec(
+                            key,
+                            label,
+                            variant=var["name"],
+                            plant=plant,
+                            duration=T,
+                            payload=var.get("payload"),
+                            coulomb=var.get("coulomb"),
+                            params=params,
+                        )
+                    )
+
+    def cost(s):
+        # Relative cost: SCARA integrates 8 RK4 substeps per sample; model-based
+        # controllers stay on the Python path.
+        model_based = s.label not in ("fsmc", "fuzzy_smc", "pd")
+        return s.duration * (8 if s.robot == "scara" else 1) * (10 if model_based else 1)
+
+    return sorted(specs, key=cost, reverse=True)
+
+
+# -- one run -------------------------------------------------------------------
+def settling_time(t, e, band: float) -> np.ndarray:
+    """Per joint, the time after which ``|e| < band`` holds until the end [s].
+
+    0 if it holds from the start, ``inf`` if it does not hold at the last sample.
+    """
+    t = np.asarray(t, dtype=float)
+    a = np.abs(np.asarray(e, dtype=float)).reshape(t.size, -1)
+    out = np.empty(a.shape[1])
+    for j in range(a.shape[1]):
+        above = np.flatnonzero(a[:, j] >= band)
+        if above.size == 0:
+            out[j] = t[0]
+        elif above[-1] == t.size - 1:
+            out[j] = math.inf
+        else:
+            out[j] = t[above[-1] + 1]
+    return out
+
+
+def run_metrics(result, *, band: float, t_start: float) -> dict:
+    """The metrics the tables and claims use, JSON-ready (per joint lists)."""
+    from . import metrics
+
+    t = result.t
+    m = metrics.summary(result)
+    early = t <= t_start + 1e-12
+    late = t >= t_start - 1e-12
+    if early.sum() >= 2 and late.sum() >= 2:
+        m["effort_start"] = metrics.effort(t[early], result.tau[early]).tolist()
+        m["effort_late"] = metrics.effort(t[late], result.tau[late]).tolist()
+    else:  # a run shorter than t_start: no "after the start"
+        m["effort_start"] = m["effort"]
+        m["effort_late"] = None
+    ts = settling_time(t, result.error, band)
+    m["settling_time"] = [None if math.isinf(x) else float(x) for x in ts]
+    m["band"] = band
+    m["t_start"] = t_start
+    return m
+
+
+def _scenario_for(spec: RunSpec):
+    """The bundled scenario changed as ``spec`` says (a private copy)."""
+    from .scenarios import load_scenario
+
+    sc = copy.deepcopy(load_scenario(ROBOTS[spec.robot][0]))
+    if spec.coulomb is not None:
+        sc.robot["coulomb"] = float(spec.coulomb)
+    if spec.plant == "nominal":
+        sc.perturbation = dict(sc.perturbation, mass=0.0, inertia=0.0, friction=0.0)
+    if spec.params:
+        entry = sc.controllers[spec.label]
+        entry["params"] = dict(entry["params"], **dict(spec.params))
+    if spec.payload is not None:
+        if spec.robot != "two_link":
+            raise InputError(f"payload variant: robot '{spec.robot}' has no payload")
+        base = sc.nominal_robot
+        extra = float(spec.payload) - _URDF_PAYLOAD
+
+        # The payload is a point mass at the tip of link 2, in the frame of
+        # joint2; the nominal model (and so the plant made from it) carries it.
+        def nominal_robot():
+            return base().with_point_mass("joint2", extra, [1.0, 0.0, 0.0])
+
+        sc.nominal_robot = nominal_robot
+    return sc
+
+
+def _simulate_accepts(name: str) -> bool:
+    from .simulate import simulate
+
+    return name in inspect.signature(simulate).parameters
+
+
+def execute_run(spec: RunSpec, out_dir) -> dict:
+    """Run one spec, save it to ``out_dir/<stem>.npz``, return its metrics.
+
+    A diverged run is recorded (time, joint, message) rather than raised.
+    Module-level so that a spawned worker process can import it.
+    """
+    from .errors import SimulationDiverged
+
+    t0 = time.perf_counter()
+    sc = _scenario_for(spec)
+    overrides = {}
+    if _simulate_accepts("engine"):
+        overrides["engine"] = "auto"
+    record = {"spec": _spec_dict(spec), "stem": spec.stem}
+    try:
+        result = sc.run(spec.label, duration=spec.duration, **overrides)
+    except SimulationDiverged as exc:
+        record.update(
+            diverged={"time": exc.time, "joint": exc.joint, "message": str(exc)},
+            metrics=None,
+            file=None,
+            wall_s=time.perf_counter() - t0,
+        )
+        return record
+    result.metadata["reproduce"] = _spec_dict(spec)
+    if not spec.signals:
+        result.signals = {}  # keeps the sensitivity runs' files small
+    path = Path(out_dir) / f"{spec.stem}.npz"
+    result.save(path)
+    record.update(
+        diverged=None,
+        metrics=run_metrics(
+            result, band=CLAIM_THRESHOLDS["band"], t_start=CLAIM_THRESHOLDS["t_start"]
+        ),
+        file=path.name,
+        joint_names=result.joint_names,
+        joint_types=result.metadata.get("joint_types"),
+        saturation=result.metadata.get("saturation"),
+        sim_wall_s=result.metadata.get("wall_time_s"),
+        wall_s=time.perf_counter() - t0,
+    )
+    return record
+
+
+def _spec_dict(spec: RunSpec) -> dict:
+    return {
+        "robot": spec.robot,
+        "label": spec.label,
+        "variant": spec.variant,
+        "plant": spec.plant,
+        "duration": spec.duration,
+        "payload": spec.payload,
+        "coulomb": spec.coulomb,
+        "params": {k: v for k, v in spec.params},
+    }
+
+
+def _worker_init():
+    # Workers report through the parent; keep numba/BLAS to one thread each so
+    # two workers do not oversubscribe two cores.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
+# -- claims ---------------------------------------------------------------------
+def _arr(x):
+    return np.array([math.inf if v is None else v for v in x], dtype=float)
+
+
+def evaluate_claims(fsmc: dict, smc: dict, fsmc_nominal: dict | None, th: dict) -> dict:
+    """Per claim, for one robot: ``{"holds": bool or None, "value": str, "numbers": dict}``.
+
+    ``fsmc``/``smc`` are :func:`run_metrics` dicts on the perturbed plant,
+    ``fsmc_nominal`` FSMC's on the nominal plant (None: robustness not
+    evaluated). ``holds`` is None when the runs needed are missing or diverged.
+    """
+    out = {}
+    if fsmc is None or smc is None:
+        for key in CLAIMS:
+            out[key] = {"holds": None, "value": "diverged", "numbers": {}}
+        return out
+    ia, ib = np.array(fsmc["iae"]), np.array(smc["iae"])
+    ratio = ia / ib
+    out["iae"] = {
+        "holds": bool(np.all(ia < ib)),
+        "value": "IAE FSMC/SMC = " + ", ".join(f"{r:.2g}" for r in ratio),
+        "numbers": {"iae_ratio": ratio.tolist()},
+    }
+    sa, sb = _arr(fsmc["settling_time"]), _arr(smc["settling_time"])
+    faster = bool(np.all(sa <= sb) and np.any(sa < sb))
+    out["response"] = {
+        "holds": faster,
+        "value": f"settling (|e| < {th['band']:g}) FSMC "
+        + ", ".join(_fmt_time(x) for x in sa)
+        + " s; SMC "
+        + ", ".join(_fmt_time(x) for x in sb)
+        + " s",
+        "numbers": {"settling_fsmc": fsmc["settling_time"], "settling_smc": smc["settling_time"]},
+    }
+    if fsmc.get("effort_late") is None or smc.get("effort_late") is None:
+        out["effort"] = {"holds": None, "value": "run shorter than t_start", "numbers": {}}
+    else:
+        el = np.array(fsmc["effort_late"]) / np.array(smc["effort_late"])
+        es = np.array(fsmc["effort_start"]) / np.array(smc["effort_start"])
+        out["effort"] = {
+            "holds": bool(np.all(np.abs(el - 1.0) <= th["effort_tol"])),
+            "value": f"effort FSMC/SMC after {th['t_start']:g} s = "
+            + ", ".join(f"{r:.2f}" for r in el)
+            + f"; first {th['t_start']:g} s = "
+            + ", ".join(f"{r:.2f}" for r in es),
+            "numbers": {"effort_ratio_late": el.tolist(), "effort_ratio_start": es.tolist()},
+        }
+    hf = np.array(fsmc["hf_power_share"])
+    out["chattering"] = {
+        "holds": bool(np.all(hf < th["hf_max"])),
+        "value": "share > 10 Hz FSMC "
+        + ", ".join(f"{x:.2f}" for x in hf)
+        + " (SMC "
+        + ", ".join(f"{x:.2f}" for x in smc["hf_power_share"])
+        + "); TV(tau)/s FSMC "
+        + ", ".join(f"{x:.3g}" for x in fsmc["chattering_index"])
+        + " (SMC "
+        + ", ".join(f"{x:.3g}" for x in smc["chattering_index"])
+        + ") N m/s",
+        "numbers": {
+            "hf_fsmc": fsmc["hf_power_share"],
+            "hf_smc": smc["hf_power_share"],
+            "ci_fsmc": fsmc["chattering_index"],
+            "ci_smc": smc["chattering_index"],
+        },
+    }
+    if fsmc_nominal is None:
+        out["robust"] = {"holds": None, "value": "nominal-plant run missing", "numbers": {}}
+    else:
+        r = float(np.sum(fsmc["iae"]) / np.sum(fsmc_nominal["iae"]))
+        out["robust"] = {
+            "holds": bool(r <= th["robust_max"]),
+            "value": f"IAE perturbed / nominal plant: FSMC {r:.3f}",
+            "numbers": {"robust_ratio_fsmc": r},
+        }
+    return out
+
+
+def _fmt_time(x) -> str:
+    return "never" if x is None or math.isinf(x) else f"{x:.2f}"
+
+
+# -- the study --------------------------------------------------------------------
+@dataclass
+class _Progress:
+    total: int
+    stream: object = field(default_factory=lambda: sys.stderr)
+    t0: float = field(default_factory=time.perf_counter)
+    done: int = 0
+
+    def say(self, text: str) -> None:
+        print(f"[{time.perf_counter() - self.t0:6.1f} s] {text}", file=self.stream, flush=True)
+
+    def step(self, text: str) -> None:
+        self.done += 1
+        self.say(f"{self.done:3d}/{self.total} {text}")
+
+
+def _run_all(specs, runs_dir, pool, progress: _Progress) -> dict:
+    records = {}
+    if pool is None:
+        for spec in specs:
+            rec = execute_run(spec, runs_dir)
+            records[spec] = rec
+            progress.step(_describe(spec, rec))
+        return records
+    futures = {pool.submit(execute_run, s, str(runs_dir)): s for s in specs}
+    for fut in cf.as_completed(futures):
+        spec = futures[fut]
+        rec = fut.result()
+        records[spec] = rec
+        progress.step(_describe(spec, rec))
+    return records
+
+
+def _describe(spec: RunSpec, rec: dict) -> str:
+    what = f"{spec.robot} {spec.variant} {spec.plant} {spec.label}"
+    if rec["diverged"]:
+        return f"{what}: DIVERGED at t = {rec['diverged']['time']} s"
+    iae = ", ".join(f"{x:.3g}" for x in rec["metrics"]["iae"])
+    return f"{what}: IAE {iae} ({rec['wall_s']:.1f} s)"
+
+
+def _lookup(records, robot, label, variant="baseline", plant="perturbed"):
+    for spec, rec in records.items():
+        if (spec.robot, spec.label, spec.variant, spec.plant) == (robot, label, variant, plant):
+            return rec
+    return None
+
+
+def _metrics_of(records, *key):
+    rec = _lookup(records, *key)
+    return None if rec is None else rec["metrics"]
+
+
+def reproduce(
+    out="reproduction",
+    *,
+    quick: bool = False,
+    workers: int = 2,
+    doc=None,
+    html: bool = True,
+    duration: float | None = None,
+    stream=None,
+) -> dict:
+    """Run the whole study and write its tables, figures, runs and report to ``out``.
+
+    Parameters
+    ----------
+    out : path
+        Output folder (created).
+    quick : bool
+        Smoke run: :data:`QUICK_DURATION` s per run and fewer sensitivity points.
+    workers : int
+        Processes for the independent runs (1: in this process).
+    doc : path, optional
+        Also write the report as this Markdown file (``docs/reproduction.md``),
+        with its figures copied beside it as ``img/repro_*.png``.
+    html : bool
+        Write one HTML animation per robot (FSMC and SMC side by side).
+    duration : float, optional
+        Simulated time of every run [s] (overrides the scenarios' and quick's).
+    stream : file, optional
+        Progress messages (default: stderr).
+
+    Returns
+    -------
+    dict
+        The summary also written as ``summary.json``.
+    """
+    from .commands._common import write_atomic, write_json
+
+    if not isinstance(workers, int) or workers < 1:
+        raise InputError(f"workers={workers!r}: must be an integer >= 1")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise InputError(f"duration={duration!r}: must be > 0 [s]")
+    out = Path(out)
+    runs_dir = out / "runs"
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    t_begin = time.perf_counter()
+    specs = plan_runs(quick=quick, duration=duration)
+    progress = _Progress(total=len(specs), stream=stream or sys.stderr)
+    progress.say(f"{len(specs)} runs on {workers} worker(s) -> {out}/")
+    pool = None
+    if workers > 1:
+        # spawn, not fork: forking a process that has loaded numba/pinocchio threads is unsafe.
+        ctx = multiprocessing.get_context("spawn")
+        pool = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init)
+    try:
+        records = _run_all(specs, runs_dir, pool, progress)
+        t_runs = time.perf_counter() - t_begin
+        summary = _summarize(records, quick=quick, workers=workers)
+        progress.say("figures" + (" and animations" if html else ""))
+        t_fig = time.perf_counter()
+        summary["figures"] = _figures(out, records, summary, html=html, pool=pool)
+        t_fig = time.perf_counter() - t_fig
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+
+    summary["timing"] = {
+        "runs_s": t_runs,
+        "figures_s": t_fig,
+        "run_cpu_s": sum(r["wall_s"] for r in records.values()),
+    }
+    md = {
+        "table3": render_table3(summary),
+        "context": render_context(summary),
+        "claims": render_claims(summary),
+        "sensitivity": render_sensitivity(summary),
+    }
+    for name, text in md.items():
+        write_atomic(out / f"{name}.md", text)
+    write_json(out / "table3.json", _table_json(summary, MAIN_CONTROLLERS))
+    write_json(out / "context.json", _table_json(summary, CONTEXT_CONTROLLERS))
+    write_json(out / "claims.json", {"claims": summary["claims"], "thresholds": CLAIM_THRESHOLDS})
+    write_json(out / "sensitivity.json", {"sensitivity": summary["sensitivity"]})
+    summary["timing"]["total_s"] = time.perf_counter() - t_begin
+    write_json(out / "summary.json", summary)
+    write_atomic(out / "report.md", render_report(summary, fig_dir="", md=md))
+    if doc is not None:
+        doc = Path(doc)
+        img = doc.parent / "img"
+        img.mkdir(parents=True, exist_ok=True)
+        for f in summary["figures"]["png"]:
+            shutil.copyfile(out / f, img / f"repro_{f}")
+        write_atomic(doc, render_report(summary, fig_dir="img/repro_", md=md, for_doc=True))
+    progress.say(f"done in {summary['timing']['total_s']:.1f} s")
+    return summary
+
+
+def _summarize(records, *, quick: bool, workers: int) -> dict:
+    from . import __version__
+    from .scenarios import load_scenario
+
+    robots = {}
+    for key, (scen_name, title) in ROBOTS.items():
+        base = _lookup(records, key, "fsmc") or _lookup(records, key, "smc")
+        controllers = {}
+        for label in MAIN_CONTROLLERS + CONTEXT_CONTROLLERS:
+            rec = _lookup(records, key, label)
+            controllers[label] = {
+                "file": None if rec is None or rec["file"] is None else f"runs/{rec['file']}",
+                "diverged": None if rec is None else rec["diverged"],
+                **({} if rec is None or rec["metrics"] is None else rec["metrics"]),
+            }
+        robots[key] = {
+            "scenario": scen_name,
+            "title": title,
+            "joint_names": base.get("joint_names"),
+            "joint_types": base.get("joint_types"),
+            "controllers": controllers,
+        }
+    th = CLAIM_THRESHOLDS
+    # Per robot and variant: the claims' outcome.
+    variants = [{"name": "baseline", "assumption": "the assumptions as listed", "robots": ()}]
+    variants += sensitivity_variants(quick)
+    sens = []
+    for var in variants:
+        for key in ROBOTS:
+            if var["name"] != "baseline" and key not in var["robots"]:
+                continue
+            v = var["name"]
+            f = _metrics_of(records, key, "fsmc", v)
+            # Normalization variants change only the FSMC: SMC's baseline runs apply.
+            s_var = v if _lookup(records, key, "smc", v) is not None else "baseline"
+            s = _metrics_of(records, key, "smc", s_var)
+            fn = _metrics_of(records, key, "fsmc", v, "nominal")
+            sn = _metrics_of(records, key, "smc", s_var, "nominal")
+            claims = evaluate_claims(f, s, fn, th)
+            if sn is not None and s is not None and "numbers" in claims["robust"]:
+                r = float(np.sum(s["iae"]) / np.sum(sn["iae"]))
+                claims["robust"]["numbers"]["robust_ratio_smc"] = r
+                if claims["robust"]["holds"] is not None:
+                    claims["robust"]["value"] += f", SMC {r:.3f}"
+            sens.append(
+                {
+                    "variant": v,
+                    "assumption": var["assumption"],
+                    "robot": key,
+                    "iae_fsmc": None if f is None else f["iae"],
+                    "iae_smc": None if s is None else s["iae"],
+                    "claims": claims,
+                }
+            )
+    claims = {}
+    for ckey, statement in CLAIMS.items():
+        base = {row["robot"]: row["claims"][ckey] for row in sens if row["variant"] == "baseline"}
+        holds = [b["holds"] for b in base.values()]
+        base_ok = all(h is True for h in holds)
+        flips = []
+        for row in sens:
+            if row["variant"] == "baseline":
+                continue
+            h = row["claims"][ckey]["holds"]
+            if h is None:
+                continue
+            if h != base[row["robot"]]["holds"]:
+                flips.append(f"{row['variant']} ({ROBOTS[row['robot']][1].split(' (')[0]})")
+        if any(h is None for h in holds):
+            verdict = "undetermined (a run diverged or is too short)"
+        elif flips:
+            names = sorted({_assumption_of(variants, f.split(" ")[0]) for f in flips})
+            verdict = "depends on " + "; ".join(names)
+        else:
+            verdict = "confirmed" if base_ok else "refuted"
+        claims[ckey] = {
+            "claim": statement,
+            "per_robot": {k: {"holds": b["holds"], "value": b["value"]} for k, b in base.items()},
+            "verdict": verdict,
+            "changes_under": flips,
+        }
+    # The scenarios' values in use (after any tuning), for the assumptions list.
+    fsmc_values = {}
+    for key, (scen_name, _) in ROBOTS.items():
+        sc = load_scenario(scen_name)
+        fsmc_values[key] = {
+            n: _fsmc_value(sc, n) for n in ("s_scale", "ds_scale", "ds_cutoff_hz", "ds_init")
+        }
+    return {
+        "fsmc_pin_version": __version__,
+        "quick": quick,
+        "workers": workers,
+        "robots": robots,
+        "claims": claims,
+        "sensitivity": sens,
+        "thresholds": dict(th),
+        "fsmc_values": fsmc_values,
+        "assumptions": assumptions(),
+        "runs": [
+            {
+                **rec["spec"],
+                "file": None if rec["file"] is None else f"runs/{rec['file']}",
+                "diverged": rec["diverged"],
+                "iae": None if rec["metrics"] is None else rec["metrics"]["iae"],
+                "wall_s": rec["wall_s"],
+            }
+            for rec in records.values()
+        ],
+    }
+
+
+def _assumption_of(variants, name):
+    for v in variants:
+        if v["name"] == name:
+            return v["assumption"]
+    return name
+
+
+def _table_json(summary, labels) -> dict:
+    out = {"metrics": _UNITS, "robots": {}}
+    for key, rob in summary["robots"].items():
+        out["robots"][key] = {
+            "scenario": rob["scenario"],
+            "joint_names": rob["joint_names"],
+            "controllers": {
+                label: {
+                    k: rob["controllers"][label].get(k)
+                    for k in (
+                        "file",
+                        "diverged",
+                        "iae",
+                        "chattering_index",
+                        "hf_power_share",
+                        "effort",
+                        "effort_start",
+                        "effort_late",
+                        "settling_time",
+                        "max_abs_error",
+                    )
+                }
+                for label in labels
+            },
+        }
+    return out
+
+
+_UNITS = {
+    "iae": "integral |qd - q| dt, trapezoid rule [rad s] (prismatic joints [m s])",
+    "chattering_index": "total variation of the applied torque per second [N m/s] ([N/s])",
+    "hf_power_share": "share of the detrended torque's power above 10 Hz [-]",
+    "effort": "integral tau^2 dt over the run [N^2 m^2 s]",
+    "effort_start": "integral tau^2 dt over [0, t_start]",
+    "effort_late": "integral tau^2 dt over [t_start, T]",
+    "settling_time": "time after which |e| < band for good [s] (null: never)",
+}
+
+
+# -- assumptions -------------------------------------------------------------------
+def assumptions() -> list[dict]:
+    """Every value the study uses that the paper does not print, with its value."""
+    from .scenarios import load_scenario
+
+    two = load_scenario("paper_two_link")
+    sca = load_scenario("paper_scara")
+    out = []
+
+    def add(what, value, source):
+        out.append({"assumption": what, "value": value, "where": source})
+
+    add("simulated time", f"{two.duration:g} s (both robots)", "scenario duration")
+    add(
+        "initial state",
+        f"q(0) = {two.initial['q0']}, q'(0) = {two.initial['v0']} (both)",
+        "[initial]",
+    )
+    add(
+        "controller sample time, integration",
+        f"dt = {two.simulation['dt'] * 1e3:g} ms zero-order hold; RK4 with "
+        f"{two.simulation['substeps']} (two-link) / {sca.simulation['substeps']} (SCARA) "
+        "steps per sample",
+        "[simulation]",
+    )
+    add("two-link payload mass", f"mp = {_URDF_PAYLOAD:g} kg at the tip of link 2", "URDF")
+    add("SCARA link lengths", "l1 = l2 = 1 m", "URDF")
+    add("SCARA Coulomb coefficient", f"{sca.robot.get('coulomb')} as printed", "[robot]")
+    add(
+        "parameter change",
+        f"+{two.perturbation['mass'] * 100:g} % (two-link), "
+        f"+{sca.perturbation['mass'] * 100:g} % (SCARA) on every mass, inertia and friction "
+        "coefficient, deterministic",
+        "[perturbation]",
+    )
+    add("disturbance", "d = 5 sin 3t on every joint, opposing the torque (eq. 1)", "[disturbance]")
+    add("torque limit", "1000 N m (N) per joint, clipped", "URDF <limit effort>")
+    add(
+        "conventional SMC",
+        "textbook SMC on the nominal model, K = k sgn(s), C = kd^-1 kp",
+        "errata Sec. 4",
+    )
+    for key, sc in (("two-link", two), ("SCARA", sca)):
+        vals = ", ".join(
+            f"{n} = {_fsmc_value(sc, n)}"
+            for n in ("s_scale", "ds_scale", "ds_cutoff_hz", "ds_init")
+        )
+        add(f"FSMC normalization and s' filter ({key})", vals, "[controllers.fsmc]")
+    add(
+        "context controllers",
+        f"fuzzy_smc kr = {two.controllers['fuzzy_smc']['params'].get('kr')} / "
+        f"{sca.controllers['fuzzy_smc']['params'].get('kr')} (k / 2); smc_bl phi = "
+        f"{two.controllers['smc_bl']['params'].get('phi')} rad/s",
+        "[controllers.*]",
+    )
+    th = CLAIM_THRESHOLDS
+    add("response: settling band", f"|e| < {th['band']:g} rad (m) for good", "this study")
+    add(
+        "effort: 'the start'",
+        f"first {th['t_start']:g} s; 'same' = within {th['effort_tol'] * 100:g} % on every joint",
+        "this study",
+    )
+    add(
+        "chattering-free",
+        f"less than {th['hf_max'] * 100:g} % of the torque power above 10 Hz",
+        "this study",
+    )
+    add(
+        "robust",
+        f"IAE on the perturbed plant at most {th['robust_max']:g} x the nominal plant's",
+        "this study",
+    )
+    return out
+
+
+# -- figures -----------------------------------------------------------------------
+def _figures(out: Path, records, summary, *, html: bool, pool) -> dict:
+    from . import plots
+
+    jobs = []
+    for key, (_, title) in ROBOTS.items():
+        files = {}
+        for label in MAIN_CONTROLLERS:
+            rec = _lookup(records, key, label)
+            if rec is not None and rec["file"]:
+                files[label] = str(out / "runs" / rec["file"])
+        if len(files) < len(MAIN_CONTROLLERS):
+            continue
+        jobs.append((key, title, files))
+    png, html_files = [], []
+    calls = []
+    for key, title, files in jobs:
+        calls.append((plots.robot_figures, (key, title, files, str(out))))
+        if html:
+            calls.append((_html_job, (key, title, files, str(out))))
+    if pool is None:
+        results = [fn(*a) for fn, a in calls]
+        png += plots.iae_bar_chart(summary, str(out))
+    else:
+        futs = [pool.submit(fn, *a) for fn, a in calls]
+        png += plots.iae_bar_chart(summary, str(out))  # meanwhile, in this process
+        results = [f.result() for f in futs]
+    for kind, names in results:
+        (png if kind == "png" else html_files).extend(names)
+    return {"png": sorted(png), "html": html_files}
+
+
+def _html_job(key, title, files, out) -> tuple:
+    from . import viz
+    from .result import load_result
+
+    results = [load_result(files[label]) for label in MAIN_CONTROLLERS]
+    name = f"{key}_animation.html"
+    viz.write_html(
+        results,
+        Path(out) / name,
+        labels=[LABELS[label] for label in MAIN_CONTROLLERS],
+        title=f"{title}: FSMC and SMC",
+    )
+    return "html", [name]
+
+
+# -- Markdown ----------------------------------------------------------------------
+def _j(values, fmt="{:.4g}") -> str:
+    if values is None:
+        return "-"
+    return " / ".join("never" if v is None else fmt.format(v) for v in values)
+
+
+def _unit(joint_type) -> str:
+    return "m s" if joint_type and "prismatic" in str(joint_type).lower() else "rad s"
+
+
+def render_table3(summary) -> str:
+    lines = [
+        "| robot | joint | IAE FSMC | IAE SMC | FSMC / SMC | chattering index FSMC | "
+        "chattering index SMC | effort FSMC | effort SMC |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for key, rob in summary["robots"].items():
+        f, s = rob["controllers"]["fsmc"], rob["controllers"]["smc"]
+        names = rob["joint_names"] or []
+        types = rob["joint_types"] or [None] * len(names)
+        for j, name in enumerate(names):
+            if "iae" not in f or "iae" not in s:
+                lines.append(f"| {key} | {name} | diverged | | | | | | |")
+                continue
+            lines.append(
+                f"| {ROBOTS[key][1].split(' (')[0]} | {name} | {f['iae'][j]:.4g} {_unit(types[j])}"
+                f" | {s['iae'][j]:.4g} {_unit(types[j])} | {f['iae'][j] / s['iae'][j]:.3g} | "
+                f"{f['chattering_index'][j]:.3g} | {s['chattering_index'][j]:.3g} | "
+                f"{f['effort'][j]:.4g} | {s['effort'][j]:.4g} |"
+            )
+    lines.append("")
+    lines.append(
+        "IAE = int |qd - q| dt (eq. 32); chattering index = total variation of the applied "
+        "torque per second [N m/s]; effort = int tau^2 dt [N^2 m^2 s]."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def render_context(summary) -> str:
+    lines = [
+        "| robot | controller | IAE per joint | chattering index [N m/s] | "
+        "share > 10 Hz | effort per joint | settling (s) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for key, rob in summary["robots"].items():
+        for label in MAIN_CONTROLLERS + CONTEXT_CONTROLLERS:
+            c = rob["controllers"][label]
+            name = ROBOTS[key][1].split(" (")[0]
+            if "iae" not in c:
+                lines.append(f"| {name} | {LABELS[label]} | diverged | | | | |")
+                continue
+            lines.append(
+                f"| {name} | {LABELS[label]} | {_j(c['iae'])} | "
+                f"{_j(c['chattering_index'], '{:.3g}')} | "
+                f"{_j(c['hf_power_share'], '{:.2f}')} | {_j(c['effort'])} | "
+                f"{_j(c['settling_time'], '{:.2f}')} |"
+            )
+    lines.append("")
+    lines.append(
+        f"Per-joint values separated by ' / '. Settling: |e| < {CLAIM_THRESHOLDS['band']:g} "
+        "rad (m) from then on; never = still outside the band at the end."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def _yn(h) -> str:
+    return "n/a" if h is None else ("yes" if h else "no")
+
+
+def render_claims(summary) -> str:
+    lines = [
+        "| claim | two-link: our number | holds | SCARA: our number | holds | verdict |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in summary["claims"].values():
+        pr = c["per_robot"]
+        cells = []
+        for key in ROBOTS:
+            p = pr.get(key, {"value": "-", "holds": None})
+            cells += [p["value"], _yn(p["holds"])]
+        lines.append(f"| {c['claim']} | " + " | ".join(cells) + f" | **{c['verdict']}** |")
+    lines.append("")
+    for c in summary["claims"].values():
+        if c["changes_under"]:
+            lines.append(f"* {c['claim']}: outcome changes under " + ", ".join(c["changes_under"]))
+    return "\n".join(lines) + "\n"
+
+
+def render_sensitivity(summary) -> str:
+    keys = list(CLAIMS)
+    lines = [
+        "| variant | robot | IAE FSMC | IAE SMC | " + " | ".join(keys) + " |",
+        "|---|---|---|---|" + "---|" * len(keys),
+    ]
+    for row in summary["sensitivity"]:
+        cl = row["claims"]
+        lines.append(
+            f"| {row['variant']} | {ROBOTS[row['robot']][1].split(' (')[0]} | "
+            f"{_j(row['iae_fsmc'], '{:.3g}')} | {_j(row['iae_smc'], '{:.3g}')} | "
+            + " | ".join(_yn(cl[k]["holds"]) for k in keys)
+            + " |"
+        )
+    lines.append("")
+    lines.append(
+        "Columns iae .. robust: does the claim hold for that robot under that variant "
+        "(definitions above). Variants: mp = payload mass [kg]; Fc = SCARA Coulomb "
+        "coefficient; <param>x<f> = the FSMC parameter at f times the value in use. "
+        "Normalization variants rerun only the FSMC (SMC does not use them)."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def render_report(summary, *, fig_dir: str, md: dict, for_doc: bool = False) -> str:
+    from . import plots
+
+    quick = summary["quick"]
+    parts = []
+    parts.append("# Reproduction of the paper's Sec. 5\n")
+    if for_doc:
+        parts.append(
+            "Generated by `fsmc-pin reproduce --out reproduction --doc docs/reproduction.md` "
+            "(do not edit by hand: rerun the command). The command writes the same tables, "
+            "the figures, the JSON files and every run (`runs/*.npz`) to `reproduction/`.\n"
+        )
+    if quick:
+        parts.append(
+            f"**Quick smoke run** ({QUICK_DURATION:g} s per run, fewer sensitivity points): "
+            "the numbers are not the study's.\n"
+        )
+    t = summary.get("timing", {})
+    parts.append(
+        f"fsmc_pin {summary['fsmc_pin_version']}; {len(summary['runs'])} runs on "
+        f"{summary['workers']} worker(s); runs {t.get('runs_s', 0):.0f} s, figures "
+        f"{t.get('figures_s', 0):.0f} s.\n"
+    )
+    parts.append("## Table 3 (rebuilt): FSMC vs SMC\n")
+    parts.append(md["table3"])
+    parts.append("## Context: the other controllers on the same runs\n")
+    parts.append(md["context"])
+    parts.append("## The paper's claims\n")
+    parts.append(_claims_definitions())
+    parts.append(md["claims"])
+    parts.append("## Sensitivity to what the paper does not give\n")
+    parts.append(md["sensitivity"])
+    parts.append("## Figures\n")
+    for name, caption in plots.figure_captions(summary):
+        parts.append(f"![{caption}]({fig_dir}{name})\n\n*{caption}*\n")
+    if summary["figures"]["html"] and not for_doc:
+        parts.append(
+            "Animations: " + ", ".join(f"[{h}]({h})" for h in summary["figures"]["html"]) + "\n"
+        )
+    elif for_doc:
+        parts.append(
+            "The command also writes one HTML animation per robot (FSMC and SMC side by side), "
+            "`reproduction/two_link_animation.html` and `reproduction/scara_animation.html`.\n"
+        )
+    parts.append("## Assumptions\n")
+    parts.append("| assumption | value | where |\n|---|---|---|\n")
+    parts.append(
+        "".join(
+            f"| {a['assumption']} | {a['value']} | {a['where']} |\n" for a in summary["assumptions"]
+        )
+    )
+    parts.append("\n## Discussion\n")
+    parts.append(discussion(summary))
+    return "\n".join(parts)
+
+
+def _claims_definitions() -> str:
+    th = CLAIM_THRESHOLDS
+    return (
+        "How each claim is measured (thresholds listed under Assumptions):\n\n"
+        "* *smaller IAE*: FSMC's IAE below SMC's on every joint.\n"
+        f"* *faster response*: settling time (|e| < {th['band']:g} rad or m for the rest of "
+        "the run) no later than SMC's on every joint, earlier on one at least.\n"
+        f"* *same effort except at the start*: int tau^2 dt over [{th['t_start']:g} s, T] "
+        f"within {th['effort_tol'] * 100:g} % of SMC's on every joint.\n"
+        f"* *no chattering*: under {th['hf_max'] * 100:g} % of FSMC's torque power above "
+        "10 Hz on every joint (SMC's share shown for comparison).\n"
+        "* *robust*: FSMC's IAE (sum over joints) on the perturbed plant at most "
+        f"{th['robust_max']:g} x its IAE on the nominal plant.\n\n"
+        "Verdict: *confirmed* if it holds on both robots at the baseline and under every "
+        "variation of the sensitivity table; *refuted* if it fails at the baseline and no "
+        "variation changes that; otherwise *depends on* the assumptions whose variation "
+        "changes the outcome.\n"
+    )
+
+
+def discussion(summary) -> str:
+    """Plain statements, drawn from the numbers, of where we agree with the paper and not."""
+    cl = summary["claims"]
+    rob = summary["robots"]
+    out = []
+    for key in ROBOTS:
+        f, s = rob[key]["controllers"]["fsmc"], rob[key]["controllers"]["smc"]
+        if "iae" not in f or "iae" not in s:
+            out.append(f"* {ROBOTS[key][1]}: a run diverged, no comparison.")
+            continue
+        r = np.array(f["iae"]) / np.array(s["iae"])
+        name = ROBOTS[key][1]
+        if np.all(r < 1):
+            out.append(
+                f"* {name}: the FSMC tracks better than SMC, as the paper says "
+                f"(IAE ratio FSMC/SMC {_j(r.tolist(), '{:.2f}')})."
+            )
+        elif np.all(r > 1):
+            out.append(
+                f"* {name}: **this contradicts the paper**: the model-based SMC, which knows "
+                "the nominal model, tracks better than the model-free FSMC (IAE ratio "
+                f"FSMC/SMC {_j(r.tolist(), '{:.2f}')})."
+            )
+        else:
+            out.append(
+                f"* {name}: mixed: FSMC/SMC IAE ratio {_j(r.tolist(), '{:.2f}')} per joint; "
+                "the paper's claim holds on some joints only."
+            )
+        ctc = rob[key]["controllers"].get("ctc", {})
+        if "iae" in ctc:
+            out.append(
+                f"  Computed torque on the same nominal model reaches IAE {_j(ctc['iae'])}, "
+                f"FSMC {_j(f['iae'])}, SMC {_j(s['iae'])}."
+            )
+    for c in cl.values():
+        v = c["verdict"]
+        if v == "refuted":
+            out.append(f"* Claim '{c['claim']}': **refuted** by our runs.")
+        elif v.startswith("depends"):
+            out.append(
+                f"* Claim '{c['claim']}': its outcome changes with an assumption the paper "
+                f"does not print ({', '.join(c['changes_under'])}); we cannot confirm it "
+                "without the paper's values."
+            )
+        elif v == "confirmed":
+            out.append(f"* Claim '{c['claim']}': confirmed on both robots.")
+    out.append(
+        "\nWhy the model-free FSMC can lose to SMC here: the FSMC's torque is "
+        "`kd s + kr * table(s, s')`; a static load such as gravity (two-link arm, joints "
+        "measured from the horizontal) must then be held by a nonzero `s`, i.e. a "
+        "persistent tracking error, while the SMC and computed torque cancel the nominal "
+        "gravity with their model (the 15 % change leaves most of it cancelled). The SCARA "
+        "moves in the horizontal plane (gravity only on the prismatic joint), so this "
+        "matters less there. The paper's figures cannot be compared with ours curve by "
+        "curve: they did not survive in the text we have, nor did Table 3's numbers."
+    )
+    out.append(
+        "\nThe FSMC's chattering and its tracking depend strongly on the normalization of "
+        "s and s' and on how s' is estimated, none of which the paper gives: see the "
+        "sensitivity table. The values in use are listed under Assumptions."
+    )
+    return "\n".join(out) + "\n"
