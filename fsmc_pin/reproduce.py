@@ -80,6 +80,7 @@ __all__ = [
     "CLAIMS",
     "CLAIM_THRESHOLDS",
     "QUICK_DURATION",
+    "thresholds",
 ]
 
 #: key -> (bundled scenario, title used in tables and figures).
@@ -122,6 +123,17 @@ CLAIM_THRESHOLDS = {
 
 #: Simulated time of ``--quick`` runs [s] (smoke test; the figures are not the paper's).
 QUICK_DURATION = 1.0
+#: "The start" of a ``--quick`` run [s] (so that the effort claim is evaluated there too).
+QUICK_T_START = 0.25
+
+
+def thresholds(quick: bool = False) -> dict:
+    """:data:`CLAIM_THRESHOLDS`, with ``t_start`` shortened for ``--quick`` runs."""
+    th = dict(CLAIM_THRESHOLDS)
+    if quick:
+        th["t_start"] = QUICK_T_START
+    return th
+
 
 # The FSMC parameters varied in the sensitivity study (0.5x and 2x the value in use).
 _NORM_PARAMS = ("s_scale", "ds_scale", "ds_cutoff_hz")
@@ -363,7 +375,7 @@ def _simulate_accepts(name: str) -> bool:
     return name in inspect.signature(simulate).parameters
 
 
-def execute_run(spec: RunSpec, out_dir) -> dict:
+def execute_run(spec: RunSpec, out_dir, th: dict | None = None) -> dict:
     """Run one spec, save it to ``out_dir/<stem>.npz``, return its metrics.
 
     A diverged run is recorded (time, joint, message) rather than raised.
@@ -371,6 +383,7 @@ def execute_run(spec: RunSpec, out_dir) -> dict:
     """
     from .errors import SimulationDiverged
 
+    th = CLAIM_THRESHOLDS if th is None else th
     t0 = time.perf_counter()
     sc = _scenario_for(spec)
     overrides = {}
@@ -394,9 +407,7 @@ def execute_run(spec: RunSpec, out_dir) -> dict:
     result.save(path)
     record.update(
         diverged=None,
-        metrics=run_metrics(
-            result, band=CLAIM_THRESHOLDS["band"], t_start=CLAIM_THRESHOLDS["t_start"]
-        ),
+        metrics=run_metrics(result, band=th["band"], t_start=th["t_start"]),
         file=path.name,
         joint_names=result.joint_names,
         joint_types=result.metadata.get("joint_types"),
@@ -526,15 +537,15 @@ class _Progress:
         self.say(f"{self.done:3d}/{self.total} {text}")
 
 
-def _run_all(specs, runs_dir, pool, progress: _Progress) -> dict:
+def _run_all(specs, runs_dir, pool, progress: _Progress, th: dict) -> dict:
     records = {}
     if pool is None:
         for spec in specs:
-            rec = execute_run(spec, runs_dir)
+            rec = execute_run(spec, runs_dir, th)
             records[spec] = rec
             progress.step(_describe(spec, rec))
         return records
-    futures = {pool.submit(execute_run, s, str(runs_dir)): s for s in specs}
+    futures = {pool.submit(execute_run, s, str(runs_dir), th): s for s in specs}
     for fut in cf.as_completed(futures):
         spec = futures[fut]
         rec = fut.result()
@@ -617,7 +628,7 @@ def reproduce(
         ctx = multiprocessing.get_context("spawn")
         pool = cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init)
     try:
-        records = _run_all(specs, runs_dir, pool, progress)
+        records = _run_all(specs, runs_dir, pool, progress, thresholds(quick))
         t_runs = time.perf_counter() - t_begin
         summary = _summarize(records, quick=quick, workers=workers)
         progress.say("figures" + (" and animations" if html else ""))
@@ -643,7 +654,9 @@ def reproduce(
         write_atomic(out / f"{name}.md", text)
     write_json(out / "table3.json", _table_json(summary, MAIN_CONTROLLERS))
     write_json(out / "context.json", _table_json(summary, CONTEXT_CONTROLLERS))
-    write_json(out / "claims.json", {"claims": summary["claims"], "thresholds": CLAIM_THRESHOLDS})
+    write_json(
+        out / "claims.json", {"claims": summary["claims"], "thresholds": summary["thresholds"]}
+    )
     write_json(out / "sensitivity.json", {"sensitivity": summary["sensitivity"]})
     summary["timing"]["total_s"] = time.perf_counter() - t_begin
     write_json(out / "summary.json", summary)
@@ -681,7 +694,7 @@ def _summarize(records, *, quick: bool, workers: int) -> dict:
             "joint_types": base.get("joint_types"),
             "controllers": controllers,
         }
-    th = CLAIM_THRESHOLDS
+    th = thresholds(quick)
     # Per robot and variant: the claims' outcome.
     variants = [{"name": "baseline", "assumption": "the assumptions as listed", "robots": ()}]
     variants += sensitivity_variants(quick)
@@ -756,7 +769,7 @@ def _summarize(records, *, quick: bool, workers: int) -> dict:
         "sensitivity": sens,
         "thresholds": dict(th),
         "fsmc_values": fsmc_values,
-        "assumptions": assumptions(),
+        "assumptions": assumptions(th),
         "runs": [
             {
                 **rec["spec"],
@@ -817,7 +830,7 @@ _UNITS = {
 
 
 # -- assumptions -------------------------------------------------------------------
-def assumptions() -> list[dict]:
+def assumptions(th: dict | None = None) -> list[dict]:
     """Every value the study uses that the paper does not print, with its value."""
     from .scenarios import load_scenario
 
@@ -871,7 +884,7 @@ def assumptions() -> list[dict]:
         f"{two.controllers['smc_bl']['params'].get('phi')} rad/s",
         "[controllers.*]",
     )
-    th = CLAIM_THRESHOLDS
+    th = CLAIM_THRESHOLDS if th is None else th
     add("response: settling band", f"|e| < {th['band']:g} rad (m) for good", "this study")
     add(
         "effort: 'the start'",
@@ -998,7 +1011,7 @@ def render_context(summary) -> str:
             )
     lines.append("")
     lines.append(
-        f"Per-joint values separated by ' / '. Settling: |e| < {CLAIM_THRESHOLDS['band']:g} "
+        f"Per-joint values separated by ' / '. Settling: |e| < {summary['thresholds']['band']:g} "
         "rad (m) from then on; never = still outside the band at the end."
     )
     return "\n".join(lines) + "\n"
@@ -1079,7 +1092,7 @@ def render_report(summary, *, fig_dir: str, md: dict, for_doc: bool = False) -> 
     parts.append("## Context: the other controllers on the same runs\n")
     parts.append(md["context"])
     parts.append("## The paper's claims\n")
-    parts.append(_claims_definitions())
+    parts.append(_claims_definitions(summary["thresholds"]))
     parts.append(md["claims"])
     parts.append("## Sensitivity to what the paper does not give\n")
     parts.append(md["sensitivity"])
@@ -1107,8 +1120,7 @@ def render_report(summary, *, fig_dir: str, md: dict, for_doc: bool = False) -> 
     return "\n".join(parts)
 
 
-def _claims_definitions() -> str:
-    th = CLAIM_THRESHOLDS
+def _claims_definitions(th: dict) -> str:
     return (
         "How each claim is measured (thresholds listed under Assumptions):\n\n"
         "* *smaller IAE*: FSMC's IAE below SMC's on every joint.\n"

@@ -1,0 +1,181 @@
+"""``fsmc-pin reproduce``: the files it writes, and numbers recomputed from its saved runs.
+
+The IAE, effort and chattering index of the JSON tables are recomputed here
+from the saved ``.npz`` runs with plain numpy (trapezoid rule written out,
+not through fsmc_pin.metrics), so a wrong bookkeeping in the study
+(a run filed under the wrong controller, a metric on the wrong array) fails.
+"""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fsmc_pin import reproduce as rp
+
+
+def _trapz(t, y):
+    return np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)[:, None], axis=0)
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    # A bare `fsmc-pin reproduce --quick` from a fresh folder: the default DIR.
+    cwd = tmp_path_factory.mktemp("fresh")
+    proc = subprocess.run(
+        [sys.executable, "-m", "fsmc_pin.cli", "reproduce", "--quick"],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return cwd / "reproduction", proc
+
+
+def test_quick_writes_every_file(quick_run):
+    out, proc = quick_run
+    for name in (
+        "table3.md",
+        "table3.json",
+        "context.md",
+        "context.json",
+        "claims.md",
+        "claims.json",
+        "sensitivity.md",
+        "sensitivity.json",
+        "report.md",
+        "summary.json",
+        "two_link_animation.html",
+        "scara_animation.html",
+    ):
+        assert (out / name).stat().st_size > 0, name
+    pngs = [
+        "fig4_two_link_joint1.png",
+        "fig5_two_link_joint2.png",
+        "fig_scara_joint1.png",
+        "fig_scara_joint2.png",
+        "fig_scara_joint3.png",
+        "fig_kr_two_link.png",
+        "fig_kr_scara.png",
+        "fig_iae.png",
+    ]
+    for name in pngs:
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", name
+    report = (out / "report.md").read_text()
+    for name in pngs:
+        assert f"]({name})" in report
+    # Progress went to stderr, the tables to stdout.
+    assert "1/" in proc.stderr and "figures" in proc.stderr
+    assert "| robot | joint | IAE FSMC | IAE SMC" in proc.stdout
+    assert "| claim |" in proc.stdout
+
+
+def test_json_metrics_equal_those_recomputed_from_the_saved_runs(quick_run):
+    out, _ = quick_run
+    checked = 0
+    for table in ("table3.json", "context.json"):
+        data = json.loads((out / table).read_text())
+        for key, rob in data["robots"].items():
+            for label, c in rob["controllers"].items():
+                assert c["diverged"] is None, (key, label)
+                with np.load(out / c["file"], allow_pickle=False) as z:
+                    meta = json.loads(str(z["metadata_json"]))
+                    t, q, qd, tau = z["t"], z["q"], z["qd"], z["tau"]
+                assert meta["controller"]["name"] == label
+                assert meta["reproduce"]["robot"] == key
+                assert meta["reproduce"]["plant"] == "perturbed"
+                assert t[-1] == pytest.approx(rp.QUICK_DURATION)
+                np.testing.assert_allclose(c["iae"], _trapz(t, np.abs(qd - q)), rtol=1e-10)
+                np.testing.assert_allclose(c["effort"], _trapz(t, tau**2), rtol=1e-10)
+                tv = np.abs(np.diff(tau, axis=0)).sum(axis=0) / (t[-1] - t[0])
+                np.testing.assert_allclose(c["chattering_index"], tv, rtol=1e-10)
+                checked += 1
+    assert checked == 2 * 7
+    # Every run of the study (sensitivity included) is on disk with its IAE.
+    summary = json.loads((out / "summary.json").read_text())
+    for run in summary["runs"]:
+        with np.load(out / run["file"], allow_pickle=False) as z:
+            iae = _trapz(z["t"], np.abs(z["qd"] - z["q"]))
+        np.testing.assert_allclose(run["iae"], iae, rtol=1e-10)
+
+
+def test_claims_follow_from_the_saved_runs(quick_run):
+    out, _ = quick_run
+    claims = json.loads((out / "claims.json").read_text())["claims"]
+    assert list(claims) == list(rp.CLAIMS)
+    for c in claims.values():
+        v = c["verdict"]
+        assert v in ("confirmed", "refuted") or v.startswith("depends on "), v
+    table = json.loads((out / "table3.json").read_text())["robots"]
+    for key in rp.ROBOTS:
+        f, s = table[key]["controllers"]["fsmc"], table[key]["controllers"]["smc"]
+        with np.load(out / f["file"]) as zf, np.load(out / s["file"]) as zs:
+            iae_f = _trapz(zf["t"], np.abs(zf["qd"] - zf["q"]))
+            iae_s = _trapz(zs["t"], np.abs(zs["qd"] - zs["q"]))
+        assert claims["iae"]["per_robot"][key]["holds"] == bool(np.all(iae_f < iae_s))
+    # The sensitivity table has the baseline and the payload / Coulomb variants.
+    sens = json.loads((out / "sensitivity.json").read_text())["sensitivity"]
+    variants = {(row["variant"], row["robot"]) for row in sens}
+    assert {("baseline", "two_link"), ("baseline", "scara")} <= variants
+    assert ("mp=1", "two_link") in variants and ("Fc=1.2", "scara") in variants
+
+
+def test_settling_time_of_an_exponential():
+    # |e| = exp(-t) stays below b from t = -ln b on: the first grid point after.
+    t = np.linspace(0.0, 5.0, 5001)
+    e = np.exp(-t)[:, None] * np.array([1.0, -1.0])
+    ts = rp.settling_time(t, e, 0.1)
+    assert ts == pytest.approx([-math.log(0.1)] * 2, abs=1.5e-3)
+    assert rp.settling_time(t, 0.01 * np.ones_like(t), 0.1)[0] == 0.0
+    assert math.isinf(rp.settling_time(t, np.cos(t), 0.1)[0])  # |cos 5| > 0.1 at the end
+
+
+def _m(iae, settle, eff_late, eff_start, hf, ci=(1.0, 1.0)):
+    return {
+        "iae": list(iae),
+        "settling_time": list(settle),
+        "effort_late": list(eff_late),
+        "effort_start": list(eff_start),
+        "hf_power_share": list(hf),
+        "chattering_index": list(ci),
+    }
+
+
+def test_claim_rules_on_hand_made_metrics():
+    th = dict(rp.CLAIM_THRESHOLDS, effort_tol=0.2, hf_max=0.05, robust_max=1.2)
+    fsmc = _m([1.0, 2.0], [0.5, None], [110.0, 85.0], [500.0, 10.0], [0.01, 0.04])
+    smc = _m([1.5, 2.5], [0.7, None], [100.0, 100.0], [50.0, 10.0], [0.9, 0.9])
+    nominal = _m([1.0, 1.4], [0.1, 0.1], [1, 1], [1, 1], [0, 0])
+    c = rp.evaluate_claims(fsmc, smc, nominal, th)
+    assert c["iae"]["holds"] is True
+    assert c["response"]["holds"] is True  # earlier on joint 1; both never on joint 2
+    assert c["effort"]["holds"] is True  # +10 %, -15 % after the start; start ignored
+    assert c["chattering"]["holds"] is True
+    assert c["robust"]["holds"] is False  # IAE sum 3.0 / 2.4 = 1.25 > 1.2
+    assert c["robust"]["numbers"]["robust_ratio_fsmc"] == pytest.approx(1.25)
+    worse = _m([1.0, 2.6], [0.8, 0.2], [130.0, 85.0], [1, 1], [0.01, 0.06])
+    c = rp.evaluate_claims(worse, smc, nominal, th)
+    assert c["iae"]["holds"] is False
+    assert c["response"]["holds"] is False
+    assert c["effort"]["holds"] is False
+    assert c["chattering"]["holds"] is False
+
+
+def test_variant_plants():
+    base = rp._scenario_for(rp.RunSpec("two_link", "smc"))
+    m_base = sum(base.nominal_robot().model.inertias[i].mass for i in range(1, 3))
+    for mp in (0.0, 1.0):
+        sc = rp._scenario_for(rp.RunSpec("two_link", "smc", payload=mp))
+        m = sum(sc.nominal_robot().model.inertias[i].mass for i in range(1, 3))
+        assert m - m_base == pytest.approx(mp - 0.5, abs=1e-12)
+    sc = rp._scenario_for(rp.RunSpec("scara", "smc", coulomb=1.2))
+    assert sc.plant().coulomb == pytest.approx([1.2 * 1.14] * 3)
+    sc = rp._scenario_for(rp.RunSpec("scara", "smc", plant="nominal"))
+    nom, plant = sc.nominal_robot(), sc.plant()
+    q = np.array([0.3, -0.2, 0.1])
+    np.testing.assert_allclose(plant.mass_matrix(q), nom.mass_matrix(q), rtol=1e-14)
+    np.testing.assert_allclose(plant.coulomb, nom.coulomb)
