@@ -196,6 +196,26 @@ def _diverged(t, theta, v, center, inv_halfwidth, vbound, names, kinds):
     )
 
 
+_ENGINES = ("auto", "python", "compiled")
+
+
+def _compiled_plan(engine, plant, controller):
+    """(plan of the compiled loop or None, why not) for the engine option."""
+    if engine not in _ENGINES:
+        raise InputError(f"engine={engine!r}: must be one of " + ", ".join(_ENGINES))
+    if engine == "python":
+        return None, None
+    try:
+        from . import _compiled  # imports numba: only when the compiled engine may run
+    except ImportError as exc:  # pragma: no cover - numba is a dependency
+        plan, why = None, f"numba cannot be imported ({exc})"
+    else:
+        plan, why = _compiled.plan(plant, controller)
+    if plan is None and engine == "compiled":
+        raise InputError(f"engine='compiled' cannot run this case: {why}")
+    return plan, why
+
+
 def simulate(
     plant,
     controller,
@@ -214,6 +234,7 @@ def simulate(
     divergence_factor: float = 10.0,
     scenario: str | None = None,
     metadata: dict | None = None,
+    engine: str = "auto",
 ) -> Result:
     """Simulate the plant under the controller, tracking the reference.
 
@@ -258,6 +279,13 @@ def simulate(
         Scenario name recorded in the metadata.
     metadata : dict, optional
         Extra JSON-ready entries merged into the result's metadata.
+    engine : {"auto", "python", "compiled"}
+        "python": the loop below, the reference. "compiled": the same loop
+        compiled with numba (:mod:`fsmc_pin._compiled`; plants of one-DoF
+        revolute, continuous or prismatic joints under ``pd``, ``fsmc`` or
+        ``fuzzy_smc``), an InputError saying why if the case is not
+        supported. "auto": compiled when supported, else Python. The engine
+        used is recorded in ``metadata["simulate"]["engine"]``.
 
     Returns
     -------
@@ -364,6 +392,7 @@ def simulate(
     TAU = np.empty((n_steps + 1, nv))
     TAU_CMD = np.empty((n_steps + 1, nv))
 
+    plan, fallback = _compiled_plan(engine, plant, controller)
     controller.reset()
     sig_names = tuple(getattr(controller, "signal_names", ()))
     sig_bufs = None
@@ -383,65 +412,83 @@ def simulate(
             return fv * vel + fc * tanh(vel / cscale)
         return fv * vel + fc * sign(vel)
 
+    if plan is not None:
+        from . import _compiled
+
+        _compiled.warm_up()  # compile (or load) once per process, outside the timing
     wall0 = _time.perf_counter()
-    j = 0  # index into the half-step disturbance grid
-    for k in range(n_steps + 1):
-        t = T[k]
-        if NQ is None:
-            qm, vm = theta, v
-        else:
-            qm, vm = theta + NQ[k], v + NV[k]
-        tc = controller(t, qm, vm, QD[k], VD[k], AD[k])
-        TAU_CMD[k] = tc
-        if sat_on:
-            tau = np.minimum(np.maximum(TAU_CMD[k], neg_limit), limit)
-            TAU[k] = tau
-        else:
-            tau = TAU_CMD[k].copy()
-            TAU[k] = tau
-        Q[k] = theta
-        V[k] = v
-        if sig_names:
-            sig = controller.signals
-            if sig_bufs is None:
-                sig_bufs = [
-                    (name, np.zeros((n_steps + 1, *np.shape(sig[name])))) for name in sig_names
-                ]
-            for name, buf in sig_bufs:
-                buf[k] = sig[name]
-        if k == n_steps:
-            break  # the last sample records the state and the next command only
-
-        for _ in range(substeps):
-            if D is None:
-                f0 = fm = f1 = tau
+    if plan is not None:
+        status, k, theta_end, v_end, sig_bufs = plan.run(
+            theta=theta, v=v, T=T, QD=QD, VD=VD, AD=AD, D=D, NQ=NQ, NV=NV,
+            Q=Q, V=V, TAU=TAU, TAU_CMD=TAU_CMD, fv=fv, fc=fc, cscale=cscale,
+            has_coulomb=has_coulomb, limit=limit, sat_on=sat_on, center=center,
+            inv_halfwidth=inv_halfwidth, inv_vbound=inv_vbound, euclidean=euclidean,
+            n_steps=n_steps, substeps=substeps, h=h,
+        )  # fmt: skip
+        if status == 1:
+            raise _diverged(T[k + 1], theta_end, v_end, center, inv_halfwidth, vbound, names, kinds)
+        if status == 2:  # a NaN reached the fuzzy engine: rerun in Python for its exact error
+            plan, fallback, sig_bufs = None, "NaN controller input", None
+            controller.reset()
+    if plan is None:
+        j = 0  # index into the half-step disturbance grid
+        for k in range(n_steps + 1):
+            t = T[k]
+            if NQ is None:
+                qm, vm = theta, v
             else:
-                f0 = tau - D[j]
-                fm = tau - D[j + 1]
-                f1 = tau - D[j + 2]
-            j += 2
-            a1 = aba(model, data, q, v, f0 - friction(v))
-            v2 = v + h2 * a1
-            q2 = integrate(model, q, h2 * v)
-            a2 = aba(model, data, q2, v2, fm - friction(v2))
-            v3 = v + h2 * a2
-            q3 = integrate(model, q, h2 * v2)
-            a3 = aba(model, data, q3, v3, fm - friction(v3))
-            v4 = v + h * a3
-            q4 = integrate(model, q, h * v3)
-            a4 = aba(model, data, q4, v4, f1 - friction(v4))
-            dq = h6 * (v + 2.0 * (v2 + v3) + v4)
-            q = integrate(model, q, dq)
-            theta = q if euclidean else theta + dq
-            v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+                qm, vm = theta + NQ[k], v + NV[k]
+            tc = controller(t, qm, vm, QD[k], VD[k], AD[k])
+            TAU_CMD[k] = tc
+            if sat_on:
+                tau = np.minimum(np.maximum(TAU_CMD[k], neg_limit), limit)
+                TAU[k] = tau
+            else:
+                tau = TAU_CMD[k].copy()
+                TAU[k] = tau
+            Q[k] = theta
+            V[k] = v
+            if sig_names:
+                sig = controller.signals
+                if sig_bufs is None:
+                    sig_bufs = [
+                        (name, np.zeros((n_steps + 1, *np.shape(sig[name])))) for name in sig_names
+                    ]
+                for name, buf in sig_bufs:
+                    buf[k] = sig[name]
+            if k == n_steps:
+                break  # the last sample records the state and the next command only
 
-        # Divergence: NaN makes the comparisons False, so it is caught too.
-        if not (
-            (np.abs(v) * inv_vbound).max() <= 1.0
-            and (np.abs(theta - center) * inv_halfwidth).max() <= 1.0
-            and (euclidean or np.isfinite(theta).all())
-        ):
-            raise _diverged(T[k + 1], theta, v, center, inv_halfwidth, vbound, names, kinds)
+            for _ in range(substeps):
+                if D is None:
+                    f0 = fm = f1 = tau
+                else:
+                    f0 = tau - D[j]
+                    fm = tau - D[j + 1]
+                    f1 = tau - D[j + 2]
+                j += 2
+                a1 = aba(model, data, q, v, f0 - friction(v))
+                v2 = v + h2 * a1
+                q2 = integrate(model, q, h2 * v)
+                a2 = aba(model, data, q2, v2, fm - friction(v2))
+                v3 = v + h2 * a2
+                q3 = integrate(model, q, h2 * v2)
+                a3 = aba(model, data, q3, v3, fm - friction(v3))
+                v4 = v + h * a3
+                q4 = integrate(model, q, h * v3)
+                a4 = aba(model, data, q4, v4, f1 - friction(v4))
+                dq = h6 * (v + 2.0 * (v2 + v3) + v4)
+                q = integrate(model, q, dq)
+                theta = q if euclidean else theta + dq
+                v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+
+            # Divergence: NaN makes the comparisons False, so it is caught too.
+            if not (
+                (np.abs(v) * inv_vbound).max() <= 1.0
+                and (np.abs(theta - center) * inv_halfwidth).max() <= 1.0
+                and (euclidean or np.isfinite(theta).all())
+            ):
+                raise _diverged(T[k + 1], theta, v, center, inv_halfwidth, vbound, names, kinds)
     wall = _time.perf_counter() - wall0
 
     bad = ~np.isfinite(TAU_CMD)
@@ -503,6 +550,8 @@ def simulate(
             "disturbance": None if dist is None else dist.describe(),
             "reference": ref.describe() if hasattr(ref, "describe") else None,
             "divergence_factor": divergence_factor,
+            "engine": "python" if plan is None else "compiled",
+            "engine_fallback": fallback,
         },
         "saturation": saturation,
         "versions": _versions(),
