@@ -26,7 +26,7 @@ robot. What the paper leaves open is a named parameter:
   0; ``ds_init="difference"`` sets its state to the first difference (second
   call), which avoids the filter's lag on the first samples.
 
-The defaults are provisional until the tuning study (see docs/controllers.md).
+The defaults come from the tuning study (docs/tuning.md, ``python -m fsmc_pin.tuning``).
 The controller must be called once per sample period ``dt`` (the simulator
 does): the difference uses ``dt``, not the spacing of the times it is given.
 """
@@ -49,11 +49,15 @@ __all__ = [
     "DEFAULT_DS_CUTOFF_HZ",
 ]
 
-#: Provisional normalization of s [rad/s or m/s] (until the tuning study).
-DEFAULT_S_SCALE = 1.0
-#: Provisional normalization of s' [rad/s^2 or m/s^2] (until the tuning study).
-DEFAULT_DS_SCALE = 100.0
-#: Provisional cut-off [Hz] of the low-pass on the backward difference of s.
+# Defaults: the best single SI set of the tuning study (docs/tuning.md) that
+# keeps both paper arms chattering-free. The study's choice proper is relative
+# to the gains (s_scale = 0.2 k / kd, ds_scale = 1000 k kp / kd^2), which the
+# bundled scenarios set; no single SI value transfers between arms as well.
+#: Normalization of s [rad/s or m/s] (docs/tuning.md).
+DEFAULT_S_SCALE = 3.0
+#: Normalization of s' [rad/s^2 or m/s^2] (docs/tuning.md; large: the s' input stays small).
+DEFAULT_DS_SCALE = 10000.0
+#: Cut-off [Hz] of the low-pass on the backward difference of s (docs/tuning.md).
 DEFAULT_DS_CUTOFF_HZ = 50.0
 
 _DS_INIT = ("zero", "difference")
@@ -206,17 +210,17 @@ class AdaptiveFSMC(_FuzzySliding):
     dt : float
         Sample time [s].
     s_scale : float or array_like
-        Normalization of ``s`` for the table [rad/s or m/s] (provisional
+        Normalization of ``s`` for the table [rad/s or m/s] (tuned
         default :data:`DEFAULT_S_SCALE`).
     ds_scale : float or array_like
-        Normalization of ``s'`` [rad/s^2 or m/s^2] (provisional default
+        Normalization of ``s'`` [rad/s^2 or m/s^2] (tuned default
         :data:`DEFAULT_DS_SCALE`).
     s_sup_scale : float or array_like, optional
         Normalization of ``s`` for the supervisor [rad/s or m/s]; default
         ``s_scale``.
     ds_cutoff_hz : float or None
         Cut-off [Hz] of the low-pass on the backward difference of ``s``;
-        None or inf: no filter (provisional default :data:`DEFAULT_DS_CUTOFF_HZ`).
+        None or inf: no filter (tuned default :data:`DEFAULT_DS_CUTOFF_HZ`).
     ds_init : {"zero", "difference"}
         Initial state of that filter (see the module docstring).
 
