@@ -99,7 +99,16 @@ def joint_figure(results: dict, joint: int, title: str, path, labels: dict | Non
     first = next(iter(results.values()))
     jtype = (first.metadata.get("joint_types") or [None] * first.q.shape[1])[joint]
     pu, tu = _units(jtype)
-    fig, ax = plt.subplots(3, 1, figsize=(7.5, 7.2), sharex=True)
+    fig, axes = plt.subplots(
+        4, 1, figsize=(7.5, 9.0), gridspec_kw={"height_ratios": [1, 1, 1, 0.8]}
+    )
+    ax, zoom = axes[:3], axes[3]
+    for a in ax[:2]:
+        a.sharex(ax[2])
+    # A 50 ms window in the middle of the run shows what the full-length torque
+    # panel cannot: whether the torque switches from sample to sample.
+    t_mid = 0.5 * (first.t[0] + first.t[-1])
+    win = (first.t >= t_mid) & (first.t <= t_mid + 0.05)
     ax[0].plot(first.t, first.qd[:, joint], "k--", lw=1.4, label="desired")
     # Draw the last result first so the first (FSMC) stays on top.
     items = list(results.items())
@@ -109,6 +118,8 @@ def joint_figure(results: dict, joint: int, title: str, path, labels: dict | Non
         ax[0].plot(r.t, r.q[:, joint], color=c, lw=1.0, label=name)
         ax[1].plot(r.t, r.error[:, joint], color=c, lw=0.9, label=name)
         ax[2].plot(r.t, r.tau[:, joint], color=c, lw=0.5, label=name, alpha=0.85)
+        w = win if r.t.size == first.t.size else (r.t >= t_mid) & (r.t <= t_mid + 0.05)
+        zoom.step(r.t[w], r.tau[w, joint], where="post", color=c, lw=0.9, label=name)
     ax[0].set_ylabel(f"position [{pu}]")
     ax[0].set_title("(a) desired and actual position", fontsize=10)
     ax[1].set_ylabel(f"error qd - q [{pu}]")
@@ -117,8 +128,11 @@ def joint_figure(results: dict, joint: int, title: str, path, labels: dict | Non
     ax[2].set_ylabel(f"torque [{tu}]" if tu == "N m" else f"force [{tu}]")
     ax[2].set_title("(c) applied " + ("torque" if tu == "N m" else "force"), fontsize=10)
     ax[2].set_xlabel("time [s]")
+    zoom.set_ylabel(ax[2].get_ylabel())
+    zoom.set_xlabel("time [s]")
+    zoom.set_title(f"(d) zoom: {t_mid:g} s to {t_mid + 0.05:g} s (held samples)", fontsize=10)
     wanted = ["desired"] + [labels.get(label, label) for label in results]
-    for a in ax:
+    for a in axes:
         a.grid(True, lw=0.4, alpha=0.6)
         handles, names = a.get_legend_handles_labels()
         order = sorted(range(len(names)), key=lambda i: wanted.index(names[i]))

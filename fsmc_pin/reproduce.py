@@ -36,16 +36,18 @@ are listed with the others, :data:`CLAIM_THRESHOLDS`):
   ``[t_start, T]`` differs from SMC's by at most ``effort_tol`` (relative) on
   every joint.
 * **no chattering**: the share of FSMC's torque power above 10 Hz
-  (:func:`fsmc_pin.metrics.high_frequency_share`) is below ``hf_max`` on
-  every joint.
+  (:func:`fsmc_pin.metrics.high_frequency_share`) over ``[t_start, T]`` is
+  below ``hf_max`` on every joint.
 * **robust to the parameter change**: FSMC's IAE (summed over the joints)
   on the perturbed plant is at most ``robust_max`` times the one on the
   nominal plant (same disturbance, same reference).
 
-A claim is *confirmed* if it holds on both robots under the baseline
-assumptions and under every varied assumption, *refuted* if it fails at the
-baseline and under every variation, and *depends on* the named assumptions
-whose variation changes the outcome otherwise.
+A claim is made for both robots: it holds if it holds on each. It is
+*confirmed* if it holds at the baseline assumptions and under every varied
+assumption (one variation at a time, the other robot at its baseline),
+*refuted* if it fails at the baseline and under every variation, and
+*depends on* the named assumptions whose variation changes the outcome
+otherwise.
 """
 
 from __future__ import annotations
@@ -278,7 +280,10 @@ def plan_runs(quick: bool = False, duration: float | None = None) -> list[RunSpe
             if "fsmc_params" in var:
                 params = ((var["param"], var["fsmc_params"][key]),)
             for label in labels:
-                for plant in ("perturbed", "nominal"):
+                # SMC's nominal-plant run is context for the robustness claim (about
+                # the FSMC): the baseline one is enough, which saves slow model-based runs.
+                plants = ("perturbed", "nominal") if label == "fsmc" else ("perturbed",)
+                for plant in plants:
                     specs.append(
                         RunSpec(
                             key,
@@ -335,6 +340,14 @@ def run_metrics(result, *, band: float, t_start: float) -> dict:
     else:  # a run shorter than t_start: no "after the start"
         m["effort_start"] = m["effort"]
         m["effort_late"] = None
+    if late.sum() >= 3:
+        # Chattering is judged after the start, like the effort: the initial
+        # transient (a torque step) has power at every frequency.
+        m["hf_power_share_late"] = metrics.high_frequency_share(t[late], result.tau[late]).tolist()
+        m["chattering_index_late"] = metrics.chattering_index(t[late], result.tau[late]).tolist()
+    else:
+        m["hf_power_share_late"] = m["hf_power_share"]
+        m["chattering_index_late"] = m["chattering_index"]
     ts = settling_time(t, result.error, band)
     m["settling_time"] = [None if math.isinf(x) else float(x) for x in ts]
     m["band"] = band
@@ -486,23 +499,24 @@ def evaluate_claims(fsmc: dict, smc: dict, fsmc_nominal: dict | None, th: dict) 
             + ", ".join(f"{r:.2f}" for r in es),
             "numbers": {"effort_ratio_late": el.tolist(), "effort_ratio_start": es.tolist()},
         }
-    hf = np.array(fsmc["hf_power_share"])
+    hf = np.array(fsmc["hf_power_share_late"])
+    ts = f"after {th['t_start']:g} s"
     out["chattering"] = {
         "holds": bool(np.all(hf < th["hf_max"])),
-        "value": "share > 10 Hz FSMC "
+        "value": f"{ts}: share > 10 Hz FSMC "
         + ", ".join(f"{x:.2f}" for x in hf)
         + " (SMC "
-        + ", ".join(f"{x:.2f}" for x in smc["hf_power_share"])
+        + ", ".join(f"{x:.2f}" for x in smc["hf_power_share_late"])
         + "); TV(tau)/s FSMC "
-        + ", ".join(f"{x:.3g}" for x in fsmc["chattering_index"])
+        + ", ".join(f"{x:.3g}" for x in fsmc["chattering_index_late"])
         + " (SMC "
-        + ", ".join(f"{x:.3g}" for x in smc["chattering_index"])
-        + ") N m/s",
+        + ", ".join(f"{x:.3g}" for x in smc["chattering_index_late"])
+        + ")",
         "numbers": {
-            "hf_fsmc": fsmc["hf_power_share"],
-            "hf_smc": smc["hf_power_share"],
-            "ci_fsmc": fsmc["chattering_index"],
-            "ci_smc": smc["chattering_index"],
+            "hf_fsmc": fsmc["hf_power_share_late"],
+            "hf_smc": smc["hf_power_share_late"],
+            "ci_fsmc": fsmc["chattering_index_late"],
+            "ci_smc": smc["chattering_index_late"],
         },
     }
     if fsmc_nominal is None:
@@ -729,29 +743,40 @@ def _summarize(records, *, quick: bool, workers: int) -> dict:
     claims = {}
     for ckey, statement in CLAIMS.items():
         base = {row["robot"]: row["claims"][ckey] for row in sens if row["variant"] == "baseline"}
-        holds = [b["holds"] for b in base.values()]
-        base_ok = all(h is True for h in holds)
-        flips = []
-        for row in sens:
-            if row["variant"] == "baseline":
-                continue
-            h = row["claims"][ckey]["holds"]
-            if h is None:
-                continue
-            if h != base[row["robot"]]["holds"]:
-                flips.append(f"{row['variant']} ({ROBOTS[row['robot']][1].split(' (')[0]})")
-        if any(h is None for h in holds):
+        base_h = {k: b["holds"] for k, b in base.items()}
+
+        def overall(h: dict):
+            # The claims are made for both robots: a claim holds if it holds on each.
+            if any(v is None for v in h.values()):
+                return None
+            return all(h.values())
+
+        base_all = overall(base_h)
+        flips, per_robot_changes = [], []
+        for var in variants[1:]:
+            rows = [r for r in sens if r["variant"] == var["name"]]
+            h = dict(base_h)  # a robot the variant does not touch keeps its baseline outcome
+            for row in rows:
+                h[row["robot"]] = row["claims"][ckey]["holds"]
+                if row["claims"][ckey]["holds"] != base_h[row["robot"]]:
+                    short = ROBOTS[row["robot"]][1].split(" (")[0]
+                    per_robot_changes.append(f"{var['name']} ({short})")
+            o = overall(h)
+            if o is not None and base_all is not None and o != base_all:
+                flips.append(var)
+        if base_all is None:
             verdict = "undetermined (a run diverged or is too short)"
         elif flips:
-            names = sorted({_assumption_of(variants, f.split(" ")[0]) for f in flips})
+            names = sorted({v["assumption"] for v in flips})
             verdict = "depends on " + "; ".join(names)
         else:
-            verdict = "confirmed" if base_ok else "refuted"
+            verdict = "confirmed" if base_all else "refuted"
         claims[ckey] = {
             "claim": statement,
             "per_robot": {k: {"holds": b["holds"], "value": b["value"]} for k, b in base.items()},
             "verdict": verdict,
-            "changes_under": flips,
+            "changes_under": [v["name"] for v in flips],
+            "per_robot_changes": per_robot_changes,
         }
     # The scenarios' values in use (after any tuning), for the assumptions list.
     fsmc_values = {}
@@ -808,6 +833,8 @@ def _table_json(summary, labels) -> dict:
                         "effort",
                         "effort_start",
                         "effort_late",
+                        "hf_power_share_late",
+                        "chattering_index_late",
                         "settling_time",
                         "max_abs_error",
                     )
@@ -825,6 +852,8 @@ _UNITS = {
     "effort": "integral tau^2 dt over the run [N^2 m^2 s]",
     "effort_start": "integral tau^2 dt over [0, t_start]",
     "effort_late": "integral tau^2 dt over [t_start, T]",
+    "hf_power_share_late": "hf_power_share over [t_start, T]",
+    "chattering_index_late": "chattering_index over [t_start, T]",
     "settling_time": "time after which |e| < band for good [s] (null: never)",
 }
 
@@ -1036,7 +1065,14 @@ def render_claims(summary) -> str:
     lines.append("")
     for c in summary["claims"].values():
         if c["changes_under"]:
-            lines.append(f"* {c['claim']}: outcome changes under " + ", ".join(c["changes_under"]))
+            lines.append(
+                f"* {c['claim']}: the verdict changes under " + ", ".join(c["changes_under"])
+            )
+        elif c["per_robot_changes"]:
+            lines.append(
+                f"* {c['claim']}: the verdict stands, though one robot's outcome changes under "
+                + ", ".join(c["per_robot_changes"])
+            )
     return "\n".join(lines) + "\n"
 
 
@@ -1129,11 +1165,13 @@ def _claims_definitions(th: dict) -> str:
         f"* *same effort except at the start*: int tau^2 dt over [{th['t_start']:g} s, T] "
         f"within {th['effort_tol'] * 100:g} % of SMC's on every joint.\n"
         f"* *no chattering*: under {th['hf_max'] * 100:g} % of FSMC's torque power above "
-        "10 Hz on every joint (SMC's share shown for comparison).\n"
+        f"10 Hz over [{th['t_start']:g} s, T] on every joint (SMC's share shown for "
+        "comparison).\n"
         "* *robust*: FSMC's IAE (sum over joints) on the perturbed plant at most "
         f"{th['robust_max']:g} x its IAE on the nominal plant.\n\n"
-        "Verdict: *confirmed* if it holds on both robots at the baseline and under every "
-        "variation of the sensitivity table; *refuted* if it fails at the baseline and no "
+        "Verdict: a claim holds if it holds on both robots. *confirmed* if it holds at the "
+        "baseline and under every variation of the sensitivity table (one at a time, the "
+        "other robot at its baseline); *refuted* if it fails at the baseline and no "
         "variation changes that; otherwise *depends on* the assumptions whose variation "
         "changes the outcome.\n"
     )
@@ -1185,6 +1223,20 @@ def discussion(summary) -> str:
             )
         elif v == "confirmed":
             out.append(f"* Claim '{c['claim']}': confirmed on both robots.")
+    for key in ROBOTS:
+        c = rob[key]["controllers"]
+        f, s, b = c["fsmc"], c["smc"], c.get("smc_bl", {})
+        if all(x.get("effort_late") for x in (f, s, b)):
+            rs = np.array(f["effort_late"]) / np.array(s["effort_late"])
+            rb = np.array(f["effort_late"]) / np.array(b["effort_late"])
+            out.append(
+                f"* Effort, {ROBOTS[key][1]}: after the start the FSMC spends "
+                f"{_j(rs.tolist(), '{:.2f}')} times SMC's int tau^2 dt and "
+                f"{_j(rb.tolist(), '{:.2f}')} times the boundary-layer SMC's. SMC's sgn term "
+                "switches between +-K at the 1 kHz sample rate (chattering index "
+                f"{_j(s['chattering_index_late'], '{:.3g}')} N m/s), and that switching, not "
+                "the tracking, dominates its effort."
+            )
     out.append(
         "\nWhy the model-free FSMC can lose to SMC here: the FSMC's torque is "
         "`kd s + kr * table(s, s')`; a static load such as gravity (two-link arm, joints "

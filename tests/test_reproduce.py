@@ -140,8 +140,8 @@ def _m(iae, settle, eff_late, eff_start, hf, ci=(1.0, 1.0)):
         "settling_time": list(settle),
         "effort_late": list(eff_late),
         "effort_start": list(eff_start),
-        "hf_power_share": list(hf),
-        "chattering_index": list(ci),
+        "hf_power_share_late": list(hf),
+        "chattering_index_late": list(ci),
     }
 
 
