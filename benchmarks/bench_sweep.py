@@ -13,7 +13,10 @@ Times, in one run of this script and on the same samples:
 Throughput = samples x duration / wall time. The issue's target is >= 400
 simulated s per wall s for N = 64 on a 2-core machine; the per-run speed of
 ``simulate`` bounds it: K workers can give at most K times the sequential
-figure.
+figure. On a machine shared with other jobs the wall figures (and the
+scaling) depend on their load, so the script also prints the load average
+and, from the CPU seconds every sample's worker reports, the throughput per
+CPU second, which does not.
 
 Usage::
 
@@ -38,7 +41,7 @@ def main(argv=None) -> int:
     ap.add_argument("--controller", default="fsmc")
     args = ap.parse_args(argv)
 
-    from fsmc_pin.sweep import _Context, resolve_params, run_sweep, sample_seed
+    from fsmc_pin.sweep import _Context, load_records, resolve_params, run_sweep, sample_seed
 
     params = resolve_params(
         args.scenario,
@@ -55,14 +58,17 @@ def main(argv=None) -> int:
         f"{os.cpu_count()} cores"
     )
 
+    print(f"load average before: {os.getloadavg()[0]:.2f}")
     rows = []
 
     # 1. The baseline: simulate() in a loop, nothing else.
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for i in range(args.samples):
         plant = ctx.nominal.perturbed(**params["perturb"], seed=sample_seed(params["seed"], i))
         ctx.run(args.controller, plant, sample_seed(params["seed"], i))
-    rows.append(("sequential simulate() loop", 1, time.perf_counter() - t0))
+    rows.append(
+        ("sequential simulate() loop", 1, time.perf_counter() - t0, time.process_time() - c0)
+    )
 
     tmp = tempfile.mkdtemp(prefix="bench_sweep_")
     try:
@@ -70,19 +76,27 @@ def main(argv=None) -> int:
             out = os.path.join(tmp, f"w{k}")
             t0 = time.perf_counter()
             run_sweep(params, out, workers=k, progress=False)
-            rows.append((f"sweep, {k} worker{'s' if k > 1 else ''}", k, time.perf_counter() - t0))
+            wall = time.perf_counter() - t0
+            cpu = sum(r["cpu_s"] for r in load_records(out)[1])
+            rows.append((f"sweep, {k} worker{'s' if k > 1 else ''}", k, wall, cpu))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 
     base = rows[0][2]
-    one = next(w for label, k, w in rows if label.startswith("sweep") and k == 1)
-    print(f"{'configuration':<30} {'wall s':>8} {'sim s / wall s':>15} {'vs sequential':>14}")
-    for label, _, wall in rows:
-        print(f"{label:<30} {wall:8.2f} {sim_s / wall:15.1f} {base / wall:14.2f}x")
+    one = next(w for label, k, w, _ in rows if label.startswith("sweep") and k == 1)
+    print(
+        f"{'configuration':<30} {'wall s':>8} {'sim s / wall s':>15} {'vs sequential':>14} "
+        f"{'sim s / CPU s':>14}"
+    )
+    for label, _, wall, cpu in rows:
+        print(
+            f"{label:<30} {wall:8.2f} {sim_s / wall:15.1f} {base / wall:14.2f}x {sim_s / cpu:14.1f}"
+        )
     k = max(r[1] for r in rows)
     if k > 1:
-        wk = next(w for label, kk, w in rows if label.startswith("sweep") and kk == k)
+        wk = next(w for label, kk, w, _ in rows if label.startswith("sweep") and kk == k)
         print(f"scaling 1 -> {k} workers: {one / wk:.2f}x (ideal {k}x)")
+    print(f"load average after: {os.getloadavg()[0]:.2f} ({os.cpu_count()} cores)")
     print("target: 400 sim s / wall s")
     return 0
 

@@ -372,11 +372,12 @@ def run_sample(params: Mapping, index: int) -> dict:
     dict
         JSON-ready record: ``index``, ``seed``, ``plant`` (the factors drawn),
         ``runs`` (per controller: ``diverged``, ``reason``, ``metrics``, a
-        flat dict of floats) and ``wall_s`` (seconds spent on this sample).
+        flat dict of floats), ``wall_s`` and ``cpu_s`` (wall and CPU seconds
+        spent on this sample by its worker).
     """
     from .errors import SimulationDiverged
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     ctx = _context(params)
     seed = sample_seed(params["seed"], index)
     plant = ctx.nominal.perturbed(**params["perturb"], seed=seed)
@@ -408,6 +409,7 @@ def run_sample(params: Mapping, index: int) -> dict:
         },
         "runs": runs,
         "wall_s": time.perf_counter() - t0,
+        "cpu_s": time.process_time() - c0,
     }
 
 
@@ -445,24 +447,25 @@ class SweepStore:
     def samples_path(self) -> Path:
         return self.path / SAMPLES
 
-    def records(self) -> dict[int, dict]:
+    def records(self, *, repair: bool = True) -> dict[int, dict]:
         """Finished samples by index, from the log (first occurrence wins).
 
-        A last line without its newline is a write the kill interrupted: it
-        is cut off the file here so that the next append starts on a fresh
-        line, and that sample counts as not done.
+        A last line without its newline is a write the kill interrupted: that
+        sample counts as not done, and with ``repair`` (only for the owner of
+        the lock) it is cut off the file so that the next append starts on a
+        fresh line.
         """
         path = self.samples_path
         if not path.exists():
             return {}
         data = path.read_bytes()
         end = data.rfind(b"\n") + 1
-        if end < len(data):
+        if end < len(data) and repair:
             with open(path, "r+b") as fh:
                 fh.truncate(end)
                 fh.flush()
                 os.fsync(fh.fileno())
-            data = data[:end]
+        data = data[:end]
         out: dict[int, dict] = {}
         n = self.params["samples"]
         for lineno, line in enumerate(data.splitlines(), 1):
@@ -554,14 +557,18 @@ def open_store(path, params: Mapping) -> SweepStore:
 
 
 def load_records(path) -> tuple[dict, list[dict]]:
-    """(params, records sorted by index) of a sweep folder, read-only."""
+    """(params, records sorted by index) of a sweep folder, read-only.
+
+    Safe while a sweep is writing to the folder: a line being written is
+    skipped, never cut.
+    """
     path = Path(path)
     try:
         params = json.loads((path / MANIFEST).read_text())["params"]
     except (OSError, ValueError, KeyError) as exc:
         raise InputError(f"{path}: not a sweep folder ({exc})") from None
     store = SweepStore(path, params, None)
-    return params, [r for _, r in sorted(store.records().items())]
+    return params, [r for _, r in sorted(store.records(repair=False).items())]
 
 
 # ---------------------------------------------------------------------------
@@ -626,18 +633,42 @@ def _hms(seconds: float) -> str:
     return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
 
 
-def _pool_context():
-    import multiprocessing as mp
+def _pool_context(runner, params):
+    """The multiprocessing context of the local pool, and the worker initializer.
 
-    # forkserver: workers start from a clean single-threaded server, safe
-    # even if the caller holds threads (a Dask client, a test runner).
-    if "forkserver" not in mp.get_all_start_methods():
-        return mp.get_context("spawn")
+    A single-threaded caller (the command line) forks its workers after
+    loading the scenario and the simulator's compiled loop itself: every
+    worker starts with both in memory, in milliseconds. Forking a process
+    that runs threads (a Dask client, an application) can deadlock, so then
+    the workers come from a forkserver, a clean single-threaded process that
+    imports the heavy modules once; each worker loads the compiled loop from
+    numba's disk cache in its initializer.
+    """
+    import multiprocessing as mp
+    import threading
+
+    methods = mp.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        if runner is run_sample:
+            _context(params)
+        _init_worker()
+        return mp.get_context("fork"), None
+    if "forkserver" not in methods:
+        return mp.get_context("spawn"), _init_worker
     ctx = mp.get_context("forkserver")
-    # The server imports the heavy modules once; every worker is forked from
-    # it with Pinocchio and the simulator already loaded.
-    ctx.set_forkserver_preload(["fsmc_pin.simulate", "fsmc_pin.scenarios", "fsmc_pin.metrics"])
-    return ctx
+    ctx.set_forkserver_preload(
+        ["fsmc_pin.simulate", "fsmc_pin.scenarios", "fsmc_pin.metrics", "fsmc_pin._compiled"]
+    )
+    return ctx, _init_worker
+
+
+def _init_worker() -> None:
+    """Load the simulator's compiled loop (numba, cached on disk) before the first sample."""
+    try:
+        from . import _compiled
+    except ImportError:  # no compiled engine: simulate runs its Python loop
+        return
+    _compiled.warm_up()
 
 
 def _run_local(runner, params, indices, workers) -> Iterable[dict]:
@@ -647,7 +678,10 @@ def _run_local(runner, params, indices, workers) -> Iterable[dict]:
         return
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=_pool_context()) as pool:
+    mp_context, initializer = _pool_context(runner, params)
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=mp_context, initializer=initializer
+    ) as pool:
         # Keep a bounded number of tasks in flight so that an interrupt does
         # not leave thousands of pickled tasks behind, and results stream back.
         pending = set()

@@ -25,7 +25,8 @@ from fsmc_pin.sweep import (
 
 # A two-link scenario with the full schema: a sane PD and a PD whose damping is
 # far beyond what a 1 kHz zero-order hold can take (kd dt / M >> 2), so that
-# every one of its runs blows up numerically while the sane one tracks.
+# every one of its runs blows up numerically while the sane one tracks; and the
+# paper's SMC.
 SCENARIO = """
 name = "sweep_test"
 description = "two-link arm, short runs, one sane and one unstable controller"
@@ -74,6 +75,11 @@ kd = 22.0
 controller = "pd"
 kp = 55.0
 kd = 20000.0
+
+[controllers.smc]
+kp = 55.0
+kd = 22.0
+k = 50.0
 """
 
 
@@ -89,7 +95,7 @@ def _lines(path):
 
 def _metrics_only(records):
     """Everything of a record that the computation determines (not wall time)."""
-    return [{k: v for k, v in r.items() if k != "wall_s"} for r in records]
+    return [{k: v for k, v in r.items() if k not in ("wall_s", "cpu_s")} for r in records]
 
 
 def test_sample_seed_depends_on_seed_and_index_only():
@@ -139,7 +145,8 @@ def test_record_metrics_belong_to_the_recorded_plant(tmp_path):
 
 def test_divergence_is_recorded_not_retried_and_the_sweep_completes(tmp_path):
     params = resolve_params(_scenario(tmp_path), samples=4, seed=0)
-    assert params["controllers"] == ["pd", "pd_wild"]
+    assert params["controllers"] == ["pd", "pd_wild", "smc"]
+    params = resolve_params(_scenario(tmp_path), samples=4, seed=0, controllers=["pd", "pd_wild"])
     out = tmp_path / "out"
     summary = run_sweep(params, out, workers=1, progress=False)
     wild = summary["controllers"]["pd_wild"]
@@ -187,7 +194,11 @@ def test_torn_last_line_is_cut_and_that_sample_recomputed(tmp_path):
     # A sweep killed while writing sample 1's line: sample 0 whole, half of sample 1.
     out.mkdir()
     Path(ref_dir, "manifest.json").replace(out / "manifest.json")
-    Path(out, SAMPLES).write_bytes(lines[0] + b"\n" + lines[1][: len(lines[1]) // 2])
+    torn = lines[0] + b"\n" + lines[1][: len(lines[1]) // 2]
+    Path(out, SAMPLES).write_bytes(torn)
+    # A reader (which may look while a sweep writes) sees sample 0 only and cuts nothing.
+    assert [r["index"] for r in load_records(out)[1]] == [0]
+    assert Path(out, SAMPLES).read_bytes() == torn
     resumed = run_sweep(params, out, workers=1, progress=False)
     assert resumed == reference
     got = _lines(out)
@@ -245,7 +256,7 @@ def _cli(scen, out, *extra):
         "--samples",
         "40",
         "--controller",
-        "pd",
+        "smc",  # Python-engine SMC: slow enough (tens of ms a run) to be killed part-way
         "--seed",
         "9",
         "--out",
