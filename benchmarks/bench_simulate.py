@@ -2,14 +2,18 @@
 
 Usage: python benchmarks/bench_simulate.py [--duration 20] [--repeat 3]
 
-Times (best of --repeat):
+Times (best of --repeat; the machine is shared, so single runs are noisy):
   (a) simulate() with the adaptive FSMC ("fsmc") on paper_two_link (20 s at
-      1 kHz, the scenario's plant, disturbance and reference) and on ur5;
+      1 kHz, the scenario's plant, disturbance and reference) and on ur5,
+      with engine="compiled" (the numba loop of fsmc_pin._compiled) and
+      engine="python" (the reference loop);
   (b) a plain reference loop written here: numpy + pin.aba, RK4, a PD law,
       the same step and duration;
-plus, to show where the time goes, simulate() with PD and the FSMC
-controller called alone on the same inputs. Prints real-time factors
-(simulated seconds per wall second) and the ratios simulate / plain loop.
+plus, to show where the Python engine's time goes, simulate() with PD and
+the FSMC controller called alone on the same inputs. Prints real-time
+factors (simulated seconds per wall second) and the ratios to the plain
+loop. The one-off compile (or on-disk cache load) of the compiled engine is
+done and printed first, outside every timed run.
 """
 
 from __future__ import annotations
@@ -20,19 +24,18 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from fsmc_pin import load_robot
+from fsmc_pin import _compiled
 from fsmc_pin.controllers import CONTROLLERS, make_controller
 from fsmc_pin.scenarios import load_scenario
 from fsmc_pin.simulate import simulate
-from fsmc_pin.trajectories import MultiSine
 
 
-def plain_loop(robot, qd_fn, duration, dt, kp, kd):
+def plain_loop(robot, qd_fn, duration, dt, kp, kd, q0):
     """The baseline: a straightforward numpy RK4 loop with a PD law and friction."""
     model, data = robot.model, robot.data
     fv, fc = robot.viscous, robot.coulomb
     n = int(round(duration / dt))
-    q = np.zeros(robot.nv)
+    q = np.array(q0, dtype=float)
     v = np.zeros(robot.nv)
     qs = np.empty((n + 1, robot.nv))
 
@@ -65,16 +68,20 @@ def best(fn, repeat):
 
 
 def bench_case(ctrl_name, plant, nominal, ref, dist, gains, q0, T, dt, rep):
-    """(simulate + controller, simulate + PD, controller calls alone, plain loop) wall times."""
+    """Wall times: simulate compiled, simulate python, python + PD, controller alone, plain loop."""
 
-    def run(name=ctrl_name, g=gains):
+    def run(name=ctrl_name, g=gains, engine="python"):
         c = make_controller(name, nominal, dt=dt, **g)
-        return simulate(plant, c, ref, T, dt=dt, disturbance=dist, q0=q0)
+        res = simulate(plant, c, ref, T, dt=dt, disturbance=dist, q0=q0, engine=engine)
+        assert res.metadata["simulate"]["engine"] == engine
+        return res
 
+    t_comp = best(lambda: run(engine="compiled"), rep)
     t_sim = best(run, rep)
     t_pd = best(lambda: run("pd", {"kp": gains["kp"], "kd": gains["kd"]}), rep)
     # The controller alone, on the inputs of a recorded run.
     res = run()
+    dev = np.max(np.abs(run(engine="compiled").q - res.q))
     c = make_controller(ctrl_name, nominal, dt=dt, **gains)
 
     def ctrl_only():
@@ -89,10 +96,10 @@ def bench_case(ctrl_name, plant, nominal, ref, dist, gains, q0, T, dt, rep):
         k = int(round(t / dt))
         return samples[0][k], samples[1][k]
 
-    kp = np.full(plant.nv, gains["kp"])
-    kd = np.full(plant.nv, gains["kd"])
-    t_plain = best(lambda: plain_loop(plant, qd_fn, T, dt, kp, kd), rep)
-    return t_sim, t_pd, t_ctrl, t_plain
+    kp = np.broadcast_to(np.asarray(gains["kp"], dtype=float), (plant.nv,))
+    kd = np.broadcast_to(np.asarray(gains["kd"], dtype=float), (plant.nv,))
+    t_plain = best(lambda: plain_loop(plant, qd_fn, T, dt, kp, kd, q0), rep)
+    return t_comp, t_sim, t_pd, t_ctrl, t_plain, dev
 
 
 def main() -> None:
@@ -105,41 +112,45 @@ def main() -> None:
     if ctrl_name != "fsmc":
         print("NOTE: 'fsmc' is not registered; timing PD instead")
 
-    sc = load_scenario("paper_two_link")
-    two_nominal = sc.nominal_robot()
-    two_plant = sc.plant(two_nominal)
-    two_ref = sc.make_reference()
-    two_dist = sc.make_disturbance()
-    gains2 = sc.controllers["fsmc"]["params"] if ctrl_name == "fsmc" else {"kp": 55.0, "kd": 22.0}
-
-    ur5 = load_robot("ur5")
-    q_mid = np.array([0.0, -1.2, 1.4, -1.5, -1.5, 0.0])
-    ur5_ref = MultiSine(q_mid, [(j, 0.2, 1.0 + 0.3 * j, 0.0) for j in range(6)])
-    gains6 = {"kp": 200.0, "kd": 40.0}
-    if ctrl_name == "fsmc":
-        gains6["k"] = 50.0
+    def scenario_case(name):
+        # The bundled scenario's plant, reference, disturbance, q0 and gains. (ur5: gains
+        # scaled to the arm; the hand-picked kp = 200, kd = 40 used before put the wrist
+        # joints in a saturated sample-rate limit cycle, not a tracking run.)
+        sc = load_scenario(name)
+        nominal = sc.nominal_robot()
+        gains = sc.controllers[ctrl_name]["params"]
+        q0 = np.asarray(sc.initial["q0"], dtype=float)
+        return sc.plant(nominal), nominal, sc.make_reference(), sc.make_disturbance(), gains, q0
 
     cases = (
-        ("2 DOF paper_two_link", two_plant, two_nominal, two_ref, two_dist, gains2, None),
-        ("6 DOF ur5", ur5, load_robot("ur5"), ur5_ref, None, gains6, q_mid),
+        ("2 DOF paper_two_link", *scenario_case("paper_two_link")),
+        ("6 DOF ur5 (scenario ur5)", *scenario_case("ur5")),
     )
+    t0 = time.perf_counter()
+    _compiled.warm_up()
+    t_jit = time.perf_counter() - t0
     rows = [(case[0], *bench_case(ctrl_name, *case[1:], T, dt, rep)) for case in cases]
 
+    print(
+        f"compiled engine: first call (compile, or load of numba's on-disk cache) {t_jit:.2f} s, "
+        "not in the timings below"
+    )
     print(f"duration {T:g} s at 1 kHz (dt = 1 ms, RK4, 1 step per sample), best of {rep}")
-    print(f"{'':22s} {'wall s':>8s} {'x real time':>12s} {'vs plain':>9s}")
-    for label, t_sim, t_pd, t_ctrl, t_plain in rows:
-        print(label)
+    print(f"{'':30s} {'wall s':>8s} {'x real time':>12s} {'vs plain':>9s}")
+    for label, t_comp, t_sim, t_pd, t_ctrl, t_plain, dev in rows:
+        print(f"{label}   (max |q_compiled - q_python| = {dev:.1e} rad)")
         for name, t in (
-            (f"simulate + {ctrl_name}", t_sim),
+            (f"simulate + {ctrl_name} compiled", t_comp),
+            (f"simulate + {ctrl_name} python", t_sim),
             ("simulate + pd", t_pd),
             (f"{ctrl_name} calls only", t_ctrl),
             ("plain PD loop", t_plain),
         ):
-            print(f"  {name:20s} {t:8.3f} {T / t:12.1f} {t_plain / t:8.2f}x")
+            print(f"  {name:28s} {t:8.3f} {T / t:12.1f} {t_plain / t:8.2f}x")
         per = 1e6 * dt / T
         print(
-            f"  per sample: simulate+{ctrl_name} {t_sim * per:.1f} us = controller "
-            f"{t_ctrl * per:.1f} us + loop/integrator {(t_sim - t_ctrl) * per:.1f} us"
+            f"  per sample: compiled {t_comp * per:.2f} us; python {t_sim * per:.1f} us = "
+            f"controller {t_ctrl * per:.1f} us + loop/integrator {(t_sim - t_ctrl) * per:.1f} us"
         )
 
 

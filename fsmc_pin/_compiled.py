@@ -135,8 +135,8 @@ class ModelArrays:
 
     def __init__(self, model):
         n = model.njoints - 1
-        if n < 1 or model.nv != n:
-            raise Unsupported(f"model has {model.nv} DoF on {n} joints (one DoF per joint needed)")
+        if n < 1:
+            raise Unsupported("model has no moving joint")
         self.parent = np.empty(n, dtype=np.int64)
         self.kind = np.empty(n, dtype=np.int64)
         self.axis = np.empty((n, 3))
@@ -241,78 +241,76 @@ def _workspace(n):
         np.empty((n, 6)),  # 9  spatial acceleration a_i
         np.empty((6, 6)),  # 10 Ia (IA - U U^T / D)
         np.empty(6),  # 11 pa
-        np.empty((3, 3, 3)),  # 12 rotated 3x3 blocks
-        np.empty((2, 3, 3)),  # 13 3x3 scratch
+        np.empty((5, 3, 3)),  # 12 3x3 blocks of the inertia transform
     )
 
 
 @_jit
-def _inertia_to_parent(R, p, M, out, T, X):
-    """out += X^T M X, the spatial inertia M of a joint frame expressed in its parent's.
+def _inertia_to_parent(Rw, Pw, i, M, IA, par, T):
+    """IA[par] += X^T M X: spatial inertia M of joint i's frame in its parent's frame.
 
     X (actInv as a 6x6 matrix) = blockdiag(R^T) [[1, -p^], [0, 1]]. With
     M = [[A, B], [B^T, C]]: first rotate each block to R (.) R^T (A', B', C'),
     then shift by p: A'' = A', B'' = B' - A' p^,
     C'' = C' + p^ B' + (p^ B')^T - p^ A' p^  (p^ is the cross-product matrix).
+    T: (5, 3, 3) scratch. Indexing only (no array views: they cost refcounting).
     """
     for blk in range(3):
         r0 = 0 if blk < 2 else 3
         c0 = 0 if blk == 0 else 3
-        W = X[0]
         for r in range(3):
             for c in range(3):
-                acc = 0.0
-                for k in range(3):
-                    acc += R[r, k] * M[r0 + k, c0 + c]
-                W[r, c] = acc
+                T[3, r, c] = (
+                    Rw[i, r, 0] * M[r0, c0 + c]
+                    + Rw[i, r, 1] * M[r0 + 1, c0 + c]
+                    + Rw[i, r, 2] * M[r0 + 2, c0 + c]
+                )
         for r in range(3):
             for c in range(3):
-                acc = 0.0
-                for k in range(3):
-                    acc += W[r, k] * R[c, k]
-                T[blk, r, c] = acc
-    p0 = p[0]
-    p1 = p[1]
-    p2 = p[2]
-    AP = X[0]  # A' p^: row r is A'[r, :] x p
+                T[blk, r, c] = (
+                    T[3, r, 0] * Rw[i, c, 0] + T[3, r, 1] * Rw[i, c, 1] + T[3, r, 2] * Rw[i, c, 2]
+                )
+    p0 = Pw[i, 0]
+    p1 = Pw[i, 1]
+    p2 = Pw[i, 2]
+    # T[3] = A' p^ (row r is A'[r, :] x p); T[4] = p^ B' (column c is p x B'[:, c])
     for r in range(3):
         a0 = T[0, r, 0]
         a1 = T[0, r, 1]
         a2 = T[0, r, 2]
-        AP[r, 0] = a1 * p2 - a2 * p1
-        AP[r, 1] = a2 * p0 - a0 * p2
-        AP[r, 2] = a0 * p1 - a1 * p0
-    PB = X[1]  # p^ B': column c is p x B'[:, c]
+        T[3, r, 0] = a1 * p2 - a2 * p1
+        T[3, r, 1] = a2 * p0 - a0 * p2
+        T[3, r, 2] = a0 * p1 - a1 * p0
     for c in range(3):
         b0 = T[1, 0, c]
         b1 = T[1, 1, c]
         b2 = T[1, 2, c]
-        PB[0, c] = p1 * b2 - p2 * b1
-        PB[1, c] = p2 * b0 - p0 * b2
-        PB[2, c] = p0 * b1 - p1 * b0
+        T[4, 0, c] = p1 * b2 - p2 * b1
+        T[4, 1, c] = p2 * b0 - p0 * b2
+        T[4, 2, c] = p0 * b1 - p1 * b0
     for r in range(3):
         for c in range(3):
-            out[r, c] += T[0, r, c]
-            b = T[1, r, c] - AP[r, c]
-            out[r, 3 + c] += b
-            out[3 + c, r] += b
+            IA[par, r, c] += T[0, r, c]
+            b = T[1, r, c] - T[3, r, c]
+            IA[par, r, 3 + c] += b
+            IA[par, 3 + c, r] += b
     for c in range(3):
-        x0 = AP[0, c]
-        x1 = AP[1, c]
-        x2 = AP[2, c]
+        x0 = T[3, 0, c]
+        x1 = T[3, 1, c]
+        x2 = T[3, 2, c]
         pap0 = p1 * x2 - p2 * x1  # column c of p^ A' p^
         pap1 = p2 * x0 - p0 * x2
         pap2 = p0 * x1 - p1 * x0
-        out[3, 3 + c] += T[2, 0, c] + PB[0, c] + PB[c, 0] - pap0
-        out[4, 3 + c] += T[2, 1, c] + PB[1, c] + PB[c, 1] - pap1
-        out[5, 3 + c] += T[2, 2, c] + PB[2, c] + PB[c, 2] - pap2
+        IA[par, 3, 3 + c] += T[2, 0, c] + T[4, 0, c] + T[4, c, 0] - pap0
+        IA[par, 4, 3 + c] += T[2, 1, c] + T[4, 1, c] + T[4, c, 1] - pap1
+        IA[par, 5, 3 + c] += T[2, 2, c] + T[4, 2, c] + T[4, c, 2] - pap2
 
 
 @_jit
 def _aba_into(mdl, q, v, tau, out, ws):
     """out = q'' of M(q) q'' + C(q, q') q' + G(q) = tau (ABA; q: joint coordinates)."""
     parent, kind, axis, rot, trans, inertia, armature, gravity = mdl
-    Rw, Pw, Vw, Cw, IA, PA, Uw, Dw, uw, Aw, Ia, pa, T3, X3 = ws
+    Rw, Pw, Vw, Cw, IA, PA, Uw, Dw, uw, Aw, Ia, pa, T = ws
     n = parent.size
     # -- pass 1: joint transforms, velocities, bias terms ---------------------
     for i in range(n):
@@ -320,8 +318,6 @@ def _aba_into(mdl, q, v, tau, out, ws):
         ax1 = axis[i, 1]
         ax2 = axis[i, 2]
         qi = q[i]
-        Rt = rot[i]
-        R = Rw[i]
         if kind[i] == _REVOLUTE:
             # Rodrigues: cos 1 + sin a^ + (1 - cos) a a^T
             c = math.cos(qi)
@@ -337,12 +333,12 @@ def _aba_into(mdl, q, v, tau, out, ws):
             J21 = t * ax1 * ax2 + s * ax0
             J22 = c + t * ax2 * ax2
             for r in range(3):
-                a = Rt[r, 0]
-                b = Rt[r, 1]
-                d = Rt[r, 2]
-                R[r, 0] = a * J00 + b * J10 + d * J20
-                R[r, 1] = a * J01 + b * J11 + d * J21
-                R[r, 2] = a * J02 + b * J12 + d * J22
+                a = rot[i, r, 0]
+                b = rot[i, r, 1]
+                d = rot[i, r, 2]
+                Rw[i, r, 0] = a * J00 + b * J10 + d * J20
+                Rw[i, r, 1] = a * J01 + b * J11 + d * J21
+                Rw[i, r, 2] = a * J02 + b * J12 + d * J22
             px = trans[i, 0]
             py = trans[i, 1]
             pz = trans[i, 2]
@@ -355,10 +351,10 @@ def _aba_into(mdl, q, v, tau, out, ws):
         else:
             for r in range(3):
                 for cc in range(3):
-                    R[r, cc] = Rt[r, cc]
-            px = trans[i, 0] + qi * (Rt[0, 0] * ax0 + Rt[0, 1] * ax1 + Rt[0, 2] * ax2)
-            py = trans[i, 1] + qi * (Rt[1, 0] * ax0 + Rt[1, 1] * ax1 + Rt[1, 2] * ax2)
-            pz = trans[i, 2] + qi * (Rt[2, 0] * ax0 + Rt[2, 1] * ax1 + Rt[2, 2] * ax2)
+                    Rw[i, r, cc] = rot[i, r, cc]
+            px = trans[i, 0] + qi * (rot[i, 0, 0] * ax0 + rot[i, 0, 1] * ax1 + rot[i, 0, 2] * ax2)
+            py = trans[i, 1] + qi * (rot[i, 1, 0] * ax0 + rot[i, 1, 1] * ax1 + rot[i, 1, 2] * ax2)
+            pz = trans[i, 2] + qi * (rot[i, 2, 0] * ax0 + rot[i, 2, 1] * ax1 + rot[i, 2, 2] * ax2)
             j0 = ax0 * v[i]
             j1 = ax1 * v[i]
             j2 = ax2 * v[i]
@@ -372,16 +368,21 @@ def _aba_into(mdl, q, v, tau, out, ws):
         if par < 0:
             w0, w1, w2, w3, w4, w5 = j0, j1, j2, j3, j4, j5
         else:
-            m = Vw[par]
-            l0 = m[0] - (py * m[5] - pz * m[4])
-            l1 = m[1] - (pz * m[3] - px * m[5])
-            l2 = m[2] - (px * m[4] - py * m[3])
-            w0 = R[0, 0] * l0 + R[1, 0] * l1 + R[2, 0] * l2 + j0
-            w1 = R[0, 1] * l0 + R[1, 1] * l1 + R[2, 1] * l2 + j1
-            w2 = R[0, 2] * l0 + R[1, 2] * l1 + R[2, 2] * l2 + j2
-            w3 = R[0, 0] * m[3] + R[1, 0] * m[4] + R[2, 0] * m[5] + j3
-            w4 = R[0, 1] * m[3] + R[1, 1] * m[4] + R[2, 1] * m[5] + j4
-            w5 = R[0, 2] * m[3] + R[1, 2] * m[4] + R[2, 2] * m[5] + j5
+            r00, r01, r02 = Rw[i, 0, 0], Rw[i, 0, 1], Rw[i, 0, 2]
+            r10, r11, r12 = Rw[i, 1, 0], Rw[i, 1, 1], Rw[i, 1, 2]
+            r20, r21, r22 = Rw[i, 2, 0], Rw[i, 2, 1], Rw[i, 2, 2]
+            m3 = Vw[par, 3]
+            m4 = Vw[par, 4]
+            m5 = Vw[par, 5]
+            l0 = Vw[par, 0] - (py * m5 - pz * m4)
+            l1 = Vw[par, 1] - (pz * m3 - px * m5)
+            l2 = Vw[par, 2] - (px * m4 - py * m3)
+            w0 = r00 * l0 + r10 * l1 + r20 * l2 + j0
+            w1 = r01 * l0 + r11 * l1 + r21 * l2 + j1
+            w2 = r02 * l0 + r12 * l1 + r22 * l2 + j2
+            w3 = r00 * m3 + r10 * m4 + r20 * m5 + j3
+            w4 = r01 * m3 + r11 * m4 + r21 * m5 + j4
+            w5 = r02 * m3 + r12 * m4 + r22 * m5 + j5
         Vw[i, 0] = w0
         Vw[i, 1] = w1
         Vw[i, 2] = w2
@@ -395,23 +396,20 @@ def _aba_into(mdl, q, v, tau, out, ws):
         Cw[i, 3] = w4 * j5 - w5 * j4
         Cw[i, 4] = w5 * j3 - w3 * j5
         Cw[i, 5] = w3 * j4 - w4 * j3
-        # IA = I; pA = v x* (I v), force cross product (w x f, w x n + l x f)
-        Ii = inertia[i]
+        # IA = I; h = I v; pA = v x* h, force cross product (w x f, w x n + l x f)
         for r in range(6):
             for cc in range(6):
-                IA[i, r, cc] = Ii[r, cc]
-        h0 = Ii[0, 0] * w0 + Ii[0, 1] * w1 + Ii[0, 2] * w2 + Ii[0, 3] * w3 + Ii[0, 4] * w4
-        h1 = Ii[1, 0] * w0 + Ii[1, 1] * w1 + Ii[1, 2] * w2 + Ii[1, 3] * w3 + Ii[1, 4] * w4
-        h2 = Ii[2, 0] * w0 + Ii[2, 1] * w1 + Ii[2, 2] * w2 + Ii[2, 3] * w3 + Ii[2, 4] * w4
-        h3 = Ii[3, 0] * w0 + Ii[3, 1] * w1 + Ii[3, 2] * w2 + Ii[3, 3] * w3 + Ii[3, 4] * w4
-        h4 = Ii[4, 0] * w0 + Ii[4, 1] * w1 + Ii[4, 2] * w2 + Ii[4, 3] * w3 + Ii[4, 4] * w4
-        h5 = Ii[5, 0] * w0 + Ii[5, 1] * w1 + Ii[5, 2] * w2 + Ii[5, 3] * w3 + Ii[5, 4] * w4
-        h0 += Ii[0, 5] * w5
-        h1 += Ii[1, 5] * w5
-        h2 += Ii[2, 5] * w5
-        h3 += Ii[3, 5] * w5
-        h4 += Ii[4, 5] * w5
-        h5 += Ii[5, 5] * w5
+                IA[i, r, cc] = inertia[i, r, cc]
+        for r in range(6):
+            pa[r] = (
+                inertia[i, r, 0] * w0
+                + inertia[i, r, 1] * w1
+                + inertia[i, r, 2] * w2
+                + inertia[i, r, 3] * w3
+                + inertia[i, r, 4] * w4
+                + inertia[i, r, 5] * w5
+            )
+        h0, h1, h2, h3, h4, h5 = pa[0], pa[1], pa[2], pa[3], pa[4], pa[5]
         PA[i, 0] = w4 * h2 - w5 * h1
         PA[i, 1] = w5 * h0 - w3 * h2
         PA[i, 2] = w3 * h1 - w4 * h0
@@ -445,25 +443,28 @@ def _aba_into(mdl, q, v, tau, out, ws):
             for cc in range(6):
                 acc += Ia[r, cc] * Cw[i, cc]
             pa[r] = acc + Uw[i, r] * ud
-        R = Rw[i]
-        p = Pw[i]
-        _inertia_to_parent(R, p, Ia, IA[par], T3, X3)
-        f0 = R[0, 0] * pa[0] + R[0, 1] * pa[1] + R[0, 2] * pa[2]
-        f1 = R[1, 0] * pa[0] + R[1, 1] * pa[1] + R[1, 2] * pa[2]
-        f2 = R[2, 0] * pa[0] + R[2, 1] * pa[1] + R[2, 2] * pa[2]
-        n0 = R[0, 0] * pa[3] + R[0, 1] * pa[4] + R[0, 2] * pa[5]
-        n1 = R[1, 0] * pa[3] + R[1, 1] * pa[4] + R[1, 2] * pa[5]
-        n2 = R[2, 0] * pa[3] + R[2, 1] * pa[4] + R[2, 2] * pa[5]
+        _inertia_to_parent(Rw, Pw, i, Ia, IA, par, T)
+        r00, r01, r02 = Rw[i, 0, 0], Rw[i, 0, 1], Rw[i, 0, 2]
+        r10, r11, r12 = Rw[i, 1, 0], Rw[i, 1, 1], Rw[i, 1, 2]
+        r20, r21, r22 = Rw[i, 2, 0], Rw[i, 2, 1], Rw[i, 2, 2]
+        f0 = r00 * pa[0] + r01 * pa[1] + r02 * pa[2]
+        f1 = r10 * pa[0] + r11 * pa[1] + r12 * pa[2]
+        f2 = r20 * pa[0] + r21 * pa[1] + r22 * pa[2]
+        n0 = r00 * pa[3] + r01 * pa[4] + r02 * pa[5]
+        n1 = r10 * pa[3] + r11 * pa[4] + r12 * pa[5]
+        n2 = r20 * pa[3] + r21 * pa[4] + r22 * pa[5]
+        px = Pw[i, 0]
+        py = Pw[i, 1]
+        pz = Pw[i, 2]
         PA[par, 0] += f0
         PA[par, 1] += f1
         PA[par, 2] += f2
-        PA[par, 3] += n0 + (p[1] * f2 - p[2] * f1)
-        PA[par, 4] += n1 + (p[2] * f0 - p[0] * f2)
-        PA[par, 5] += n2 + (p[0] * f1 - p[1] * f0)
+        PA[par, 3] += n0 + (py * f2 - pz * f1)
+        PA[par, 4] += n1 + (pz * f0 - px * f2)
+        PA[par, 5] += n2 + (px * f1 - py * f0)
 
     # -- pass 3: accelerations, root to leaves (base at -gravity) ------------
     for i in range(n):
-        R = Rw[i]
         px = Pw[i, 0]
         py = Pw[i, 1]
         pz = Pw[i, 2]
@@ -482,24 +483,41 @@ def _aba_into(mdl, q, v, tau, out, ws):
             m3 = Aw[par, 3]
             m4 = Aw[par, 4]
             m5 = Aw[par, 5]
+        r00, r01, r02 = Rw[i, 0, 0], Rw[i, 0, 1], Rw[i, 0, 2]
+        r10, r11, r12 = Rw[i, 1, 0], Rw[i, 1, 1], Rw[i, 1, 2]
+        r20, r21, r22 = Rw[i, 2, 0], Rw[i, 2, 1], Rw[i, 2, 2]
         l0 = m0 - (py * m5 - pz * m4)
         l1 = m1 - (pz * m3 - px * m5)
         l2 = m2 - (px * m4 - py * m3)
-        a = Aw[i]
-        a[0] = R[0, 0] * l0 + R[1, 0] * l1 + R[2, 0] * l2 + Cw[i, 0]
-        a[1] = R[0, 1] * l0 + R[1, 1] * l1 + R[2, 1] * l2 + Cw[i, 1]
-        a[2] = R[0, 2] * l0 + R[1, 2] * l1 + R[2, 2] * l2 + Cw[i, 2]
-        a[3] = R[0, 0] * m3 + R[1, 0] * m4 + R[2, 0] * m5 + Cw[i, 3]
-        a[4] = R[0, 1] * m3 + R[1, 1] * m4 + R[2, 1] * m5 + Cw[i, 4]
-        a[5] = R[0, 2] * m3 + R[1, 2] * m4 + R[2, 2] * m5 + Cw[i, 5]
-        acc = 0.0
-        for r in range(6):
-            acc += Uw[i, r] * a[r]
+        a0 = r00 * l0 + r10 * l1 + r20 * l2 + Cw[i, 0]
+        a1 = r01 * l0 + r11 * l1 + r21 * l2 + Cw[i, 1]
+        a2 = r02 * l0 + r12 * l1 + r22 * l2 + Cw[i, 2]
+        a3 = r00 * m3 + r10 * m4 + r20 * m5 + Cw[i, 3]
+        a4 = r01 * m3 + r11 * m4 + r21 * m5 + Cw[i, 4]
+        a5 = r02 * m3 + r12 * m4 + r22 * m5 + Cw[i, 5]
+        acc = (
+            Uw[i, 0] * a0
+            + Uw[i, 1] * a1
+            + Uw[i, 2] * a2
+            + Uw[i, 3] * a3
+            + Uw[i, 4] * a4
+            + Uw[i, 5] * a5
+        )
         qdd = (uw[i] - acc) / Dw[i]
-        off = 3 if kind[i] == _REVOLUTE else 0
-        a[off] += axis[i, 0] * qdd
-        a[off + 1] += axis[i, 1] * qdd
-        a[off + 2] += axis[i, 2] * qdd
+        if kind[i] == _REVOLUTE:
+            a3 += axis[i, 0] * qdd
+            a4 += axis[i, 1] * qdd
+            a5 += axis[i, 2] * qdd
+        else:
+            a0 += axis[i, 0] * qdd
+            a1 += axis[i, 1] * qdd
+            a2 += axis[i, 2] * qdd
+        Aw[i, 0] = a0
+        Aw[i, 1] = a1
+        Aw[i, 2] = a2
+        Aw[i, 3] = a3
+        Aw[i, 4] = a4
+        Aw[i, 5] = a5
         out[i] = qdd
 
 
