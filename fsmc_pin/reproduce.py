@@ -348,6 +348,11 @@ def run_metrics(result, *, band: float, t_start: float) -> dict:
     else:
         m["hf_power_share_late"] = m["hf_power_share"]
         m["chattering_index_late"] = m["chattering_index"]
+    params = (result.metadata.get("controller") or {}).get("params") or {}
+    if "ds" in result.signals and params.get("ds_scale") is not None and late.sum() >= 1:
+        # How far Table 1's second input (s' / ds_scale) actually moves.
+        scale = np.broadcast_to(np.asarray(params["ds_scale"], float), result.q.shape[1:])
+        m["ds_input_max_late"] = (np.abs(result.signals["ds"][late]).max(axis=0) / scale).tolist()
     ts = settling_time(t, result.error, band)
     m["settling_time"] = [None if math.isinf(x) else float(x) for x in ts]
     m["band"] = band
@@ -837,6 +842,7 @@ def _table_json(summary, labels) -> dict:
                         "chattering_index_late",
                         "settling_time",
                         "max_abs_error",
+                        "ds_input_max_late",
                     )
                 }
                 for label in labels
@@ -855,6 +861,7 @@ _UNITS = {
     "hf_power_share_late": "hf_power_share over [t_start, T]",
     "chattering_index_late": "chattering_index over [t_start, T]",
     "settling_time": "time after which |e| < band for good [s] (null: never)",
+    "ds_input_max_late": "FSMC: max |s'| / ds_scale over [t_start, T] (Table 1's 2nd input)",
 }
 
 
@@ -1247,6 +1254,17 @@ def discussion(summary) -> str:
         "matters less there. The paper's figures cannot be compared with ours curve by "
         "curve: they did not survive in the text we have, nor did Table 3's numbers."
     )
+    for key in ROBOTS:
+        f = rob[key]["controllers"]["fsmc"]
+        x = f.get("ds_input_max_late")
+        if x is not None and max(x) < 0.05:
+            out.append(
+                f"\n{ROBOTS[key][1]}: with the s' normalization in use, the table's second "
+                f"input |s'| / ds_scale stays below {max(x):.2g} after the start: Table 1 is "
+                "then used only along its s' = 0 column, i.e. the FSMC acts as a fuzzy "
+                "function of s alone, and varying ds_scale or the s' filter by 2x cannot "
+                "change the outcome. The claims above hold (or fail) for that controller."
+            )
     out.append(
         "\nThe FSMC's chattering and its tracking depend strongly on the normalization of "
         "s and s' and on how s' is estimated, none of which the paper gives: see the "
