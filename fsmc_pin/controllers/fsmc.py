@@ -44,19 +44,28 @@ from .base import Controller, as_gain
 __all__ = [
     "AdaptiveFSMC",
     "FuzzySMC",
-    "DEFAULT_S_SCALE",
-    "DEFAULT_DS_SCALE",
+    "S_SCALE_PER_GAIN",
+    "DS_SCALE_PER_GAIN",
+    "SI_S_SCALE",
+    "SI_DS_SCALE",
     "DEFAULT_DS_CUTOFF_HZ",
 ]
 
-# Defaults: the best single SI set of the tuning study (docs/tuning.md) that
-# keeps both paper arms chattering-free. The study's choice proper is relative
-# to the gains (s_scale = 0.2 k / kd, ds_scale = 1000 k kp / kd^2), which the
-# bundled scenarios set; no single SI value transfers between arms as well.
-#: Normalization of s [rad/s or m/s] (docs/tuning.md).
-DEFAULT_S_SCALE = 3.0
-#: Normalization of s' [rad/s^2 or m/s^2] (docs/tuning.md; large: the s' input stays small).
-DEFAULT_DS_SCALE = 10000.0
+# Defaults, chosen by the tuning study (docs/tuning.md, `python -m fsmc_pin.tuning`):
+# the normalizations are relative to the gains, so that they carry over from
+# one arm to another (k differs by 10x between the paper's two arms and no
+# single SI value suits both). With u_eq = kd s, s_scale = 0.2 k / kd means
+# that the table saturates where the PD part reaches 20 % of the reaching
+# gain bound k.
+#: s_scale = S_SCALE_PER_GAIN * k / kd [rad/s or m/s] when none is given.
+S_SCALE_PER_GAIN = 0.2
+#: ds_scale = DS_SCALE_PER_GAIN * k kp / kd^2 [rad/s^2 or m/s^2] when none is given
+#: (large: the s' input of Table 1 stays small, see docs/tuning.md).
+DS_SCALE_PER_GAIN = 1000.0
+#: The best single SI set of the same study, for callers who want fixed values
+#: (worse on the two-link arm: docs/tuning.md).
+SI_S_SCALE = 3.0
+SI_DS_SCALE = 10000.0
 #: Cut-off [Hz] of the low-pass on the backward difference of s (docs/tuning.md).
 DEFAULT_DS_CUTOFF_HZ = 50.0
 
@@ -88,8 +97,9 @@ class _FuzzySliding(Controller):
         kd,
         dt: float = 1e-3,
         *,
-        s_scale=DEFAULT_S_SCALE,
-        ds_scale=DEFAULT_DS_SCALE,
+        reaching_gain=None,
+        s_scale=None,
+        ds_scale=None,
         s_sup_scale=None,
         ds_cutoff_hz: float | None = DEFAULT_DS_CUTOFF_HZ,
         ds_init: str = "zero",
@@ -99,6 +109,10 @@ class _FuzzySliding(Controller):
         self.kp = as_gain(kp, n, "kp")
         self.kd = as_gain(kd, n, "kd")
         self.C = self.kp / self.kd  # eq. (25): C = kd^-1 kp
+        if s_scale is None:
+            s_scale = S_SCALE_PER_GAIN * reaching_gain / self.kd
+        if ds_scale is None:
+            ds_scale = DS_SCALE_PER_GAIN * reaching_gain * self.kp / self.kd**2
         self.s_scale = as_gain(s_scale, n, "s_scale")
         self.ds_scale = as_gain(ds_scale, n, "ds_scale")
         self.s_sup_scale = (
@@ -209,12 +223,12 @@ class AdaptiveFSMC(_FuzzySliding):
         Reaching gain bound [N m or N]: ``kr = k kf``.
     dt : float
         Sample time [s].
-    s_scale : float or array_like
-        Normalization of ``s`` for the table [rad/s or m/s] (tuned
-        default :data:`DEFAULT_S_SCALE`).
-    ds_scale : float or array_like
-        Normalization of ``s'`` [rad/s^2 or m/s^2] (tuned default
-        :data:`DEFAULT_DS_SCALE`).
+    s_scale : float or array_like, optional
+        Normalization of ``s`` for the table [rad/s or m/s]; default
+        ``S_SCALE_PER_GAIN * k / kd`` = 0.2 k / kd (tuning study).
+    ds_scale : float or array_like, optional
+        Normalization of ``s'`` [rad/s^2 or m/s^2]; default
+        ``DS_SCALE_PER_GAIN * k kp / kd^2`` = 1000 k kp / kd^2.
     s_sup_scale : float or array_like, optional
         Normalization of ``s`` for the supervisor [rad/s or m/s]; default
         ``s_scale``.
@@ -235,8 +249,9 @@ class AdaptiveFSMC(_FuzzySliding):
     signal_names = ("s", "ds", "u_eq", "u_f", "kf", "kr", "u_r")
 
     def __init__(self, robot, kp, kd, k, dt: float = 1e-3, **options):
-        super().__init__(robot, kp, kd, dt, **options)
-        self.k = as_gain(k, self.n, "k")
+        k = as_gain(k, getattr(robot, "nv", 0) or np.size(k), "k")
+        super().__init__(robot, kp, kd, dt, reaching_gain=k, **options)
+        self.k = k
 
     def _compute(self, t, q, v, qd, vd, ad):
         e, de, s = self._surface(q, v, qd, vd)
@@ -262,7 +277,8 @@ class FuzzySMC(_FuzzySliding):
     Parameters
     ----------
     robot, kp, kd, dt, s_scale, ds_scale, ds_cutoff_hz, ds_init
-        As for :class:`AdaptiveFSMC`; ``s_sup_scale`` is rejected (no supervisor).
+        As for :class:`AdaptiveFSMC`, with ``kr`` in place of ``k`` in the
+        default normalizations; ``s_sup_scale`` is rejected (no supervisor).
     kr : float or array_like
         Fixed reaching gain [N m or N].
     """
@@ -272,8 +288,9 @@ class FuzzySMC(_FuzzySliding):
     def __init__(self, robot, kp, kd, kr, dt: float = 1e-3, **options):
         if "s_sup_scale" in options:
             raise GainError("parameter 's_sup_scale': fuzzy_smc has no supervisor (use fsmc)")
-        super().__init__(robot, kp, kd, dt, **options)
-        self.kr = as_gain(kr, self.n, "kr")
+        kr = as_gain(kr, getattr(robot, "nv", 0) or np.size(kr), "kr")
+        super().__init__(robot, kp, kd, dt, reaching_gain=kr, **options)
+        self.kr = kr
 
     def _compute(self, t, q, v, qd, vd, ad):
         e, de, s = self._surface(q, v, qd, vd)
