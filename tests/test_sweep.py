@@ -375,3 +375,25 @@ def test_own_urdf_example_runs_end_to_end(tmp_path):
     summary = json.loads((tmp_path / "sweep" / "summary.json").read_text())
     assert set(summary["controllers"]) == {"fsmc", "smc"}
     assert all(c["failures"] == 0 for c in summary["controllers"].values())
+
+
+def test_pool_from_a_threaded_caller_uses_the_forkserver_and_gives_the_same_records(tmp_path):
+    import threading
+
+    params = resolve_params(_scenario(tmp_path, duration=0.3), samples=4, controllers=["pd"])
+    alone = run_sweep(params, tmp_path / "alone", workers=1, progress=False)
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait)  # as a GUI or a Dask client would hold
+    other.start()
+    try:
+        from fsmc_pin.sweep import _pool_context
+
+        assert _pool_context(run_sample, params)[0].get_start_method() == "forkserver"
+        pooled = run_sweep(params, tmp_path / "pooled", workers=2, progress=False)
+    finally:
+        stop.set()
+        other.join()
+    assert pooled == alone
+    assert _metrics_only(load_records(tmp_path / "pooled")[1]) == _metrics_only(
+        load_records(tmp_path / "alone")[1]
+    )
