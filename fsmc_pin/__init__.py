@@ -9,13 +9,13 @@ from .errors import (
     SimulationDiverged,
 )
 from .robot import Robot, example_robot_data_dir, known_robot_names, load_robot
+from .simulate import simulate  # eager: the function, not the submodule of the same name
 
 __version__ = "0.1.0"
 
 # The rest of the public API is imported on first use, so that `import fsmc_pin`
 # (and `fsmc-pin info`) stays quick.
 _LAZY = {
-    "simulate": ("simulate", "simulate"),
     "Result": ("result", "Result"),
     "load_result": ("result", "load_result"),
     "load_scenario": ("scenarios", "load_scenario"),
@@ -44,6 +44,7 @@ __all__ = [
     "ScenarioError",
     "SimulationDiverged",
     "Robot",
+    "simulate",
     "example_robot_data_dir",
     "known_robot_names",
     "load_robot",

@@ -290,6 +290,9 @@ class PropertyReport:
                 return r
         raise KeyError(name)
 
+    def __str__(self) -> str:
+        return format_report(self)
+
     def to_dict(self) -> dict:
         """A JSON-ready dict: one object per property under ``"properties"``."""
         return {
