@@ -41,7 +41,14 @@ def main(argv=None) -> int:
     ap.add_argument("--controller", default="fsmc")
     args = ap.parse_args(argv)
 
-    from fsmc_pin.sweep import _Context, load_records, resolve_params, run_sweep, sample_seed
+    from fsmc_pin.sweep import (
+        _Context,
+        _init_worker,
+        load_records,
+        resolve_params,
+        run_sweep,
+        sample_seed,
+    )
 
     params = resolve_params(
         args.scenario,
@@ -58,6 +65,11 @@ def main(argv=None) -> int:
         f"{os.cpu_count()} cores"
     )
 
+    # Compile (or load from numba's disk cache) the simulator's loop before any
+    # timing: a one-time cost per installation, not per sweep.
+    t0 = time.perf_counter()
+    _init_worker()
+    print(f"compiled loop ready in {time.perf_counter() - t0:.2f} s (not timed below)")
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     rows = []
 
