@@ -287,27 +287,15 @@ class _Context:
         self.nominal = sc.nominal_robot()
         self.duration = params["duration"] or sc.duration
         self.reference = sc.make_reference()
-        self.disturbance = sc.make_disturbance()
-        sim = sc.simulation
-        nv = self.nominal.nv
-        self.noise = None
-        if _nonzero(sim["noise_q"]) or _nonzero(sim["noise_v"]):
-            self.noise = (sim["noise_q"], sim["noise_v"])
-        # The same simulate options as Scenario.run, which cannot take a plant.
-        self.options = dict(
-            dt=sim["dt"],
-            substeps=sim["substeps"],
-            saturate=sim["saturate"],
-            disturbance=self.disturbance,
-            q0=sc._vector(sc.initial["q0"], nv, "initial.q0"),
-            v0=sc._vector(sc.initial["v0"], nv, "initial.v0"),
-            scenario=sc.name,
-        )
-        self.noise_seed = sim["noise_seed"]
+        self.options = sc.simulate_options(self.nominal.nv)
+        # Noise is drawn per sample (seeded from the sample's index when the
+        # scenario gives no seed), so both are passed separately.
+        self.noise = self.options.pop("noise_std")
+        self.noise_seed = self.options.pop("seed")
         # The reference is checked against the limits once, not per sample.
         from .trajectories import check_limits
 
-        check_limits(self.reference, self.nominal, self.duration, dt=sim["dt"])
+        check_limits(self.reference, self.nominal, self.duration, dt=self.options["dt"])
 
     def run(self, label: str, plant, seed: int) -> dict:
         """Metrics of controller ``label`` on ``plant``; raises SimulationDiverged."""
@@ -337,10 +325,6 @@ class _Context:
             "max_abs_error": m["max_abs_error"],
             "hf_power_share": m["hf_power_share"],
         }
-
-
-def _nonzero(x) -> bool:
-    return any(v != 0 for v in x) if isinstance(x, list) else x != 0
 
 
 def _with_total(per_joint, names) -> dict:

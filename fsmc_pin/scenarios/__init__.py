@@ -384,6 +384,29 @@ class Scenario:
         except FsmcError as exc:
             raise ScenarioError(f"{self.source}: controllers.{label}: {exc}") from None
 
+    def simulate_options(self, nv: int) -> dict:
+        """The keyword arguments of :func:`~fsmc_pin.simulate.simulate` this scenario sets.
+
+        dt, substeps, saturate, disturbance, noise_std, seed, q0, v0 and
+        scenario, for a robot with ``nv`` joints; the plant, the controller,
+        the reference and the duration are the caller's.
+        """
+        sim = self.simulation
+        noise = None
+        if _any(sim["noise_q"]) or _any(sim["noise_v"]):
+            noise = (sim["noise_q"], sim["noise_v"])
+        return dict(
+            dt=sim["dt"],
+            substeps=sim["substeps"],
+            saturate=sim["saturate"],
+            disturbance=self.make_disturbance(),
+            noise_std=noise,
+            seed=sim["noise_seed"],
+            q0=self._vector(self.initial["q0"], nv, "initial.q0"),
+            v0=self._vector(self.initial["v0"], nv, "initial.v0"),
+            scenario=self.name,
+        )
+
     def run(self, label: str, *, duration: float | None = None, **overrides):
         """Simulate controller ``label`` on this scenario; returns a Result.
 
@@ -395,22 +418,8 @@ class Scenario:
         plant = self.plant(nominal)
         # The controller gets its own fresh nominal model, never the plant.
         controller = self.make_controller(label, self.nominal_robot())
-        sim = self.simulation
-        noise = None
-        if _any(sim["noise_q"]) or _any(sim["noise_v"]):
-            noise = (sim["noise_q"], sim["noise_v"])
-        options = dict(
-            dt=sim["dt"],
-            substeps=sim["substeps"],
-            saturate=sim["saturate"],
-            disturbance=self.make_disturbance(),
-            noise_std=noise,
-            seed=sim["noise_seed"],
-            q0=self._vector(self.initial["q0"], plant.nv, "initial.q0"),
-            v0=self._vector(self.initial["v0"], plant.nv, "initial.v0"),
-            scenario=self.name,
-            metadata={"scenario_file": self.source, "controller_label": label},
-        )
+        options = self.simulate_options(plant.nv)
+        options["metadata"] = {"scenario_file": self.source, "controller_label": label}
         options.update(overrides)
         try:
             return simulate(
