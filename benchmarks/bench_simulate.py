@@ -1,6 +1,6 @@
 """Speed of fsmc_pin.simulate against a plain numpy + pin.aba RK4 loop, in one run.
 
-Usage: python benchmarks/bench_simulate.py [--duration 20] [--repeat 3]
+Usage: python benchmarks/bench_simulate.py [--duration 20] [--repeat 3] [--controller fsmc]
 
 Times (best of --repeat; the machine is shared, so single runs are noisy):
   (a) simulate() with the adaptive FSMC ("fsmc") on paper_two_link (20 s at
@@ -106,11 +106,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=20.0)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument(
+        "--controller",
+        default="fsmc",
+        choices=sorted(CONTROLLERS),
+        help="registry controller to time (default fsmc; e.g. smc for a model-based one)",
+    )
     args = ap.parse_args()
     T, dt, rep = args.duration, 1e-3, args.repeat
-    ctrl_name = "fsmc" if "fsmc" in CONTROLLERS else "pd"
-    if ctrl_name != "fsmc":
-        print("NOTE: 'fsmc' is not registered; timing PD instead")
+    ctrl_name = args.controller
 
     def scenario_case(name):
         # The bundled scenario's plant, reference, disturbance, q0 and gains. (ur5: gains

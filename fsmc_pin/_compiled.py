@@ -23,11 +23,16 @@ remains per sample:
   (:class:`~fsmc_pin.controllers.FuzzySMC`), with the closed forms of
   Table 1 and of the kr supervisor (the <= 4 active rules, as in
   :mod:`fsmc_pin.fuzzy`; written out again here so that numba's on-disk
-  cache, which tracks this file only, can never hold a stale copy).
+  cache, which tracks this file only, can never hold a stale copy);
+* the model-based controllers ``smc``, ``smc_bl``, ``pd_gravity`` and
+  ``ctc`` with their *nominal* model compiled beside the plant's: M (CRBA),
+  the Coriolis matrix N as ``pin.computeCoriolisMatrix`` defines it, G and
+  the nominal friction (:func:`dynamics_terms` exposes M, N, G, RNEA for
+  the tests against Pinocchio).
 
-Anything else (model-based controllers, controller subclasses, joints of
-other types, a plant that is not a :class:`~fsmc_pin.robot.Robot`) is
-reported by :func:`plan` as unsupported and runs in Python.
+Anything else (controller subclasses, a nominal model that is not a plain
+Robot, joints of other types, a plant that is not a
+:class:`~fsmc_pin.robot.Robot`) is reported by :func:`plan` as unsupported and runs in Python.
 
 Verification (tests/test_compiled.py): :func:`aba` equals ``pin.aba`` to
 1e-12 (relative) at random states on several arms, the fuzzy kernels equal
@@ -48,8 +53,10 @@ import numba
 import numpy as np
 import pinocchio as pin
 
-from .controllers.classic import PD
+from .controllers.classic import PD, ComputedTorque, PDGravity
 from .controllers.fsmc import AdaptiveFSMC, FuzzySMC
+from .controllers.smc import BoundaryLayerSMC, SlidingModeController
+from .robot import Robot
 
 __all__ = [
     "Unsupported",
@@ -72,7 +79,12 @@ _PRISMATIC = 1
 _PD = 0
 _FSMC = 1
 _FUZZY_SMC = 2
-# Row of each signal in the kernel's signal buffer (PD uses rows 0, 1 for e, de).
+_SMC = 3  # smc and smc_bl (sgn or sat switching)
+_PD_GRAVITY = 4
+_CTC = 5
+_COMPILED_NAMES = ("pd", "fsmc", "fuzzy_smc", "smc", "smc_bl", "pd_gravity", "ctc")
+# Row of each signal in the kernel's signal buffer; a controller's names map to
+# distinct rows (PD: e, de; pd_gravity: e, de, g; ctc: e, de, a; smc: s, u_eq, u_r).
 _SIGNAL_ROWS = {
     "s": 0,
     "ds": 1,
@@ -83,6 +95,8 @@ _SIGNAL_ROWS = {
     "u_r": 6,
     "e": 0,
     "de": 1,
+    "g": 2,
+    "a": 3,
 }
 _N_SIGNAL_ROWS = 7
 
@@ -131,6 +145,10 @@ class ModelArrays:
         ``model.gravity`` as a spatial motion (linear, angular) [m/s^2].
     continuous : ndarray of bool, shape (n,)
         Continuous (unbounded revolute) joints.
+    mass, lever, rot_inertia : ndarray, shapes (n,), (n, 3), (n, 3, 3)
+        The same inertias as mass [kg], centre of mass in the joint frame [m]
+        and rotational inertia about the centre of mass [kg m^2] (the
+        world-frame kernels of the model-based controllers rotate these).
     """
 
     def __init__(self, model):
@@ -143,6 +161,9 @@ class ModelArrays:
         self.rot = np.empty((n, 3, 3))
         self.trans = np.empty((n, 3))
         self.inertia = np.empty((n, 6, 6))
+        self.mass = np.empty(n)
+        self.lever = np.empty((n, 3))
+        self.rot_inertia = np.empty((n, 3, 3))
         self.continuous = np.zeros(n, dtype=bool)
         for i in range(n):
             jid = i + 1
@@ -175,7 +196,11 @@ class ModelArrays:
             M = model.jointPlacements[jid]
             self.rot[i] = M.rotation
             self.trans[i] = M.translation
-            self.inertia[i] = model.inertias[jid].matrix()
+            Y = model.inertias[jid]
+            self.inertia[i] = Y.matrix()
+            self.mass[i] = Y.mass
+            self.lever[i] = Y.lever
+            self.rot_inertia[i] = Y.inertia
         self.armature = np.asarray(model.armature, dtype=float).copy()
         self.gravity = np.concatenate([model.gravity.linear, model.gravity.angular])
         if self.armature.shape != (n,):
@@ -184,6 +209,8 @@ class ModelArrays:
             ("joint placement", self.rot),
             ("joint placement", self.trans),
             ("inertia", self.inertia),
+            ("inertia", self.rot_inertia),
+            ("inertia", self.lever),
             ("armature", self.armature),
             ("gravity", self.gravity),
         ):
@@ -200,6 +227,22 @@ class ModelArrays:
             self.rot,
             self.trans,
             self.inertia,
+            self.armature,
+            self.gravity,
+        )
+
+    @property
+    def dyn_args(self) -> tuple:
+        """The model arguments of the world-frame kernels (M, N, G, RNEA), in order."""
+        return (
+            self.parent,
+            self.kind,
+            self.axis,
+            self.rot,
+            self.trans,
+            self.mass,
+            self.lever,
+            self.rot_inertia,
             self.armature,
             self.gravity,
         )
@@ -554,6 +597,438 @@ def aba(arrays: ModelArrays, theta, v, tau) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------
+# nominal-model terms of the model-based controllers: M, N, G, RNEA
+# ---------------------------------------------------------------------------
+# These run once per controller sample on the controller's own nominal model.
+# They work in the world (base) frame, as Pinocchio's computeCoriolisMatrix
+# does, so that N is Pinocchio's factorization of the Coriolis/centrifugal
+# forces and not merely some matrix with the same N q' (SMC multiplies N by
+# qr' != q'). For joint i: J_i is its motion axis in the world frame, v_i the
+# body's world-frame spatial velocity (parent's plus J_i q'_i), dJ_i = v_i x J_i,
+# Y_i the body's world-frame spatial inertia and
+#     B_i x = 1/2 (v_i x* (Y_i x) - Y_i (v_i x x) + x x* (Y_i v_i)),
+# the body's Coriolis "bias" map (Echeandia & Wensing 2021; Pinocchio's
+# oYcrb.variation(v/2) plus its force-cross term). With Yc_i, Bc_i the sums of
+# Y and B over the subtree of joint i (composite, as in CRBA):
+#     M[i, j] = J_i . Yc_j J_j                        (j in subtree(i)),
+#     N[i, j] = J_i . (Yc_j dJ_j + Bc_j J_j)          (j in subtree(i)),
+#     N[i, j] = (Yc_i J_i) . dJ_j + (Bc_i^T J_i) . J_j (j a strict ancestor of i),
+# zero for joints on different branches; G_i = J_i . Yc_i (-gravity). RNEA in
+# the same frame: a_i = a_parent + J_i q''_i + dJ_i q'_i (base at -gravity),
+# f_i = Y_i a_i + v_i x* (Y_i v_i), tau_i = J_i . (sum of f over the subtree)
+# plus armature_i q''_i (Pinocchio's rnea adds the armature term too).
+
+
+@_jit
+def _dyn_workspace(n):
+    """Scratch arrays of the world-frame kernels for n joints (allocated once per run)."""
+    return (
+        np.empty((n, 3, 3)),  # 0  oR: joint frame orientation in the world
+        np.empty((n, 3)),  # 1  op: joint frame origin in the world
+        np.empty((n, 6)),  # 2  J: motion axis (world)
+        np.empty((n, 6)),  # 3  ov: spatial velocity (world)
+        np.empty((n, 6)),  # 4  dJ = ov x J
+        np.empty((n, 6, 6)),  # 5  Yb: body inertia (world)
+        np.empty((n, 6, 6)),  # 6  Yc: composite inertia of the subtree
+        np.empty((n, 6, 6)),  # 7  Bc: composite Coriolis bias map of the subtree
+        np.empty((n, 6)),  # 8  per-joint 6-vectors (f_j, then RNEA forces)
+        np.empty((n, 6)),  # 9  RNEA accelerations
+        np.empty((6, 6)),  # 10 scratch: v x as a matrix
+        np.empty(6),  # 11 scratch 6-vector
+        np.empty((n, n)),  # 12 M
+        np.empty((n, n)),  # 13 N
+        np.empty(n),  # 14 G
+        np.empty(6),  # 15 scratch 6-vector
+    )
+
+
+@_jit
+def _add_hat(X, r0, c0, f, x0, x1, x2):
+    """X[r0:r0+3, c0:c0+3] += f x^ (x^: the cross-product matrix of x)."""
+    X[r0, c0 + 1] -= f * x2
+    X[r0, c0 + 2] += f * x1
+    X[r0 + 1, c0] += f * x2
+    X[r0 + 1, c0 + 2] -= f * x0
+    X[r0 + 2, c0] -= f * x1
+    X[r0 + 2, c0 + 1] += f * x0
+
+
+@_jit
+def _world_kinematics(dm, q, v, dws, with_bias):
+    """Fill oR, op, J, ov, dJ, Yb, Yc (and Bc if with_bias) at (q, q'); q: joint coordinates."""
+    parent, kind, axis, rot, trans, mass, lever, rot_inertia, armature, gravity = dm
+    oR, op, J, ov, dJ, Yb, Yc, Bc = dws[:8]
+    X = dws[10]
+    w6 = dws[11]
+    n = parent.size
+    for i in range(n):
+        ax0 = axis[i, 0]
+        ax1 = axis[i, 1]
+        ax2 = axis[i, 2]
+        qi = q[i]
+        par = parent[i]
+        # Local placement (R, p) of the joint frame in its parent's frame, as in _aba_into.
+        if kind[i] == _REVOLUTE:
+            c = math.cos(qi)
+            s = math.sin(qi)
+            t = 1.0 - c
+            J00 = c + t * ax0 * ax0
+            J01 = t * ax0 * ax1 - s * ax2
+            J02 = t * ax0 * ax2 + s * ax1
+            J10 = t * ax0 * ax1 + s * ax2
+            J11 = c + t * ax1 * ax1
+            J12 = t * ax1 * ax2 - s * ax0
+            J20 = t * ax0 * ax2 - s * ax1
+            J21 = t * ax1 * ax2 + s * ax0
+            J22 = c + t * ax2 * ax2
+            for r in range(3):
+                a = rot[i, r, 0]
+                b = rot[i, r, 1]
+                d = rot[i, r, 2]
+                X[r, 0] = a * J00 + b * J10 + d * J20
+                X[r, 1] = a * J01 + b * J11 + d * J21
+                X[r, 2] = a * J02 + b * J12 + d * J22
+            for r in range(3):
+                w6[r] = trans[i, r]
+        else:
+            for r in range(3):
+                for cc in range(3):
+                    X[r, cc] = rot[i, r, cc]
+                w6[r] = trans[i, r] + qi * (
+                    rot[i, r, 0] * ax0 + rot[i, r, 1] * ax1 + rot[i, r, 2] * ax2
+                )
+        # World placement: oR = oR_par R, op = op_par + oR_par p.
+        if par < 0:
+            for r in range(3):
+                op[i, r] = w6[r]
+                for cc in range(3):
+                    oR[i, r, cc] = X[r, cc]
+        else:
+            for r in range(3):
+                op[i, r] = op[par, r] + (
+                    oR[par, r, 0] * w6[0] + oR[par, r, 1] * w6[1] + oR[par, r, 2] * w6[2]
+                )
+                for cc in range(3):
+                    oR[i, r, cc] = (
+                        oR[par, r, 0] * X[0, cc]
+                        + oR[par, r, 1] * X[1, cc]
+                        + oR[par, r, 2] * X[2, cc]
+                    )
+        # J = oM_i.act(S): revolute (op x oR a, oR a), prismatic (oR a, 0).
+        u0 = oR[i, 0, 0] * ax0 + oR[i, 0, 1] * ax1 + oR[i, 0, 2] * ax2
+        u1 = oR[i, 1, 0] * ax0 + oR[i, 1, 1] * ax1 + oR[i, 1, 2] * ax2
+        u2 = oR[i, 2, 0] * ax0 + oR[i, 2, 1] * ax1 + oR[i, 2, 2] * ax2
+        if kind[i] == _REVOLUTE:
+            p0 = op[i, 0]
+            p1 = op[i, 1]
+            p2 = op[i, 2]
+            J[i, 0] = p1 * u2 - p2 * u1
+            J[i, 1] = p2 * u0 - p0 * u2
+            J[i, 2] = p0 * u1 - p1 * u0
+            J[i, 3] = u0
+            J[i, 4] = u1
+            J[i, 5] = u2
+        else:
+            J[i, 0] = u0
+            J[i, 1] = u1
+            J[i, 2] = u2
+            J[i, 3] = 0.0
+            J[i, 4] = 0.0
+            J[i, 5] = 0.0
+        # World-frame spatial velocities add along the chain.
+        for r in range(6):
+            ov[i, r] = J[i, r] * v[i] if par < 0 else ov[par, r] + J[i, r] * v[i]
+        l0, l1, l2, w0, w1, w2 = ov[i, 0], ov[i, 1], ov[i, 2], ov[i, 3], ov[i, 4], ov[i, 5]
+        j0, j1, j2, j3, j4, j5 = J[i, 0], J[i, 1], J[i, 2], J[i, 3], J[i, 4], J[i, 5]
+        # dJ = ov x J (motion cross product: (w x l' + l x w', w x w'))
+        dJ[i, 0] = w1 * j2 - w2 * j1 + l1 * j5 - l2 * j4
+        dJ[i, 1] = w2 * j0 - w0 * j2 + l2 * j3 - l0 * j5
+        dJ[i, 2] = w0 * j1 - w1 * j0 + l0 * j4 - l1 * j3
+        dJ[i, 3] = w1 * j5 - w2 * j4
+        dJ[i, 4] = w2 * j3 - w0 * j5
+        dJ[i, 5] = w0 * j4 - w1 * j3
+        # Body inertia in the world: mass m, centre c = oR lever + op, I = oR Ic oR^T;
+        # matrix [[m 1, -m c^], [m c^, I - m c^ c^]] (linear first, as Inertia.matrix()).
+        m = mass[i]
+        cx = (
+            op[i, 0]
+            + oR[i, 0, 0] * lever[i, 0]
+            + oR[i, 0, 1] * lever[i, 1]
+            + oR[i, 0, 2] * lever[i, 2]
+        )
+        cy = (
+            op[i, 1]
+            + oR[i, 1, 0] * lever[i, 0]
+            + oR[i, 1, 1] * lever[i, 1]
+            + oR[i, 1, 2] * lever[i, 2]
+        )
+        cz = (
+            op[i, 2]
+            + oR[i, 2, 0] * lever[i, 0]
+            + oR[i, 2, 1] * lever[i, 1]
+            + oR[i, 2, 2] * lever[i, 2]
+        )
+        for r in range(3):
+            for cc in range(3):
+                X[r, cc] = (
+                    rot_inertia[i, r, 0] * oR[i, cc, 0]
+                    + rot_inertia[i, r, 1] * oR[i, cc, 1]
+                    + rot_inertia[i, r, 2] * oR[i, cc, 2]
+                )  # Ic oR^T
+        for r in range(3):
+            for cc in range(3):
+                Yb[i, 3 + r, 3 + cc] = (
+                    oR[i, r, 0] * X[0, cc] + oR[i, r, 1] * X[1, cc] + oR[i, r, 2] * X[2, cc]
+                )
+        cc2 = cx * cx + cy * cy + cz * cz
+        cvec = (cx, cy, cz)
+        for r in range(3):
+            for cc in range(3):
+                Yb[i, r, cc] = m if r == cc else 0.0
+                # -m c^ c^ = m (|c|^2 1 - c c^T)
+                Yb[i, 3 + r, 3 + cc] += m * ((cc2 if r == cc else 0.0) - cvec[r] * cvec[cc])
+        mcx = m * cx
+        mcy = m * cy
+        mcz = m * cz
+        # m c^ (bottom left) and its transpose -m c^ (top right)
+        Yb[i, 3, 0] = 0.0
+        Yb[i, 3, 1] = -mcz
+        Yb[i, 3, 2] = mcy
+        Yb[i, 4, 0] = mcz
+        Yb[i, 4, 1] = 0.0
+        Yb[i, 4, 2] = -mcx
+        Yb[i, 5, 0] = -mcy
+        Yb[i, 5, 1] = mcx
+        Yb[i, 5, 2] = 0.0
+        for r in range(3):
+            for cc in range(3):
+                Yb[i, cc, 3 + r] = Yb[i, 3 + r, cc]
+        for r in range(6):
+            for cc in range(6):
+                Yc[i, r, cc] = Yb[i, r, cc]
+        if with_bias:
+            # X = (ov x) as a matrix: [[w^, l^], [0, w^]].
+            for r in range(6):
+                for cc in range(6):
+                    X[r, cc] = 0.0
+            _add_hat(X, 0, 0, 1.0, w0, w1, w2)
+            _add_hat(X, 0, 3, 1.0, l0, l1, l2)
+            _add_hat(X, 3, 3, 1.0, w0, w1, w2)
+            # h = Y ov (the body's momentum)
+            for r in range(6):
+                acc = 0.0
+                for cc in range(6):
+                    acc += Yb[i, r, cc] * ov[i, cc]
+                w6[r] = acc
+            # B = 1/2 (ov x* Y - Y ov x), with ov x* = -(ov x)^T ...
+            for r in range(6):
+                for cc in range(6):
+                    acc = 0.0
+                    for k in range(6):
+                        acc -= X[k, r] * Yb[i, k, cc] + Yb[i, r, k] * X[k, cc]
+                    Bc[i, r, cc] = 0.5 * acc
+            # ... + the map x -> 1/2 x x* h = 1/2 [[0, -hl^], [-hl^, -ha^]] x.
+            B = Bc[i]
+            _add_hat(B, 0, 3, -0.5, w6[0], w6[1], w6[2])
+            _add_hat(B, 3, 0, -0.5, w6[0], w6[1], w6[2])
+            _add_hat(B, 3, 3, -0.5, w6[3], w6[4], w6[5])
+    # Composite sums, leaves to root (a parent's index is below its children's).
+    for i in range(n - 1, -1, -1):
+        par = parent[i]
+        if par < 0:
+            continue
+        for r in range(6):
+            for cc in range(6):
+                Yc[par, r, cc] += Yc[i, r, cc]
+        if with_bias:
+            for r in range(6):
+                for cc in range(6):
+                    Bc[par, r, cc] += Bc[i, r, cc]
+
+
+@_jit
+def _mass_into(dm, dws, M):
+    """M(q) (symmetric, armature on the diagonal) after _world_kinematics."""
+    parent = dm[0]
+    armature = dm[8]
+    J = dws[2]
+    Yc = dws[6]
+    w6 = dws[11]
+    n = parent.size
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = 0.0
+    for j in range(n):
+        for r in range(6):
+            acc = 0.0
+            for cc in range(6):
+                acc += Yc[j, r, cc] * J[j, cc]
+            w6[r] = acc
+        i = j
+        while i >= 0:
+            x = 0.0
+            for r in range(6):
+                x += J[i, r] * w6[r]
+            M[i, j] = x
+            M[j, i] = x
+            i = parent[i]
+        M[j, j] += armature[j]
+
+
+@_jit
+def _coriolis_into(dm, dws, N):
+    """Pinocchio's Coriolis matrix N(q, q') after _world_kinematics(with_bias=True)."""
+    parent = dm[0]
+    J, dJ, Yc, Bc, F, ya, bt = dws[2], dws[4], dws[6], dws[7], dws[8], dws[11], dws[15]
+    n = parent.size
+    for i in range(n):
+        for j in range(n):
+            N[i, j] = 0.0
+    for j in range(n):
+        # f_j = Yc_j dJ_j + Bc_j J_j; N[i, j] = J_i . f_j for i = j and its ancestors.
+        for r in range(6):
+            acc = 0.0
+            for cc in range(6):
+                acc += Yc[j, r, cc] * dJ[j, cc] + Bc[j, r, cc] * J[j, cc]
+            F[j, r] = acc
+        i = j
+        while i >= 0:
+            x = 0.0
+            for r in range(6):
+                x += J[i, r] * F[j, r]
+            N[i, j] = x
+            i = parent[i]
+    for i in range(n):
+        # N[i, j] = (Yc_i J_i) . dJ_j + (Bc_i^T J_i) . J_j for the strict ancestors j.
+        j = parent[i]
+        if j < 0:
+            continue
+        for r in range(6):
+            a = 0.0
+            b = 0.0
+            for cc in range(6):
+                a += Yc[i, r, cc] * J[i, cc]
+                b += Bc[i, cc, r] * J[i, cc]
+            ya[r] = a
+            bt[r] = b
+        while j >= 0:
+            x = 0.0
+            for r in range(6):
+                x += ya[r] * dJ[j, r] + bt[r] * J[j, r]
+            N[i, j] = x
+            j = parent[j]
+
+
+@_jit
+def _gravity_into(dm, dws, G):
+    """G(q) = J_i . Yc_i (-gravity) after _world_kinematics."""
+    parent = dm[0]
+    gravity = dm[9]
+    J = dws[2]
+    Yc = dws[6]
+    for i in range(parent.size):
+        x = 0.0
+        for r in range(6):
+            acc = 0.0
+            for cc in range(6):
+                acc -= Yc[i, r, cc] * gravity[cc]
+            x += J[i, r] * acc
+        G[i] = x
+
+
+@_jit
+def _rnea_into(dm, v, a, dws, out):
+    """tau = M a + N q' + G (Pinocchio's rnea, armature included) after _world_kinematics."""
+    parent = dm[0]
+    armature = dm[8]
+    gravity = dm[9]
+    J, ov, dJ, Yb, F, A, w6 = dws[2], dws[3], dws[4], dws[5], dws[8], dws[9], dws[11]
+    n = parent.size
+    for i in range(n):
+        par = parent[i]
+        for r in range(6):
+            base = -gravity[r] if par < 0 else A[par, r]
+            A[i, r] = base + J[i, r] * a[i] + dJ[i, r] * v[i]
+        # f = Y a + ov x* (Y ov), ov x* f = (w x fl, w x fa + l x fl)
+        for r in range(6):
+            acc = 0.0
+            for cc in range(6):
+                acc += Yb[i, r, cc] * ov[i, cc]
+            w6[r] = acc
+        l0, l1, l2, w0, w1, w2 = ov[i, 0], ov[i, 1], ov[i, 2], ov[i, 3], ov[i, 4], ov[i, 5]
+        h0, h1, h2, h3, h4, h5 = w6[0], w6[1], w6[2], w6[3], w6[4], w6[5]
+        for r in range(6):
+            acc = 0.0
+            for cc in range(6):
+                acc += Yb[i, r, cc] * A[i, cc]
+            F[i, r] = acc
+        F[i, 0] += w1 * h2 - w2 * h1
+        F[i, 1] += w2 * h0 - w0 * h2
+        F[i, 2] += w0 * h1 - w1 * h0
+        F[i, 3] += w1 * h5 - w2 * h4 + l1 * h2 - l2 * h1
+        F[i, 4] += w2 * h3 - w0 * h5 + l2 * h0 - l0 * h2
+        F[i, 5] += w0 * h4 - w1 * h3 + l0 * h1 - l1 * h0
+    for i in range(n - 1, -1, -1):
+        x = 0.0
+        for r in range(6):
+            x += J[i, r] * F[i, r]
+        out[i] = x + armature[i] * a[i]
+        par = parent[i]
+        if par >= 0:
+            for r in range(6):
+                F[par, r] += F[i, r]
+
+
+@_jit
+def _terms_batch(dm, Q, V, A, M, N, G, TAU):
+    dws = _dyn_workspace(Q.shape[1])
+    for k in range(Q.shape[0]):
+        _world_kinematics(dm, Q[k], V[k], dws, True)
+        _mass_into(dm, dws, M[k])
+        _coriolis_into(dm, dws, N[k])
+        _gravity_into(dm, dws, G[k])
+        _rnea_into(dm, V[k], A[k], dws, TAU[k])
+
+
+def dynamics_terms(arrays: ModelArrays, theta, v, a):
+    """M, N, G and RNEA of the compiled model-based kernels (for tests and checks).
+
+    Parameters
+    ----------
+    arrays : ModelArrays
+        From :func:`model_arrays`.
+    theta, v, a : array_like, shape (nv,) or (m, nv)
+        Joint coordinates [rad or m] (continuous joints as angles), velocities
+        [rad/s or m/s] and accelerations [rad/s^2 or m/s^2]; rows are
+        independent states.
+
+    Returns
+    -------
+    M : ndarray, shape (..., nv, nv)
+        Joint-space inertia (CRBA, armature included, symmetric).
+    N : ndarray, shape (..., nv, nv)
+        Coriolis/centrifugal matrix as ``pin.computeCoriolisMatrix`` defines it.
+    G : ndarray, shape (..., nv)
+        Generalized gravity [N m or N].
+    tau : ndarray, shape (..., nv)
+        ``M a + N v + G`` by RNEA (``pin.rnea``; no friction).
+    """
+    Q = np.atleast_2d(np.asarray(theta, dtype=float))
+    V = np.atleast_2d(np.asarray(v, dtype=float))
+    A = np.atleast_2d(np.asarray(a, dtype=float))
+    Q, V, A = (np.ascontiguousarray(x) for x in np.broadcast_arrays(Q, V, A))
+    m, n = Q.shape
+    M = np.empty((m, n, n))
+    N = np.empty((m, n, n))
+    G = np.empty((m, n))
+    TAU = np.empty((m, n))
+    _terms_batch(arrays.dyn_args, Q, V, A, M, N, G, TAU)
+    if np.ndim(theta) == 1:
+        return M[0], N[0], G[0], TAU[0]
+    return M, N, G, TAU
+
+
+# ---------------------------------------------------------------------------
 # fuzzy kernels (closed forms of the <= 4 active rules; see fsmc_pin.fuzzy)
 # ---------------------------------------------------------------------------
 @_jit
@@ -657,11 +1132,87 @@ def _friction_into(vel, fv, fc, cscale, has_coulomb, out):
 
 
 @_jit
+def _model_based_into(
+    ckind, dm, dws, qm, vm, QD, VD, AD, k, kp, kd, C, gain, phi, use_phi,
+    nfv, nfc, ncscale, qr_d, qr_dd, fr, TAU_CMD, SIG,
+):  # fmt: skip
+    """TAU_CMD[k] and the signals of smc / smc_bl / pd_gravity / ctc on the nominal model.
+
+    The operations and their order are those of the classes' ``_compute``
+    (controllers/smc.py, controllers/classic.py); M, N, G, RNEA are the
+    world-frame kernels above on the nominal model ``dm`` at the measured
+    (qm, vm); H is the nominal friction (Robot._friction: F_v q' + F_c sgn(q')
+    or tanh(q' / scale)).
+    """
+    n = qm.size
+    M, N, G = dws[12], dws[13], dws[14]
+    if ckind == _SMC:
+        for i in range(n):
+            e = QD[k, i] - qm[i]
+            de = VD[k, i] - vm[i]
+            ce = C[i] * e
+            SIG[0, k, i] = ce + de  # s
+            qr_d[i] = VD[k, i] + ce  # eq. (19)
+            qr_dd[i] = AD[k, i] + C[i] * de
+        _world_kinematics(dm, qm, vm, dws, True)
+        _mass_into(dm, dws, M)
+        _coriolis_into(dm, dws, N)
+        _gravity_into(dm, dws, G)
+        _friction_into(vm, nfv, nfc, ncscale, True, fr)
+        for i in range(n):
+            mq = 0.0
+            nq = 0.0
+            for j in range(n):
+                mq += M[i, j] * qr_dd[j]
+                nq += N[i, j] * qr_d[j]
+            u_eq = mq + nq + G[i] + fr[i]
+            s = SIG[0, k, i]
+            if use_phi:
+                # np.clip(s / phi, -1, 1), NaN passing through
+                sw = s / phi[i]
+                if sw < -1.0:
+                    sw = -1.0
+                elif sw > 1.0:
+                    sw = 1.0
+            else:
+                # np.sign: sgn(0) = 0, NaN passing through
+                sw = 1.0 if s > 0 else (-1.0 if s < 0 else (0.0 if s == 0 else s))
+            u_r = gain[i] * sw
+            SIG[2, k, i] = u_eq
+            SIG[6, k, i] = u_r
+            TAU_CMD[k, i] = u_eq + u_r
+    elif ckind == _PD_GRAVITY:
+        _world_kinematics(dm, qm, vm, dws, False)
+        _gravity_into(dm, dws, G)
+        for i in range(n):
+            e = QD[k, i] - qm[i]
+            de = VD[k, i] - vm[i]
+            SIG[0, k, i] = e
+            SIG[1, k, i] = de
+            SIG[2, k, i] = G[i]
+            TAU_CMD[k, i] = (kp[i] * e + kd[i] * de) + G[i]
+    else:  # _CTC: rnea(q, q', qd'' + kd E' + kp E) + H(q')
+        for i in range(n):
+            e = QD[k, i] - qm[i]
+            de = VD[k, i] - vm[i]
+            SIG[0, k, i] = e
+            SIG[1, k, i] = de
+            qr_dd[i] = AD[k, i] + kd[i] * de + kp[i] * e
+            SIG[3, k, i] = qr_dd[i]
+        _world_kinematics(dm, qm, vm, dws, False)
+        _rnea_into(dm, vm, qr_dd, dws, qr_d)
+        _friction_into(vm, nfv, nfc, ncscale, True, fr)
+        for i in range(n):
+            TAU_CMD[k, i] = qr_d[i] + fr[i]
+
+
+@_jit
 def _loop(
     mdl,
     fv, fc, cscale, has_coulomb, limit, sat_on, center, inv_halfwidth, inv_vbound, euclidean,
     n_steps, substeps, h, T, QD, VD, AD, has_dist, D, has_noise, NQ, NV,
     ckind, kp, kd, C, gain, inv_s, inv_ds, inv_sup, alpha, cdt, ds_difference,
+    dm, nfv, nfc, ncscale, phi, use_phi,
     theta, v, s_prev, ds,
     Q, V, TAU, TAU_CMD, SIG,
 ):  # fmt: skip
@@ -670,9 +1221,14 @@ def _loop(
     status 0: done (k = n_steps); 1: the state diverged after integrating
     sample k (theta, v hold it); 2: a fuzzy input was NaN at sample k (the
     caller reruns in Python, which raises the controller's own error).
+    dm, nfv, nfc, ncscale: the nominal model and its friction (model-based
+    controllers only); phi, use_phi: the boundary layer of smc_bl.
     """
     n = theta.size
     ws = _workspace(n)
+    dws = _dyn_workspace(n) if ckind >= _SMC else _dyn_workspace(1)
+    qr_d = np.empty(n)
+    qr_dd = np.empty(n)
     tau = np.empty(n)
     qm = np.empty(n)
     vm = np.empty(n)
@@ -710,6 +1266,11 @@ def _loop(
                 SIG[0, k, i] = e
                 SIG[1, k, i] = de
                 TAU_CMD[k, i] = kp[i] * e + kd[i] * de
+        elif ckind >= _SMC:
+            _model_based_into(
+                ckind, dm, dws, qm, vm, QD, VD, AD, k, kp, kd, C, gain, phi, use_phi,
+                nfv, nfc, ncscale, qr_d, qr_dd, fr, TAU_CMD, SIG,
+            )  # fmt: skip
         else:
             for i in range(n):
                 e = QD[k, i] - qm[i]
@@ -831,7 +1392,7 @@ class Plan:
     :func:`~fsmc_pin.simulate.simulate` with the arrays it has precomputed.
     """
 
-    def __init__(self, arrays: ModelArrays, controller, ckind: int):
+    def __init__(self, arrays: ModelArrays, controller, ckind: int, nominal=None):
         n = arrays.parent.size
         self.arrays = arrays
         self.controller = controller
@@ -840,8 +1401,30 @@ class Plan:
         c = controller
         self.kp = _vec(c.kp)
         self.kd = _vec(c.kd)
-        if ckind == _PD:
+        # The nominal model (model-based controllers); otherwise the plant's arrays
+        # stand in, unused, so that the kernel has one signature (one compile).
+        self.nominal = arrays if nominal is None else nominal[0]
+        if nominal is None:
+            self.nfv = self.nfc = zeros
+            self.ncscale = 0.0
+        else:
+            rob = nominal[1]
+            self.nfv = _vec(rob.viscous)
+            self.nfc = _vec(rob.coulomb)
+            self.ncscale = float(rob.coulomb_velocity_scale)
+        self.phi = zeros
+        self.use_phi = False
+        if ckind in (_PD, _PD_GRAVITY, _CTC):
             self.C = self.gain = self.inv_s = self.inv_ds = self.inv_sup = zeros
+            self.alpha = 0.0
+            self.ds_difference = False
+        elif ckind == _SMC:
+            self.C = _vec(c.C)
+            self.gain = _vec(c.k)
+            if c.phi is not None:
+                self.phi = _vec(c.phi)
+                self.use_phi = True
+            self.inv_s = self.inv_ds = self.inv_sup = zeros
             self.alpha = 0.0
             self.ds_difference = False
         else:
@@ -856,7 +1439,15 @@ class Plan:
             self.ds_difference = c.ds_init == "difference"
         self.cdt = float(c.dt)
         self.signal_names = tuple(c.signal_names)
-        for what, arr in (("kp", self.kp), ("kd", self.kd), ("C", self.C), ("gain", self.gain)):
+        for what, arr in (
+            ("kp", self.kp),
+            ("kd", self.kd),
+            ("C", self.C),
+            ("gain", self.gain),
+            ("phi", self.phi),
+            ("nominal viscous friction", self.nfv),
+            ("nominal Coulomb friction", self.nfc),
+        ):
             if arr.shape != (n,):
                 raise Unsupported(f"controller {what} has shape {arr.shape}, expected ({n},)")
 
@@ -923,6 +1514,12 @@ class Plan:
             self.alpha,
             self.cdt,
             bool(self.ds_difference),
+            self.nominal.dyn_args,
+            self.nfv,
+            self.nfc,
+            self.ncscale,
+            self.phi,
+            bool(self.use_phi),
             theta,
             v,
             s_prev,
@@ -944,7 +1541,7 @@ class Plan:
         c = self.controller
         for name in self.signal_names:
             c.signals[name][:] = SIG[_SIGNAL_ROWS[name], k]
-        if self.ckind != _PD:
+        if self.ckind in (_FSMC, _FUZZY_SMC):
             c._s_prev[:] = s_prev
             c._ds[:] = ds
             c._calls = k + 1
@@ -958,26 +1555,60 @@ def plan(plant, controller):
 
     Supported: a plant whose ``pin.Model`` has only one-DoF revolute,
     continuous or prismatic joints (any axis, serial or tree), and a
-    controller of exactly the class PD, AdaptiveFSMC or FuzzySMC
-    (subclasses may change the law, so they run in Python).
+    controller of exactly the class PD, AdaptiveFSMC, FuzzySMC,
+    SlidingModeController, BoundaryLayerSMC, PDGravity or ComputedTorque
+    (subclasses may change the law, so they run in Python). A model-based
+    controller's nominal model (its ``robot``, never the plant) must be a
+    :class:`~fsmc_pin.robot.Robot` of the same kind of joints and the
+    plant's joint count.
     """
-    kinds = {PD: _PD, AdaptiveFSMC: _FSMC, FuzzySMC: _FUZZY_SMC}
+    kinds = {
+        PD: _PD,
+        AdaptiveFSMC: _FSMC,
+        FuzzySMC: _FUZZY_SMC,
+        SlidingModeController: _SMC,
+        BoundaryLayerSMC: _SMC,
+        PDGravity: _PD_GRAVITY,
+        ComputedTorque: _CTC,
+    }
     ckind = kinds.get(type(controller))
+    name = getattr(controller, "name", type(controller).__name__)
     if ckind is None:
-        name = getattr(controller, "name", type(controller).__name__)
         what = "model-based" if getattr(controller, "model_based", False) else "not compiled"
         return None, (
             f"controller '{name}' ({type(controller).__name__}) has no compiled kernel ({what}; "
-            "compiled: pd, fsmc, fuzzy_smc)"
+            "compiled: " + ", ".join(_COMPILED_NAMES) + ")"
         )
     model = getattr(plant, "model", None)
     if model is None:
         return None, f"plant {plant!r} has no Pinocchio model"
     try:
         arrays = model_arrays(model)
-        return Plan(arrays, controller, ckind), None
     except Unsupported as exc:
         return None, f"robot '{getattr(plant, 'name', '?')}': {exc}"
+    nominal = None
+    if ckind >= _SMC:
+        rob = getattr(controller, "robot", None)
+        if type(rob) is not Robot:
+            # A Robot subclass may compute M, N, G or H differently.
+            return None, (
+                f"controller '{name}': its nominal model is a {type(rob).__name__}, "
+                "not a Robot (compiled: Robot's own M, N, G, H)"
+            )
+        try:
+            nom = model_arrays(rob.model)
+        except Unsupported as exc:
+            return None, f"controller '{name}': nominal model '{rob.name}': {exc}"
+        if nom.parent.size != arrays.parent.size:
+            return None, (
+                f"controller '{name}': nominal model '{rob.name}' has {nom.parent.size} "
+                f"joints, the plant {arrays.parent.size}"
+            )
+        nominal = (nom, rob)
+    try:
+        return Plan(arrays, controller, ckind, nominal), None
+    except Unsupported as exc:
+        return None, f"controller '{name}': {exc}"
 
 
 _COMPILE_SECONDS: float | None = None

@@ -282,8 +282,9 @@ def simulate(
     engine : {"auto", "python", "compiled"}
         "python": the loop below, the reference. "compiled": the same loop
         compiled with numba (:mod:`fsmc_pin._compiled`; plants of one-DoF
-        revolute, continuous or prismatic joints under ``pd``, ``fsmc`` or
-        ``fuzzy_smc``), an InputError saying why if the case is not
+        revolute, continuous or prismatic joints under any registry
+        controller: ``pd``, ``fsmc``, ``fuzzy_smc``, ``smc``, ``smc_bl``,
+        ``pd_gravity``, ``ctc``), an InputError saying why if the case is not
         supported. "auto": compiled when supported, else Python. The engine
         used is recorded in ``metadata["simulate"]["engine"]``.
 

@@ -2,6 +2,9 @@
 
 * its ABA against Pinocchio's ``pin.aba`` at random states, on several arms
   (serial, tree, continuous joints, perturbed plants, armature);
+* its M, N, G and RNEA (for the model-based controllers) against
+  ``pin.crba``, ``pin.computeCoriolisMatrix``,
+  ``pin.computeGeneralizedGravity`` and ``pin.rnea``;
 * its fuzzy kernels against the brute-force references of fsmc_pin.fuzzy;
 * whole closed-loop runs against the Python engine (the reference loop),
   divergence, fallback of unsupported cases.
@@ -56,6 +59,41 @@ def test_aba_matches_pinocchio_at_random_states():
             assert err <= 1e-12 * scale, f"{label}: |a - pin.aba| = {err:g} at scale {scale:g}"
 
 
+def test_model_terms_match_pinocchio_at_random_states():
+    rng = np.random.default_rng(20240502)
+    for label, robot in _arms():
+        arrays = _compiled.model_arrays(robot.model)
+        lo, hi = robot.position_limits
+        lo = np.where(np.isfinite(lo), lo, -2 * np.pi)
+        hi = np.where(np.isfinite(hi), hi, 2 * np.pi)
+        m = 15
+        theta = rng.uniform(lo, hi, (m, robot.nv))
+        v = rng.normal(0.0, 2.0, (m, robot.nv))
+        a = rng.normal(0.0, 5.0, (m, robot.nv))
+        M, N, G, tau = _compiled.dynamics_terms(arrays, theta, v, a)
+        md, d = robot.model, robot.data
+        for k in range(m):
+            q = robot.configuration(theta[k])
+            m_ref = pin.crba(md, d, q)
+            m_ref = np.triu(m_ref) + np.triu(m_ref, 1).T  # crba fills the upper triangle
+            refs = {
+                "M (crba)": (M[k], m_ref),
+                "N (computeCoriolisMatrix)": (N[k], pin.computeCoriolisMatrix(md, d, q, v[k])),
+                "G (computeGeneralizedGravity)": (G[k], pin.computeGeneralizedGravity(md, d, q)),
+                "tau (rnea)": (tau[k], pin.rnea(md, d, q, v[k], a[k])),
+            }
+            for name, (got, ref) in refs.items():
+                scale = max(1.0, np.abs(ref).max())
+                err = np.abs(got - ref).max()
+                assert err <= 1e-12 * scale, f"{label}: {name}: error {err:g} at scale {scale:g}"
+    # A single state gives unbatched shapes.
+    robot = load_robot("scara3")
+    M, N, G, tau = _compiled.dynamics_terms(
+        _compiled.model_arrays(robot.model), [0.1] * 3, [0.2] * 3, [0.0] * 3
+    )
+    assert M.shape == N.shape == (3, 3) and G.shape == tau.shape == (3,)
+
+
 def test_fuzzy_kernels_match_the_brute_force_references():
     # Breakpoints of the sets (multiples of 1/3), their neighbours, beyond +-1 and +-inf.
     pts = np.concatenate(
@@ -97,6 +135,16 @@ CASES = [
     ("paper_scara", "fsmc", {"noise_std": {"q": 2e-4}, "seed": 3}),
     ("paper_scara", "fuzzy_smc", {}),
     ("paper_scara", "pd", {}),
+    # Model-based controllers: the nominal model (not the plant) inside the kernel.
+    ("paper_two_link", "smc", {}),
+    ("paper_two_link", "smc_bl", {"noise_std": (1e-4, 1e-3), "seed": 5}),
+    ("paper_two_link", "pd_gravity", {}),
+    ("paper_two_link", "ctc", {}),
+    ("paper_scara", "smc", {}),
+    ("paper_scara", "smc_bl", {}),
+    ("paper_scara", "ctc", {"noise_std": {"q": 2e-4}, "seed": 3}),
+    ("ur5", "smc_bl", {}),
+    ("ur5", "ctc", {}),
 ]
 
 
@@ -181,13 +229,22 @@ def test_nan_at_the_fuzzy_engine_gives_the_python_error():
 def test_unsupported_cases_fall_back_or_say_why():
     plant = load_robot("two_link_payload")
     ref = MultiSine([0.3, 0.4])
-    # Model-based controllers run in Python under "auto" ...
+    # Model-based controllers are compiled with their own nominal model ...
     smc = make_controller("smc", load_robot("two_link_payload"), kp=55.0, kd=22.0, k=50.0)
+    assert simulate(plant, smc, ref, 0.05).metadata["simulate"]["engine"] == "compiled"
+
+    # ... unless that model is not a plain Robot (a subclass may change M, N, G or H) ...
+    class MyRobot(type(plant)):
+        pass
+
+    nominal = load_robot("two_link_payload")
+    nominal.__class__ = MyRobot
+    smc = make_controller("smc", nominal, kp=55.0, kd=22.0, k=50.0)
     res = simulate(plant, smc, ref, 0.05)
     assert res.metadata["simulate"]["engine"] == "python"
-    assert "model-based" in res.metadata["simulate"]["engine_fallback"]
+    assert "MyRobot" in res.metadata["simulate"]["engine_fallback"]
     # ... and "compiled" says why.
-    with pytest.raises(InputError, match="engine='compiled'.*'smc'.*model-based"):
+    with pytest.raises(InputError, match="engine='compiled'.*'smc'.*MyRobot"):
         simulate(plant, smc, ref, 0.05, engine="compiled")
 
     # A custom controller (even a PD subclass) is not compiled: its law may differ.
