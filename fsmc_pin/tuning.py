@@ -36,6 +36,18 @@ The conventional SMC is never run here. Stages, each on both arms:
 Run ``python -m fsmc_pin.tuning --out DIR [--jobs N] [--quick]``; it writes
 ``DIR/tuning.json`` (every run, the criterion, the choice), ``DIR/tuning.md``
 (the tables) and ``DIR/tuning_iae_vs_chattering.png``, each atomically.
+
+A second stage, ``--stage smc_bl`` (:func:`run_smc_bl_study`), picks the
+boundary-layer width ``phi`` of the ``smc_bl`` baseline by the same kind of
+criterion (IAE relative to the PD, the same chattering bound, the FSMC never
+run). ``phi`` is swept relative to what the sampled loop can hold:
+``phi = rho K dt / m_min`` (:func:`phi_rule`), where ``m_min`` is the
+smallest eigenvalue of the nominal mass matrix along the run
+(:func:`mass_scale`). Inside the layer ``sat(s / phi)`` is a gain ``K / phi``
+on ``s``, and with the zero-order hold one sample changes ``s`` by about
+``dt K / (m phi) s``: the slowest-inertia direction over-corrects (a
+sampled-loop oscillation) when ``rho < 1`` and diverges within the layer
+when ``rho < 1/2``. It writes ``DIR/smc_bl.json`` and ``DIR/smc_bl.md``.
 """
 
 from __future__ import annotations
@@ -68,6 +80,12 @@ __all__ = [
     "choose",
     "run_study",
     "markdown_report",
+    "SMC_BL_RHOS",
+    "SMC_BL_RHO",
+    "mass_scale",
+    "phi_rule",
+    "run_smc_bl_study",
+    "smc_bl_report",
     "main",
 ]
 
@@ -102,6 +120,15 @@ TV_RATIO_MAX = 3.0
 #: the power below 10 Hz; see docs/tuning.md for why not lower).
 HF_SHARE_MAX = 0.5
 _TIE = 1e-9
+#: smc_bl stage: boundary-layer width ``phi = rho K dt / m_min`` (:func:`phi_rule`);
+#: sqrt(2) steps where the sampled loop's limits lie (rho = 1/2 and 1), then octaves.
+SMC_BL_RHOS = (0.25, 0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 4.0, 8.0, 16.0)
+QUICK_SMC_BL_RHOS = (1.0, 4.0)
+#: rho chosen by the smc_bl stage (docs/tuning.md), with which the bundled
+#: scenarios' ``phi`` were written; rerun the stage to check it.
+SMC_BL_RHO = 0.7
+#: The width the scenarios carried before the study [rad/s], rerun for the record.
+SMC_BL_PREVIOUS_PHI = 0.05
 
 
 def run_one(task: dict) -> dict:
@@ -611,8 +638,294 @@ def write_study(study: dict, out, *, figure=None) -> None:
     write_atomic(fig, _figure_png(study))
 
 
+# -- smc_bl stage: the boundary-layer width --------------------------------------
+#: Samples of the reference over the run at which :func:`mass_scale` looks.
+_MASS_SAMPLES = 2001
+
+
+def mass_scale(scenario) -> float:
+    """Smallest eigenvalue of the nominal mass matrix along a scenario's run [kg m^2].
+
+    The minimum over ``q(0)`` and the reference ``qd(t)`` at
+    :data:`_MASS_SAMPLES` evenly spaced times over the scenario's duration:
+    the configurations the arm visits (up to its tracking error). Mixed
+    revolute/prismatic arms mix kg m^2 and kg, as ``M`` itself does in joint
+    coordinates; the eigenvalue is that of the matrix the sampled loop sees.
+    ``scenario`` is a :class:`~fsmc_pin.scenarios.Scenario` or a bundled name.
+    """
+    from .scenarios import load_scenario
+
+    sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    rob = sc.nominal_robot()
+    qd, _, _ = sc.make_reference().sample(np.linspace(0.0, sc.duration, _MASS_SAMPLES))
+    q0 = np.asarray(sc._vector(sc.initial["q0"], rob.nv, "initial.q0"), dtype=float)
+    lam = math.inf
+    for q in itertools.chain([q0], np.asarray(qd)):
+        m = rob.mass_matrix(rob.configuration(q))
+        lam = min(lam, float(np.linalg.eigvalsh(0.5 * (m + m.T))[0]))
+    return lam
+
+
+def phi_rule(rho: float, k, dt: float, m_min: float):
+    """Boundary-layer width ``phi = rho K dt / m_min`` [rad/s or m/s], 3 significant digits.
+
+    ``k``: switching gain K [N m or N], scalar or per joint; ``dt``: sample
+    time [s]; ``m_min``: :func:`mass_scale` [kg m^2]. With per-joint K the rule
+    gives every joint the same layer gain ``K_j / phi_j = m_min / (rho dt)``,
+    so one sample of the sampled loop ``s <- (1 - dt M^-1 K / phi) s`` moves
+    the slowest-inertia direction by at most ``1 / rho`` of ``s``. Returns a
+    float for a scalar ``k``, else a list.
+    """
+    kk = np.asarray(k, dtype=float)
+    phi = rho * kk * dt / m_min
+    if kk.ndim == 0:
+        return _round3(float(phi))
+    return [_round3(float(x)) for x in phi]
+
+
+def _smc_bl_setup(arm: str) -> dict:
+    """The switching gain, sample time and mass scale of a scenario's smc_bl."""
+    from .errors import InputError
+    from .scenarios import load_scenario
+
+    sc = load_scenario(arm)
+    if "smc_bl" not in sc.controllers:
+        raise InputError(f"tuning: scenario {arm} has no [controllers.smc_bl]")
+    k = sc.controllers["smc_bl"]["params"]["k"]
+    return {"k": k, "dt": float(sc.simulation["dt"]), "m_min": mass_scale(sc)}
+
+
+def run_smc_bl_study(out=None, *, quick: bool = False, jobs: int = 1, arms=ARMS, log=None):
+    """Choose smc_bl's ``phi`` on the paper's arms; return (and with ``out``, write) the study.
+
+    The grid is ``rho`` in :data:`SMC_BL_RHOS`, ``phi = phi_rule(rho, K, dt,
+    mass_scale(arm))`` per arm, at :data:`STUDY_DURATION`; each point is
+    judged by :func:`evaluate` against the PD with the same kp, kd (IAE
+    relative to the PD's, the same chattering bound as the FSMC study) and
+    :func:`choose` picks one ``rho`` for both arms (smallest worst-arm nIAE
+    among the points admissible on both). The best ``rho`` of each arm alone
+    is reported too, and so is the previous width
+    :data:`SMC_BL_PREVIOUS_PHI`. The choice is rerun at the full duration.
+    The FSMC and the conventional SMC are never run.
+
+    Returns
+    -------
+    dict
+        ``setup`` (per arm K, dt, m_min), ``pd``, ``points`` (evaluated grid),
+        ``previous`` (the old phi, evaluated), ``chosen`` (rho), ``chosen_phi``
+        (SI per arm), ``per_arm_best`` (rho per arm), ``final`` (full
+        duration), ``rule`` (phi for every bundled scenario with an smc_bl,
+        by the chosen rho), ``records``.
+    """
+    from .errors import InputError
+    from .scenarios import bundled_scenarios, load_scenario
+
+    log = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    if jobs < 1:
+        raise InputError(f"jobs={jobs}: must be >= 1")
+    rhos = QUICK_SMC_BL_RHOS if quick else SMC_BL_RHOS
+    dur = QUICK_DURATION if quick else STUDY_DURATION
+    full = {a: load_scenario(a).duration for a in arms}
+    setup = {a: _smc_bl_setup(a) for a in arms}
+    t_start = time.perf_counter()
+
+    def phi_of(rho, arm):
+        st = setup[arm]
+        return phi_rule(rho, st["k"], st["dt"], st["m_min"])
+
+    def tasks(points, duration, stage):
+        return [
+            {
+                "arm": arm,
+                "label": "smc_bl",
+                "point": p,
+                "params": {"phi": p["phi"] if "phi" in p else phi_of(p["rho"], arm)},
+                "duration": duration[arm] if isinstance(duration, dict) else duration,
+                "stage": stage,
+            }
+            for p in points
+            for arm in arms
+        ]
+
+    pd = _pd(arms, {a: dur for a in arms}, jobs)
+    grid = [{"rho": r} for r in rhos]
+    prev = [{"phi": SMC_BL_PREVIOUS_PHI}]
+    t0 = time.perf_counter()
+    recs = _map(tasks(grid, dur, "smc_bl") + tasks(prev, dur, "smc_bl_previous"), jobs)
+    log(f"stage smc_bl: {len(recs)} runs in {time.perf_counter() - t0:.0f} s")
+    pts = _points([r for r in recs if r["stage"] == "smc_bl"], pd)
+    pts.sort(key=lambda p: p["point"]["rho"])
+    previous = _points([r for r in recs if r["stage"] == "smc_bl_previous"], pd)
+    best = choose(pts)
+    if best is None:
+        if not quick:
+            raise InputError("tuning: no phi meets the chattering bound on every arm")
+        best = min(pts, key=lambda p: p["worst_tv_ratio"])
+    chosen = best["point"]
+    per_arm_best = {}
+    for arm in arms:
+        single = [{"point": p["point"], "per_arm": {arm: p["per_arm"][arm]}} for p in pts]
+        b = choose(single)
+        per_arm_best[arm] = None if b is None else b["point"]["rho"]
+
+    pd_full = _pd(arms, full, jobs)
+    rec_full = _map(tasks([chosen], full, "smc_bl_full"), jobs)
+    final = _points(rec_full, pd_full)
+
+    rule = {}
+    for name in bundled_scenarios():
+        sc = load_scenario(name)
+        if "smc_bl" in sc.controllers:
+            st = _smc_bl_setup(name)
+            rule[name] = {**st, "phi": phi_rule(chosen["rho"], st["k"], st["dt"], st["m_min"])}
+
+    study = {
+        "format": "fsmc_pin.tuning.smc_bl/1",
+        "quick": quick,
+        "arms": list(arms),
+        "setup": setup,
+        "criterion": {
+            "nIAE": "mean over joints of IAE_j(smc_bl) / IAE_j(pd), pd = kp E + kd E', same gains",
+            "admissible": (
+                f"every joint of every arm: chattering index <= {TV_RATIO_MAX:g} x the pd's "
+                f"and high-frequency share (> 10 Hz) <= {HF_SHARE_MAX:g}; not diverged"
+            ),
+            "choice": "min over admissible rho of max over arms of nIAE; ties: min tv_ratio",
+        },
+        "normalization": {"phi": "rho * K * dt / m_min [rad/s or m/s]"},
+        "rhos": list(rhos),
+        "duration": dur,
+        "full_duration": full,
+        "pd": {"study": pd, "full": pd_full},
+        "points": _strip(pts),
+        "previous": _strip(previous),
+        "chosen": chosen,
+        "chosen_phi": {a: phi_of(chosen["rho"], a) for a in arms},
+        "per_arm_best": per_arm_best,
+        "final": _strip(final),
+        "rule": rule,
+        "records": recs + rec_full,
+        "wall_time_s": time.perf_counter() - t_start,
+    }
+    if out is not None:
+        from .commands._common import write_atomic, write_json
+
+        write_json(Path(out) / "smc_bl.json", study)
+        write_atomic(Path(out) / "smc_bl.md", smc_bl_report(study))
+    return study
+
+
+def _fmt_phi(x) -> str:
+    return _vals(x) if isinstance(x, list) else f"{x:.3g}"
+
+
+def smc_bl_report(study: dict) -> str:
+    """The smc_bl study's tables as Markdown (what ``smc_bl.md`` holds)."""
+    arms = study["arms"]
+    crit = study["criterion"]
+    lines = [
+        "# smc_bl boundary-layer study (generated by `python -m fsmc_pin.tuning --stage smc_bl`)",
+        "",
+        f"Arms: {', '.join(arms)}; grid at {study['duration']:g} s. phi = "
+        f"{study['normalization']['phi']}. Admissible: {crit['admissible']}. "
+        f"Choice: {crit['choice']}. nIAE: {crit['nIAE']}.",
+        "",
+        "| arm | K | dt [s] | m_min = min eig M along the run | K dt / m_min [rad/s] |",
+        "|---|---|---|---|---|",
+    ]
+    for arm in arms:
+        st = study["setup"][arm]
+        lines.append(
+            f"| {arm} | {_fmt_phi(st['k'])} | {st['dt']:g} | {st['m_min']:.4g} | "
+            f"{_fmt_phi(phi_rule(1.0, st['k'], st['dt'], st['m_min']))} |"
+        )
+    lines += ["", "PD reference (same kp, kd):", ""]
+    lines += [
+        "| arm | duration [s] | IAE per joint | chattering index per joint [N m/s] | HF share |",
+        "|---|---|---|---|---|",
+    ]
+    for which in ("study", "full"):
+        for arm in arms:
+            r = study["pd"][which][arm]
+            lines.append(
+                f"| {arm} | {r['duration']:g} | {_vals(r['iae'])} | "
+                f"{_vals(r['chattering_index'])} | {_vals(r['hf_power_share'], '{:.2f}')} |"
+            )
+    head = ["rho"]
+    for arm in arms:
+        s = _short(arm)
+        head += [f"{s} phi", f"{s} IAE", f"{s} nIAE", f"{s} TV/TV_PD", f"{s} HF"]
+    head += ["worst nIAE", "ok"]
+    lines += ["", "## Grid", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+
+    def row(label, p):
+        cells = [label]
+        for arm in arms:
+            e = p["per_arm"][arm]
+            rec = [r for r in study["records"] if r["arm"] == arm and r["point"] == p["point"]]
+            iae = "diverged" if rec[0]["diverged"] else _vals(rec[0]["iae"])
+            cells += [
+                _fmt_phi(e["params"]["phi"]),
+                iae,
+                f"{e['nIAE']:.3f}",
+                f"{e['tv_ratio']:.3g}",
+                f"{e['hf_max']:.2f}",
+            ]
+        cells += [f"{p['worst_nIAE']:.3f}", "yes" if p["admissible"] else "no"]
+        return "| " + " | ".join(cells) + " |"
+
+    for p in study["points"]:
+        lines.append(row(f"{p['point']['rho']:g}", p))
+    for p in study["previous"]:
+        lines.append(row(f"(previous: phi = {p['point']['phi']:g} on both)", p))
+    lines += [
+        "",
+        f"**Chosen:** rho = {study['chosen']['rho']:g}; phi = "
+        + "; ".join(f"{a}: {_fmt_phi(v)}" for a, v in study["chosen_phi"].items())
+        + ". Best rho of each arm alone: "
+        + ", ".join(
+            f"{a}: {'none' if v is None else f'{v:g}'}" for a, v in study["per_arm_best"].items()
+        )
+        + ".",
+        "",
+        "## The choice at full duration",
+        "",
+        "| arm | duration [s] | phi | IAE per joint | chattering index [N m/s] | HF share | "
+        "max abs tau | nIAE | TV ratio | ok |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for p in study["final"]:
+        for arm in arms:
+            r = [x for x in study["records"] if x["stage"] == "smc_bl_full" and x["arm"] == arm][0]
+            e = p["per_arm"][arm]
+            if r["diverged"]:
+                lines.append(f"| {arm} | diverged: {r['reason']} |")
+                continue
+            lines.append(
+                f"| {arm} | {r['duration']:g} | {_fmt_phi(r['params']['phi'])} | "
+                f"{_vals(r['iae'])} | "
+                f"{_vals(r['chattering_index'])} | {_vals(r['hf_power_share'], '{:.2f}')} | "
+                f"{_vals(r['max_abs_tau'])} | {e['nIAE']:.3f} | {e['tv_ratio']:.3g} | "
+                f"{'yes' if e['admissible'] else 'no'} |"
+            )
+    lines += [
+        "",
+        f"## phi by the rule (rho = {study['chosen']['rho']:g}) for every bundled scenario",
+        "",
+        "| scenario | K | dt [s] | m_min | phi |",
+        "|---|---|---|---|---|",
+    ]
+    for name, r in study["rule"].items():
+        lines.append(
+            f"| {name} | {_fmt_phi(r['k'])} | {r['dt']:g} | {r['m_min']:.4g} | "
+            f"{_fmt_phi(r['phi'])} |"
+        )
+    lines.append("")
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
-    """Command line: ``python -m fsmc_pin.tuning [--out DIR] [--quick] [--jobs N]``."""
+    """Command line: ``python -m fsmc_pin.tuning [--stage S] [--out DIR] [--quick] [--jobs N]``."""
     ap = argparse.ArgumentParser(
         prog="python -m fsmc_pin.tuning", description=__doc__.split("\n")[0]
     )
@@ -620,14 +933,28 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true", help="tiny grid at 2 s (smoke run)")
     ap.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes")
     ap.add_argument("--figure", default=None, metavar="PNG", help="figure path (default in DIR)")
+    ap.add_argument(
+        "--stage",
+        choices=("fsmc", "smc_bl"),
+        default="fsmc",
+        help="fsmc: the FSMC's normalization and s' filter (default); smc_bl: the "
+        "boundary-layer width of the smc_bl baseline",
+    )
     args = ap.parse_args(argv)
     from .errors import FsmcError
 
     try:
-        study = run_study(args.out, quick=args.quick, jobs=args.jobs, figure=args.figure)
+        if args.stage == "smc_bl":
+            study = run_smc_bl_study(args.out, quick=args.quick, jobs=args.jobs)
+        else:
+            study = run_study(args.out, quick=args.quick, jobs=args.jobs, figure=args.figure)
     except FsmcError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if args.stage == "smc_bl":
+        print(smc_bl_report(study))
+        print(f"chosen: {json.dumps(study['chosen'])}; wall {study['wall_time_s']:.0f} s")
+        return 0
     print(markdown_report(study))
     print(f"chosen: {json.dumps(study['chosen'])}; wall {study['wall_time_s']:.0f} s")
     return 0

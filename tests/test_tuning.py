@@ -1,7 +1,8 @@
-"""The tuning study's criterion and normalization, on hand-made records (no simulation)."""
+"""The tuning studies: the criterion and normalization on hand-made records, the smc_bl rule."""
 
 import math
 
+import numpy as np
 import pytest
 
 from fsmc_pin import tuning
@@ -69,3 +70,61 @@ def test_si_params_follow_the_documented_normalization():
 
 def test_gains_read_from_the_bundled_scenarios():
     assert tuning.gains("paper_scara") == {"kp": 500.0, "kd": 30.0, "k": 500.0}
+
+
+# -- smc_bl stage: the boundary-layer width --------------------------------------
+
+
+def test_phi_rule_is_rho_k_dt_over_m_min():
+    # paper_two_link: 0.7 * 50 N m * 1 ms / 0.1495 kg m^2 = 0.2341 rad/s
+    assert tuning.phi_rule(0.7, 50.0, 1e-3, 0.1495) == pytest.approx(0.234)
+    # Per joint: the same layer gain K_j / phi_j = m_min / (rho dt) on every joint.
+    phi = tuning.phi_rule(1.0, [10.0, 2.0], 1e-3, 0.02)
+    assert phi == pytest.approx([0.5, 0.1])
+
+
+def _two_link_m_min(q2):
+    # Closed form of M(q) for the two-link arm with payload (errata sec. 2, see
+    # tests/test_paper_arms.py): only cos(q2) enters.
+    c2 = np.cos(q2)
+    a11 = 0.2 + 0.2 + 0.25 + (1 + 0.25 + c2) + 0.5 * (2 + 2 * c2)
+    a12 = 0.2 + (0.5 * c2 + 0.25) + 0.5 * (c2 + 1)
+    a22 = 0.2 + 0.25 + 0.5
+    tr, det = a11 + a22, a11 * a22 - a12**2
+    return tr / 2 - np.sqrt(tr**2 / 4 - det)
+
+
+def test_mass_scale_is_the_smallest_eigenvalue_along_the_run():
+    # q(0) = 0 and qd2 = 0.4 + 0.1 cos t over 20 s: q2 covers {0} and [0.3, 0.5].
+    q2 = np.concatenate([[0.0], np.linspace(0.3, 0.5, 2001)])
+    expected = float(np.min(_two_link_m_min(q2)))
+    assert tuning.mass_scale("paper_two_link") == pytest.approx(expected, rel=1e-6)
+
+
+def test_bundled_smc_bl_widths_follow_the_chosen_rule():
+    from fsmc_pin.scenarios import bundled_scenarios, load_scenario
+
+    checked = 0
+    for name in bundled_scenarios():
+        sc = load_scenario(name)
+        if "smc_bl" not in sc.controllers:
+            continue
+        p = sc.controllers["smc_bl"]["params"]
+        want = tuning.phi_rule(
+            tuning.SMC_BL_RHO, p["k"], sc.simulation["dt"], tuning.mass_scale(sc)
+        )
+        assert p["phi"] == pytest.approx(want, rel=2e-3), name
+        checked += 1
+    assert checked >= 4
+
+
+def test_smc_bl_quick_study_writes_its_tables(tmp_path):
+    study = tuning.run_smc_bl_study(tmp_path, quick=True, jobs=1, log=lambda m: None)
+    assert [p["point"]["rho"] for p in study["points"]] == list(tuning.QUICK_SMC_BL_RHOS)
+    assert study["chosen"]["rho"] in tuning.QUICK_SMC_BL_RHOS
+    assert study["previous"][0]["point"] == {"phi": tuning.SMC_BL_PREVIOUS_PHI}
+    # Only smc_bl and its PD reference ran: the FSMC and the SMC never do.
+    assert {r["label"] for r in study["records"]} == {"smc_bl"}
+    text = (tmp_path / "smc_bl.md").read_text()
+    assert "## Grid" in text and "previous: phi = 0.05" in text
+    assert (tmp_path / "smc_bl.json").stat().st_size > 0

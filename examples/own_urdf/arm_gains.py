@@ -16,7 +16,10 @@ The rule (docs/arms.md explains it):
   the reference's inertial torque, the friction and the disturbance:
   ``k_i = margin (max |G_i| + m_i a_max + F_v,i v_max + F_c,i + d_i)``;
 * the disturbance is ``d_i = d_frac x effort limit_i`` (the paper's 5 N m
-  is 3 % of a 150 N m UR5 shoulder but 40 % of a 12 N m Panda wrist).
+  is 3 % of a 150 N m UR5 shoulder but 40 % of a 12 N m Panda wrist);
+* the boundary-layer SMC's width follows the smc_bl study's rule
+  (docs/tuning.md): ``phi_i = rho k_i dt / m_min``, ``m_min`` the smallest
+  eigenvalue of M over the reference (one period), ``rho = 0.7``.
 
 Usage::
 
@@ -31,6 +34,7 @@ import math
 import numpy as np
 
 from fsmc_pin import load_robot
+from fsmc_pin.tuning import SMC_BL_RHO, phi_rule
 
 __all__ = ["suggest_gains", "scenario_toml"]
 
@@ -47,6 +51,7 @@ def suggest_gains(
     d_frac: float = 0.03,
     samples: int = 256,
     seed: int = 0,
+    dt: float = 1e-3,
 ) -> dict:
     """Per-joint kp, kd, k (and the numbers they come from) for ``robot`` at ``pose``.
 
@@ -68,6 +73,8 @@ def suggest_gains(
         Disturbance amplitude as a fraction of each joint's effort limit.
     samples : int
         Random configurations of the reference box searched for max |G_i|.
+    dt : float
+        Controller sample time [s] (the boundary layer's width scales with it).
     """
     q = np.asarray(pose, dtype=float)
     lo, hi = robot.position_limits
@@ -88,6 +95,14 @@ def suggest_gains(
     k = margin * (gmax + m * amax + robot.viscous * vmax + robot.coulomb + d)
     # A joint with nothing to hold (no gravity, light) still gets a usable k.
     k = np.maximum(k, 0.1 * np.max(k))
+    # Smallest eigenvalue of M along one period of the reference (all joints in phase).
+    t = np.linspace(0.0, 2 * np.pi / omega, 201)
+    m_min = min(
+        float(
+            np.linalg.eigvalsh(robot.mass_matrix(robot.configuration(q + amplitude * np.sin(x))))[0]
+        )
+        for x in omega * t
+    )
     return {
         "pose": q,
         "m": m,
@@ -96,6 +111,8 @@ def suggest_gains(
         "kp": m * wn**2,
         "kd": 2 * zeta * m * wn,
         "k": k,
+        "m_min": m_min,
+        "phi": phi_rule(SMC_BL_RHO, k, dt, m_min),
         "ctc_kp": wn**2,
         "ctc_kd": 2 * zeta * wn,
         "amplitude": amplitude,
@@ -185,7 +202,7 @@ k = {k}
 kp = {kp}
 kd = {kd}
 k = {k}
-phi = 0.05
+phi = {_vec(g["phi"])}   # {SMC_BL_RHO:g} k dt / m_min, m_min = {_sig(g["m_min"])} (docs/tuning.md)
 
 [controllers.fuzzy_smc]
 kp = {kp}
