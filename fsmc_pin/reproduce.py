@@ -6,7 +6,8 @@ scenarios ``paper_two_link`` and ``paper_scara``) with every controller of
 the registry, then the runs a verdict needs (the same controllers on the
 *unperturbed* plant, for robustness) and the runs of a sensitivity study
 over what the paper does not print (payload mass, the SCARA Coulomb
-coefficient, the FSMC normalization factors and the s' filter). Runs are
+coefficient, the FSMC normalization factors and the s' filter, the control
+rate: 10 kHz instead of 1 kHz for FSMC and SMC). Runs are
 independent and go to a process pool. Everything lands in one folder:
 
 =======================  ====================================================
@@ -143,6 +144,18 @@ _NORM_FACTORS = (0.5, 2.0)
 _PAYLOADS = (0.0, 1.0)  # [kg]; the URDF carries 0.5 kg, the baseline
 _URDF_PAYLOAD = 0.5  # [kg] mp inside urdf/two_link_payload.urdf
 _COULOMB_ALT = 1.2  # [N m, N] the suspected typo of the printed 12
+#: Controller sample time of the sample-rate variant [s] (the scenarios: 1 ms).
+#: The paper prints no control rate and most likely simulated in continuous time;
+#: 10 kHz shows which verdicts the assumed 1 kHz decides.
+FAST_DT = 1e-4
+#: Controllers of the sample-rate variant (the paper's comparison).
+FAST_CONTROLLERS = ("fsmc", "smc")
+
+
+def fast_substeps(dt_base: float, substeps_base: int, dt: float = FAST_DT) -> int:
+    """RK4 steps per sample at sample time ``dt``: the integration step
+    ``dt / substeps`` is no coarser than the baseline's ``dt_base / substeps_base``."""
+    return max(1, math.ceil(dt / (dt_base / substeps_base) - 1e-9))
 
 
 # -- what is run ---------------------------------------------------------------
@@ -169,6 +182,10 @@ class RunSpec:
         Coulomb coefficient of every joint [N m or N]; None keeps the scenario's.
     params : tuple of (name, value)
         Controller parameters overriding the scenario's.
+    dt : float or None
+        Controller sample time [s]; None keeps the scenario's.
+    substeps : int or None
+        RK4 steps per sample; None keeps the scenario's.
     signals : bool
         Keep the controller's internal signals (kr, s, ...) in the saved file.
     """
@@ -181,6 +198,8 @@ class RunSpec:
     payload: float | None = None
     coulomb: float | None = None
     params: tuple = ()
+    dt: float | None = None
+    substeps: int | None = None
     signals: bool = False
 
     @property
@@ -236,9 +255,22 @@ def sensitivity_variants(quick: bool = False) -> list[dict]:
             coulomb=_COULOMB_ALT,
         )
     )
+    scen = {k: load_scenario(v[0]) for k, v in ROBOTS.items()}
+    out.append(
+        dict(
+            name=f"dt={FAST_DT * 1e3:g}ms",
+            assumption="control rate 1 kHz (zero-order hold)",
+            robots=tuple(ROBOTS),
+            dt=FAST_DT,
+            substeps={
+                k: fast_substeps(sc.simulation["dt"], sc.simulation["substeps"])
+                for k, sc in scen.items()
+            },
+            labels=FAST_CONTROLLERS,
+        )
+    )
     if quick:
         return out
-    scen = {k: load_scenario(v[0]) for k, v in ROBOTS.items()}
     for name in _NORM_PARAMS:
         for f in _NORM_FACTORS:
             per_robot = {}
@@ -261,7 +293,7 @@ def sensitivity_variants(quick: bool = False) -> list[dict]:
 
 
 def plan_runs(quick: bool = False, duration: float | None = None) -> list[RunSpec]:
-    """Every run of the study, longest first (model-based SCARA runs are the slow ones)."""
+    """Every run of the study, longest first (the 10 kHz and SCARA runs are the slow ones)."""
     from .scenarios import load_scenario
 
     specs = []
@@ -275,7 +307,7 @@ def plan_runs(quick: bool = False, duration: float | None = None) -> list[RunSpe
         for var in sensitivity_variants(quick):
             if key not in var["robots"]:
                 continue
-            labels = MAIN_CONTROLLERS if "fsmc_params" not in var else ("fsmc",)
+            labels = var.get("labels", MAIN_CONTROLLERS if "fsmc_params" not in var else ("fsmc",))
             params = ()
             if "fsmc_params" in var:
                 params = ((var["param"], var["fsmc_params"][key]),)
@@ -294,14 +326,20 @@ def plan_runs(quick: bool = False, duration: float | None = None) -> list[RunSpe
                             payload=var.get("payload"),
                             coulomb=var.get("coulomb"),
                             params=params,
+                            dt=var.get("dt"),
+                            substeps=var.get("substeps", {}).get(key),
                         )
                     )
 
     def cost(s):
-        # Relative cost: SCARA integrates 8 RK4 substeps per sample; model-based
-        # controllers stay on the Python path.
+        # Relative cost, for the longest-first order: controller calls plus RK4
+        # steps (all compiled); model-based controllers also evaluate the
+        # nominal M, N, G each call, about as costly as one more RK4 step.
+        base = 8 if s.robot == "scara" else 1
+        dt = s.dt or 1e-3
+        sub = s.substeps or base
         model_based = s.label not in ("fsmc", "fuzzy_smc", "pd")
-        return s.duration * (8 if s.robot == "scara" else 1) * (10 if model_based else 1)
+        return s.duration / dt * (sub + (2 if model_based else 1))
 
     return sorted(specs, key=cost, reverse=True)
 
@@ -367,6 +405,10 @@ def _scenario_for(spec: RunSpec):
     sc = copy.deepcopy(load_scenario(ROBOTS[spec.robot][0]))
     if spec.coulomb is not None:
         sc.robot["coulomb"] = float(spec.coulomb)
+    if spec.dt is not None:
+        sc.simulation = dict(sc.simulation, dt=float(spec.dt))  # the controller is built at it
+    if spec.substeps is not None:
+        sc.simulation = dict(sc.simulation, substeps=int(spec.substeps))
     if spec.plant == "nominal":
         sc.perturbation = dict(sc.perturbation, mass=0.0, inertia=0.0, friction=0.0)
     if spec.params:
@@ -446,6 +488,8 @@ def _spec_dict(spec: RunSpec) -> dict:
         "payload": spec.payload,
         "coulomb": spec.coulomb,
         "params": {k: v for k, v in spec.params},
+        "dt": spec.dt,
+        "substeps": spec.substeps,
     }
 
 
@@ -533,6 +577,39 @@ def evaluate_claims(fsmc: dict, smc: dict, fsmc_nominal: dict | None, th: dict) 
             "value": f"IAE perturbed / nominal plant: FSMC {r:.3f}",
             "numbers": {"robust_ratio_fsmc": r},
         }
+    return out
+
+
+def compare_boundary_layer(fsmc: dict, bl: dict, th: dict) -> dict | None:
+    """FSMC against the textbook fix of SMC's chattering (``smc_bl``), for one robot.
+
+    Not a claim of the paper: the question is whether the FSMC's freedom from
+    chattering buys anything over a boundary layer of tuned width
+    (docs/tuning.md). Both ``fsmc`` and ``bl`` are :func:`run_metrics` dicts
+    (None or without ``iae``: a run diverged). Returns the IAE ratio, the
+    chattering after the start (share above 10 Hz, total variation per
+    second), the late-effort ratio, whether each is chattering-free by the
+    claim's threshold ``hf_max``, and whether the FSMC tracks better on
+    every joint (``fsmc_better_iae``).
+    """
+    if not fsmc or not bl or "iae" not in fsmc or "iae" not in bl:
+        return None
+    ratio = (np.array(fsmc["iae"]) / np.array(bl["iae"])).tolist()
+    out = {
+        "iae_ratio": ratio,
+        "fsmc_better_iae": bool(all(r < 1 for r in ratio)),
+        "hf_fsmc": fsmc["hf_power_share_late"],
+        "hf_bl": bl["hf_power_share_late"],
+        "ci_fsmc": fsmc["chattering_index_late"],
+        "ci_bl": bl["chattering_index_late"],
+        "fsmc_chattering_free": bool(all(x < th["hf_max"] for x in fsmc["hf_power_share_late"])),
+        "bl_chattering_free": bool(all(x < th["hf_max"] for x in bl["hf_power_share_late"])),
+        "effort_ratio_late": None,
+    }
+    if fsmc.get("effort_late") and bl.get("effort_late"):
+        out["effort_ratio_late"] = (
+            np.array(fsmc["effort_late"]) / np.array(bl["effort_late"])
+        ).tolist()
     return out
 
 
@@ -668,6 +745,7 @@ def reproduce(
         "context": render_context(summary),
         "claims": render_claims(summary),
         "sensitivity": render_sensitivity(summary),
+        "vs_boundary_layer": render_vs_boundary_layer(summary),
     }
     for name, text in md.items():
         write_atomic(out / f"{name}.md", text)
@@ -677,6 +755,7 @@ def reproduce(
         out / "claims.json", {"claims": summary["claims"], "thresholds": summary["thresholds"]}
     )
     write_json(out / "sensitivity.json", {"sensitivity": summary["sensitivity"]})
+    write_json(out / "vs_boundary_layer.json", {"vs_boundary_layer": summary["vs_boundary_layer"]})
     summary["timing"]["total_s"] = time.perf_counter() - t_begin
     write_json(out / "summary.json", summary)
     write_atomic(out / "report.md", render_report(summary, fig_dir="", md=md))
@@ -796,9 +875,23 @@ def _summarize(records, *, quick: bool, workers: int) -> dict:
         "workers": workers,
         "robots": robots,
         "claims": claims,
+        "vs_boundary_layer": {
+            key: compare_boundary_layer(
+                robots[key]["controllers"]["fsmc"], robots[key]["controllers"]["smc_bl"], th
+            )
+            for key in ROBOTS
+        },
         "sensitivity": sens,
         "thresholds": dict(th),
         "fsmc_values": fsmc_values,
+        "smc_step": _smc_step(),
+        "smc_bl_phi": {
+            key: load_scenario(ROBOTS[key][0]).controllers["smc_bl"]["params"].get("phi")
+            for key in ROBOTS
+        },
+        "fast_substeps": next(
+            (v["substeps"] for v in variants if v["name"] == f"dt={FAST_DT * 1e3:g}ms"), {}
+        ),
         "assumptions": assumptions(th),
         "runs": [
             {
@@ -811,6 +904,19 @@ def _summarize(records, *, quick: bool, workers: int) -> dict:
             for rec in records.values()
         ],
     }
+
+
+def _smc_step() -> dict:
+    """Per robot, ``K dt / m_min`` [rad/s]: the velocity change one sample of K sgn(s) makes."""
+    from .scenarios import load_scenario
+    from .tuning import mass_scale
+
+    out = {}
+    for key, (name, _) in ROBOTS.items():
+        sc = load_scenario(name)
+        k = np.max(np.asarray(sc.controllers["smc"]["params"]["k"], dtype=float))
+        out[key] = float(k * sc.simulation["dt"] / mass_scale(sc))
+    return out
 
 
 def _assumption_of(variants, name):
@@ -916,9 +1022,15 @@ def assumptions(th: dict | None = None) -> list[dict]:
     add(
         "context controllers",
         f"fuzzy_smc kr = {two.controllers['fuzzy_smc']['params'].get('kr')} / "
-        f"{sca.controllers['fuzzy_smc']['params'].get('kr')} (k / 2); smc_bl phi = "
-        f"{two.controllers['smc_bl']['params'].get('phi')} rad/s",
-        "[controllers.*]",
+        f"{sca.controllers['fuzzy_smc']['params'].get('kr')} (k / 2)",
+        "[controllers.fuzzy_smc]",
+    )
+    add(
+        "boundary-layer width of smc_bl",
+        f"phi = {two.controllers['smc_bl']['params'].get('phi')} (two-link) / "
+        f"{sca.controllers['smc_bl']['params'].get('phi')} (SCARA) rad/s (m/s): "
+        "phi = rho K dt / min eig M, rho from the smc_bl study",
+        "[controllers.smc_bl], docs/tuning.md",
     )
     th = CLAIM_THRESHOLDS if th is None else th
     add("response: settling band", f"|e| < {th['band']:g} rad (m) for good", "this study")
@@ -1083,6 +1195,41 @@ def render_claims(summary) -> str:
     return "\n".join(lines) + "\n"
 
 
+def render_vs_boundary_layer(summary) -> str:
+    """The FSMC against the boundary-layer SMC (tuned phi), one row per robot."""
+    th = summary["thresholds"]
+    lines = [
+        "| robot | IAE ratio FSMC : SMC-BL per joint | "
+        "share > 10 Hz after the start: FSMC; SMC-BL | "
+        "TV(tau)/s after the start: FSMC; SMC-BL | effort FSMC / SMC-BL after the start | "
+        "FSMC tracks better | both chattering-free |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for key, c in summary["vs_boundary_layer"].items():
+        name = ROBOTS[key][1].split(" (")[0]
+        if c is None:
+            lines.append(f"| {name} | diverged | | | | | |")
+            continue
+        lines.append(
+            f"| {name} | {_j(c['iae_ratio'], '{:.2f}')} | {_j(c['hf_fsmc'], '{:.2f}')}; "
+            f"{_j(c['hf_bl'], '{:.2f}')} | {_j(c['ci_fsmc'], '{:.3g}')}; "
+            f"{_j(c['ci_bl'], '{:.3g}')} | {_j(c['effort_ratio_late'], '{:.2f}')} | "
+            f"{_yn(c['fsmc_better_iae'])} | "
+            f"{_yn(c['fsmc_chattering_free'] and c['bl_chattering_free'])} |"
+        )
+    phi = summary.get("smc_bl_phi", {})
+    lines.append("")
+    lines.append(
+        "Not a claim of the paper: is the FSMC's freedom from chattering better than the "
+        "textbook fix, SMC with sgn(s) replaced by sat(s / phi)? phi = "
+        + ", ".join(f"{v} ({ROBOTS[k][1].split(' (')[0]})" for k, v in phi.items())
+        + " rad/s, chosen by its own study blind to the FSMC (docs/tuning.md). "
+        f"'After the start': over [{th['t_start']:g} s, T]; chattering-free: share "
+        f"< {th['hf_max']:g}."
+    )
+    return "\n".join(lines) + "\n"
+
+
 def render_sensitivity(summary) -> str:
     keys = list(CLAIMS)
     lines = [
@@ -1101,7 +1248,14 @@ def render_sensitivity(summary) -> str:
     lines.append(
         "Columns iae .. robust: does the claim hold for that robot under that variant "
         "(definitions above). Variants: mp = payload mass [kg]; Fc = SCARA Coulomb "
-        "coefficient; <param>x<f> = the FSMC parameter at f times the value in use. "
+        "coefficient; <param>x<f> = the FSMC parameter at f times the value in use; "
+        f"dt={FAST_DT * 1e3:g}ms = controller sample time {FAST_DT * 1e3:g} ms (10 kHz) "
+        "instead of 1 ms, with "
+        + ", ".join(
+            f"{n} RK4 step(s) per sample ({ROBOTS[k][1].split(' (')[0]})"
+            for k, n in summary.get("fast_substeps", {}).items()
+        )
+        + ", so that the integration step is no coarser than at 1 kHz; FSMC and SMC only. "
         "Normalization variants rerun only the FSMC (SMC does not use them)."
     )
     return "\n".join(lines) + "\n"
@@ -1137,6 +1291,8 @@ def render_report(summary, *, fig_dir: str, md: dict, for_doc: bool = False) -> 
     parts.append("## The paper's claims\n")
     parts.append(_claims_definitions(summary["thresholds"]))
     parts.append(md["claims"])
+    parts.append("## FSMC vs boundary-layer SMC\n")
+    parts.append(md["vs_boundary_layer"])
     parts.append("## Sensitivity to what the paper does not give\n")
     parts.append(md["sensitivity"])
     parts.append("## Figures\n")
@@ -1182,6 +1338,118 @@ def _claims_definitions(th: dict) -> str:
         "variation changes that; otherwise *depends on* the assumptions whose variation "
         "changes the outcome.\n"
     )
+
+
+def _sens_row(summary, variant: str, robot: str):
+    for row in summary["sensitivity"]:
+        if row["variant"] == variant and row["robot"] == robot:
+            return row
+    return None
+
+
+def _changes(summary, variant: str, robot: str) -> list[str]:
+    """Claims whose outcome for ``robot`` differs under ``variant`` from the baseline."""
+    base, row = _sens_row(summary, "baseline", robot), _sens_row(summary, variant, robot)
+    if base is None or row is None:
+        return []
+    out = []
+    for k in CLAIMS:
+        a, b = base["claims"][k]["holds"], row["claims"][k]["holds"]
+        if a != b:
+            out.append(f"{k} {_yn(a)} -> {_yn(b)}")
+    return out
+
+
+def _dependence(summary) -> list[str]:
+    """Bullets: per unprinted assumption, which claims' outcomes move (from the table)."""
+    out = []
+    fast = f"dt={FAST_DT * 1e3:g}ms"
+    names = {k: ROBOTS[k][1].split(" (")[0] for k in ROBOTS}
+    # Sample time.
+    lines = []
+    for key in ROBOTS:
+        b, f = _sens_row(summary, "baseline", key), _sens_row(summary, fast, key)
+        if b is None or f is None or b["iae_smc"] is None or f["iae_smc"] is None:
+            continue
+        if b["iae_fsmc"] is None or f["iae_fsmc"] is None:
+            continue
+        ch = _changes(summary, fast, key)
+        step = summary.get("smc_step", {}).get(key)
+        step_txt = ""
+        if step is not None:
+            step_txt = (
+                f" At 1 kHz one sample of SMC's K sgn(s) changes the velocity by up to "
+                f"K dt / min eig M = {step:.2g} rad/s (m/s), at 10 kHz by a tenth of that."
+            )
+        lines.append(
+            f"  * {names[key]}: IAE SMC {_j(b['iae_smc'], '{:.3g}')} at 1 kHz, "
+            f"{_j(f['iae_smc'], '{:.3g}')} at 10 kHz; FSMC {_j(b['iae_fsmc'], '{:.3g}')} and "
+            f"{_j(f['iae_fsmc'], '{:.3g}')}. Outcomes that change: "
+            + (", ".join(ch) if ch else "none")
+            + "."
+            + step_txt
+        )
+    if lines:
+        out.append(
+            "* **Control rate** (not printed; assumed 1 kHz with zero-order hold; the paper "
+            "most likely simulated in continuous time). Rerun at 10 kHz:"
+        )
+        out += lines
+    # Payload, Coulomb, FSMC normalization.
+    groups = [
+        ("**Payload mass** (not printed; 0.5 kg assumed)", [f"mp={m:g}" for m in _PAYLOADS]),
+        ("**SCARA Coulomb coefficient** (12 as printed vs 1.2)", [f"Fc={_COULOMB_ALT:g}"]),
+        (
+            "**FSMC normalization and s' filter** (not printed; tuning study)",
+            [f"{n}x{f:g}" for n in _NORM_PARAMS for f in _NORM_FACTORS],
+        ),
+    ]
+    for title, variants in groups:
+        found, moved = [], []
+        for v in variants:
+            for key in ROBOTS:
+                if _sens_row(summary, v, key) is None:
+                    continue
+                found.append(v)
+                ch = _changes(summary, v, key)
+                if ch:
+                    moved.append(f"{v} on the {names[key]}: " + ", ".join(ch))
+        if not found:
+            continue
+        out.append(
+            f"* {title}: "
+            + ("; ".join(moved) if moved else "no claim's outcome changes on either robot")
+            + "."
+        )
+    # Boundary layer.
+    bl_lines = []
+    for key, c in summary.get("vs_boundary_layer", {}).items():
+        if c is None:
+            continue
+        better = "tracks better than" if c["fsmc_better_iae"] else "does not track better than"
+        free = (
+            "both are chattering-free after the start"
+            if c["fsmc_chattering_free"] and c["bl_chattering_free"]
+            else (
+                "only the FSMC is chattering-free after the start"
+                if c["fsmc_chattering_free"]
+                else "the FSMC is not chattering-free after the start"
+            )
+        )
+        bl_lines.append(
+            f"  * {names[key]}: the FSMC {better} the boundary-layer SMC (IAE ratio "
+            f"{_j(c['iae_ratio'], '{:.2f}')}); {free} (share > 10 Hz FSMC "
+            f"{_j(c['hf_fsmc'], '{:.2f}')}, SMC-BL {_j(c['hf_bl'], '{:.2f}')})."
+        )
+    if bl_lines:
+        out.append(
+            "* **Boundary-layer width phi** (not in the paper; the baseline is ours). It "
+            "enters no claim of the paper, only the comparison with the textbook fix: with "
+            "the width chosen by its own study (docs/tuning.md; the earlier phi = 0.05 rad/s "
+            "was below what a 1 kHz loop can hold and chattered like the plain SMC):"
+        )
+        out += bl_lines
+    return out
 
 
 def discussion(summary) -> str:
@@ -1244,6 +1512,8 @@ def discussion(summary) -> str:
                 f"{_j(s['chattering_index_late'], '{:.3g}')} N m/s), and that switching, not "
                 "the tracking, dominates its effort."
             )
+    out.append("\n### What the verdicts depend on\n")
+    out += _dependence(summary)
     out.append(
         "\nWhy the model-free FSMC can lose to SMC here: the FSMC's torque is "
         "`kd s + kr * table(s, s')`; a static load such as gravity (two-link arm, joints "

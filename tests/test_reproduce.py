@@ -47,6 +47,8 @@ def test_quick_writes_every_file(quick_run):
         "claims.json",
         "sensitivity.md",
         "sensitivity.json",
+        "vs_boundary_layer.md",
+        "vs_boundary_layer.json",
         "report.md",
         "summary.json",
         "two_link_animation.html",
@@ -122,6 +124,42 @@ def test_claims_follow_from_the_saved_runs(quick_run):
     variants = {(row["variant"], row["robot"]) for row in sens}
     assert {("baseline", "two_link"), ("baseline", "scara")} <= variants
     assert ("mp=1", "two_link") in variants and ("Fc=1.2", "scara") in variants
+    assert {("dt=0.1ms", "two_link"), ("dt=0.1ms", "scara")} <= variants
+
+
+def test_boundary_layer_comparison_and_fast_rate_runs_follow_from_the_saved_runs(quick_run):
+    out, _ = quick_run
+    bl = json.loads((out / "vs_boundary_layer.json").read_text())["vs_boundary_layer"]
+    table = json.loads((out / "context.json").read_text())["robots"]
+    t3 = json.loads((out / "table3.json").read_text())["robots"]
+    for key in rp.ROBOTS:
+        f = t3[key]["controllers"]["fsmc"]
+        b = table[key]["controllers"]["smc_bl"]
+        with np.load(out / f["file"]) as zf, np.load(out / b["file"]) as zb:
+            ratio = _trapz(zf["t"], np.abs(zf["qd"] - zf["q"])) / _trapz(
+                zb["t"], np.abs(zb["qd"] - zb["q"])
+            )
+        np.testing.assert_allclose(bl[key]["iae_ratio"], ratio, rtol=1e-10)
+        assert bl[key]["fsmc_better_iae"] == bool(np.all(ratio < 1))
+    # The 10 kHz runs are sampled at 0.1 ms, with the controller built at that rate.
+    summary = json.loads((out / "summary.json").read_text())
+    fast = [r for r in summary["runs"] if r["dt"] == rp.FAST_DT]
+    assert {r["label"] for r in fast} == set(rp.FAST_CONTROLLERS)
+    assert {r["robot"] for r in fast} == set(rp.ROBOTS)
+    for run in fast:
+        with np.load(out / run["file"], allow_pickle=False) as z:
+            meta = json.loads(str(z["metadata_json"]))
+            assert np.diff(z["t"]) == pytest.approx(rp.FAST_DT)
+        assert meta["simulate"]["dt"] == pytest.approx(rp.FAST_DT)
+        if "dt" in meta["controller"].get("params", {}):
+            assert meta["controller"]["params"]["dt"] == pytest.approx(rp.FAST_DT)
+
+
+def test_fast_substeps_keep_the_integration_step():
+    # SCARA: 8 RK4 steps per 1 ms sample -> 0.125 ms; at 0.1 ms one step is finer.
+    assert rp.fast_substeps(1e-3, 8, 1e-4) == 1
+    assert rp.fast_substeps(1e-3, 1, 1e-4) == 1
+    assert rp.fast_substeps(1e-3, 20, 1e-4) == 2  # 0.05 ms steps need 2 per 0.1 ms
 
 
 def test_settling_time_of_an_exponential():
