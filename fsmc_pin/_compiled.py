@@ -350,6 +350,45 @@ def _inertia_to_parent(Rw, Pw, i, M, IA, par, T):
 
 
 @_jit
+def _joint_placement(i, kind, axis, rot, trans, qi, R, p):
+    """R (3x3), p (3) = placement of joint i's frame in its parent's frame at coordinate qi.
+
+    Revolute: R = rot Rodrigues(axis, qi), p = trans; prismatic: R = rot,
+    p = trans + qi rot axis.
+    """
+    ax0 = axis[i, 0]
+    ax1 = axis[i, 1]
+    ax2 = axis[i, 2]
+    if kind[i] == _REVOLUTE:
+        # Rodrigues: cos 1 + sin a^ + (1 - cos) a a^T
+        c = math.cos(qi)
+        s = math.sin(qi)
+        t = 1.0 - c
+        J00 = c + t * ax0 * ax0
+        J01 = t * ax0 * ax1 - s * ax2
+        J02 = t * ax0 * ax2 + s * ax1
+        J10 = t * ax0 * ax1 + s * ax2
+        J11 = c + t * ax1 * ax1
+        J12 = t * ax1 * ax2 - s * ax0
+        J20 = t * ax0 * ax2 - s * ax1
+        J21 = t * ax1 * ax2 + s * ax0
+        J22 = c + t * ax2 * ax2
+        for r in range(3):
+            a = rot[i, r, 0]
+            b = rot[i, r, 1]
+            d = rot[i, r, 2]
+            R[r, 0] = a * J00 + b * J10 + d * J20
+            R[r, 1] = a * J01 + b * J11 + d * J21
+            R[r, 2] = a * J02 + b * J12 + d * J22
+            p[r] = trans[i, r]
+    else:
+        for r in range(3):
+            for cc in range(3):
+                R[r, cc] = rot[i, r, cc]
+            p[r] = trans[i, r] + qi * (rot[i, r, 0] * ax0 + rot[i, r, 1] * ax1 + rot[i, r, 2] * ax2)
+
+
+@_jit
 def _aba_into(mdl, q, v, tau, out, ws):
     """out = q'' of M(q) q'' + C(q, q') q' + G(q) = tau (ABA; q: joint coordinates)."""
     parent, kind, axis, rot, trans, inertia, armature, gravity = mdl
@@ -360,31 +399,11 @@ def _aba_into(mdl, q, v, tau, out, ws):
         ax0 = axis[i, 0]
         ax1 = axis[i, 1]
         ax2 = axis[i, 2]
-        qi = q[i]
+        _joint_placement(i, kind, axis, rot, trans, q[i], Rw[i], Pw[i])
+        px = Pw[i, 0]
+        py = Pw[i, 1]
+        pz = Pw[i, 2]
         if kind[i] == _REVOLUTE:
-            # Rodrigues: cos 1 + sin a^ + (1 - cos) a a^T
-            c = math.cos(qi)
-            s = math.sin(qi)
-            t = 1.0 - c
-            J00 = c + t * ax0 * ax0
-            J01 = t * ax0 * ax1 - s * ax2
-            J02 = t * ax0 * ax2 + s * ax1
-            J10 = t * ax0 * ax1 + s * ax2
-            J11 = c + t * ax1 * ax1
-            J12 = t * ax1 * ax2 - s * ax0
-            J20 = t * ax0 * ax2 - s * ax1
-            J21 = t * ax1 * ax2 + s * ax0
-            J22 = c + t * ax2 * ax2
-            for r in range(3):
-                a = rot[i, r, 0]
-                b = rot[i, r, 1]
-                d = rot[i, r, 2]
-                Rw[i, r, 0] = a * J00 + b * J10 + d * J20
-                Rw[i, r, 1] = a * J01 + b * J11 + d * J21
-                Rw[i, r, 2] = a * J02 + b * J12 + d * J22
-            px = trans[i, 0]
-            py = trans[i, 1]
-            pz = trans[i, 2]
             j0 = 0.0
             j1 = 0.0
             j2 = 0.0
@@ -392,21 +411,12 @@ def _aba_into(mdl, q, v, tau, out, ws):
             j4 = ax1 * v[i]
             j5 = ax2 * v[i]
         else:
-            for r in range(3):
-                for cc in range(3):
-                    Rw[i, r, cc] = rot[i, r, cc]
-            px = trans[i, 0] + qi * (rot[i, 0, 0] * ax0 + rot[i, 0, 1] * ax1 + rot[i, 0, 2] * ax2)
-            py = trans[i, 1] + qi * (rot[i, 1, 0] * ax0 + rot[i, 1, 1] * ax1 + rot[i, 1, 2] * ax2)
-            pz = trans[i, 2] + qi * (rot[i, 2, 0] * ax0 + rot[i, 2, 1] * ax1 + rot[i, 2, 2] * ax2)
             j0 = ax0 * v[i]
             j1 = ax1 * v[i]
             j2 = ax2 * v[i]
             j3 = 0.0
             j4 = 0.0
             j5 = 0.0
-        Pw[i, 0] = px
-        Pw[i, 1] = py
-        Pw[i, 2] = pz
         par = parent[i]
         if par < 0:
             w0, w1, w2, w3, w4, w5 = j0, j1, j2, j3, j4, j5
@@ -665,38 +675,9 @@ def _world_kinematics(dm, q, v, dws, with_bias):
         ax0 = axis[i, 0]
         ax1 = axis[i, 1]
         ax2 = axis[i, 2]
-        qi = q[i]
         par = parent[i]
-        # Local placement (R, p) of the joint frame in its parent's frame, as in _aba_into.
-        if kind[i] == _REVOLUTE:
-            c = math.cos(qi)
-            s = math.sin(qi)
-            t = 1.0 - c
-            J00 = c + t * ax0 * ax0
-            J01 = t * ax0 * ax1 - s * ax2
-            J02 = t * ax0 * ax2 + s * ax1
-            J10 = t * ax0 * ax1 + s * ax2
-            J11 = c + t * ax1 * ax1
-            J12 = t * ax1 * ax2 - s * ax0
-            J20 = t * ax0 * ax2 - s * ax1
-            J21 = t * ax1 * ax2 + s * ax0
-            J22 = c + t * ax2 * ax2
-            for r in range(3):
-                a = rot[i, r, 0]
-                b = rot[i, r, 1]
-                d = rot[i, r, 2]
-                X[r, 0] = a * J00 + b * J10 + d * J20
-                X[r, 1] = a * J01 + b * J11 + d * J21
-                X[r, 2] = a * J02 + b * J12 + d * J22
-            for r in range(3):
-                w6[r] = trans[i, r]
-        else:
-            for r in range(3):
-                for cc in range(3):
-                    X[r, cc] = rot[i, r, cc]
-                w6[r] = trans[i, r] + qi * (
-                    rot[i, r, 0] * ax0 + rot[i, r, 1] * ax1 + rot[i, r, 2] * ax2
-                )
+        # Local placement (R, p) of the joint frame in its parent's frame.
+        _joint_placement(i, kind, axis, rot, trans, q[i], X, w6)
         # World placement: oR = oR_par R, op = op_par + oR_par p.
         if par < 0:
             for r in range(3):
