@@ -40,16 +40,22 @@ def _arms():
     yield "scara3 perturbed + armature", scara
 
 
+def _random_states(robot, rng, m):
+    """m joint coordinates in the limits (unbounded joints: +-2 pi) and velocities ~ N(0, 2)."""
+    lo, hi = robot.position_limits
+    lo = np.where(np.isfinite(lo), lo, -2 * np.pi)
+    hi = np.where(np.isfinite(hi), hi, 2 * np.pi)
+    theta = rng.uniform(lo, hi, (m, robot.nv))
+    v = rng.normal(0.0, 2.0, (m, robot.nv))
+    return theta, v
+
+
 def test_aba_matches_pinocchio_at_random_states():
     rng = np.random.default_rng(20240501)
     for label, robot in _arms():
         arrays = _compiled.model_arrays(robot.model)
-        lo, hi = robot.position_limits
-        lo = np.where(np.isfinite(lo), lo, -2 * np.pi)
-        hi = np.where(np.isfinite(hi), hi, 2 * np.pi)
         m = 25
-        theta = rng.uniform(lo, hi, (m, robot.nv))
-        v = rng.normal(0.0, 2.0, (m, robot.nv))
+        theta, v = _random_states(robot, rng, m)
         tau = rng.normal(0.0, 20.0, (m, robot.nv))
         got = _compiled.aba(arrays, theta, v, tau)
         for k in range(m):
@@ -63,12 +69,8 @@ def test_model_terms_match_pinocchio_at_random_states():
     rng = np.random.default_rng(20240502)
     for label, robot in _arms():
         arrays = _compiled.model_arrays(robot.model)
-        lo, hi = robot.position_limits
-        lo = np.where(np.isfinite(lo), lo, -2 * np.pi)
-        hi = np.where(np.isfinite(hi), hi, 2 * np.pi)
         m = 15
-        theta = rng.uniform(lo, hi, (m, robot.nv))
-        v = rng.normal(0.0, 2.0, (m, robot.nv))
+        theta, v = _random_states(robot, rng, m)
         a = rng.normal(0.0, 5.0, (m, robot.nv))
         M, N, G, tau = _compiled.dynamics_terms(arrays, theta, v, a)
         md, d = robot.model, robot.data
