@@ -83,6 +83,7 @@ __all__ = [
     "SMC_BL_RHOS",
     "SMC_BL_RHO",
     "mass_scale",
+    "smallest_mass_eigenvalue",
     "phi_rule",
     "run_smc_bl_study",
     "smc_bl_report",
@@ -669,9 +670,14 @@ def mass_scale(scenario) -> float:
     rob = sc.nominal_robot()
     qd, _, _ = sc.make_reference().sample(np.linspace(0.0, sc.duration, _MASS_SAMPLES))
     q0 = np.asarray(sc._vector(sc.initial["q0"], rob.nv, "initial.q0"), dtype=float)
+    return smallest_mass_eigenvalue(rob, itertools.chain([q0], np.asarray(qd)))
+
+
+def smallest_mass_eigenvalue(robot, thetas) -> float:
+    """min over ``thetas`` (joint coordinates, nv each) of the smallest eigenvalue of M [kg m^2]."""
     lam = math.inf
-    for q in itertools.chain([q0], np.asarray(qd)):
-        m = rob.mass_matrix(rob.configuration(q))
+    for q in thetas:
+        m = robot.mass_matrix(robot.configuration(q))
         lam = min(lam, float(np.linalg.eigvalsh(0.5 * (m + m.T))[0]))
     return lam
 

@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from fsmc_pin import load_robot
-from fsmc_pin.tuning import SMC_BL_RHO, phi_rule
+from fsmc_pin.tuning import SMC_BL_RHO, phi_rule, smallest_mass_eigenvalue
 
 __all__ = ["suggest_gains", "scenario_toml"]
 
@@ -97,12 +97,7 @@ def suggest_gains(
     k = np.maximum(k, 0.1 * np.max(k))
     # Smallest eigenvalue of M along one period of the reference (all joints in phase).
     t = np.linspace(0.0, 2 * np.pi / omega, 201)
-    m_min = min(
-        float(
-            np.linalg.eigvalsh(robot.mass_matrix(robot.configuration(q + amplitude * np.sin(x))))[0]
-        )
-        for x in omega * t
-    )
+    m_min = smallest_mass_eigenvalue(robot, (q + amplitude * np.sin(x) for x in omega * t))
     return {
         "pose": q,
         "m": m,
