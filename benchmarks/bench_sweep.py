@@ -41,7 +41,7 @@ def main(argv=None) -> int:
     ap.add_argument("--controller", default="fsmc")
     args = ap.parse_args(argv)
 
-    from fsmc_pin.sweep import (
+    from fsmc_pin.studies.sweep import (
         _Context,
         _init_worker,
         load_records,

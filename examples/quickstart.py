@@ -11,11 +11,11 @@ Everything here is also a command: ``fsmc-pin info``, ``fsmc-pin check``,
 import numpy as np
 
 import fsmc_pin
-from fsmc_pin import metrics
-from fsmc_pin.controllers import make_controller
-from fsmc_pin.properties import check_properties
-from fsmc_pin.simulate import SineDisturbance
-from fsmc_pin.trajectories import paper_two_link_reference
+from fsmc_pin.sim import metrics
+from fsmc_pin.control import make_controller
+from fsmc_pin.analysis.properties import check_properties
+from fsmc_pin.sim.simulate import SineDisturbance
+from fsmc_pin.sim.trajectories import paper_two_link_reference
 
 # The nominal model (what model-based controllers believe) and the plant
 # (what is simulated): the paper's +15 % in every mass and friction.

@@ -1,5 +1,17 @@
-"""fsmc_pin: model-free adaptive fuzzy sliding-mode control for robot arms, on Pinocchio."""
+"""fsmc_pin: model-free adaptive fuzzy sliding-mode control for robot arms, on Pinocchio.
 
+The package is layered (docs/architecture.md): ``model`` (URDF -> Robot),
+``control`` (controllers, registry, kernels), ``sim`` (simulate, Result,
+references, metrics), ``analysis`` (properties), ``viz`` (meshcat),
+``studies`` (scenarios, sweeps, reproduction) and ``cli``. This module is the
+public front door; the module paths of the first release (``fsmc_pin.robot``,
+``fsmc_pin.controllers``, ``fsmc_pin.simulate``, ...) still work as aliases.
+"""
+
+import sys as _sys
+
+from . import _aliases
+from ._version import __version__
 from .errors import (
     FsmcError,
     GainError,
@@ -8,21 +20,25 @@ from .errors import (
     ScenarioError,
     SimulationDiverged,
 )
-from .robot import Robot, example_robot_data_dir, known_robot_names, load_robot
-from .simulate import simulate  # eager: the function, not the submodule of the same name
+from .model.robot import Robot, example_robot_data_dir, known_robot_names, load_robot
+from .sim import simulate as _simulate_module
+from .sim.simulate import simulate
 
-__version__ = "0.1.0"
+_aliases.install()
+# `fsmc_pin.simulate` is the function; the old module path of the same name is
+# registered up front so that importing it never rebinds this attribute.
+_sys.modules.setdefault("fsmc_pin.simulate", _simulate_module)
 
 # The rest of the public API is imported on first use, so that `import fsmc_pin`
 # (and `fsmc-pin info`) stays quick.
 _LAZY = {
-    "Result": ("result", "Result"),
-    "load_result": ("result", "load_result"),
-    "load_scenario": ("scenarios", "load_scenario"),
-    "bundled_scenarios": ("scenarios", "bundled_scenarios"),
-    "make_controller": ("controllers", "make_controller"),
-    "metrics": ("metrics", None),
-    "trajectories": ("trajectories", None),
+    "Result": ("sim.result", "Result"),
+    "load_result": ("sim.result", "load_result"),
+    "load_scenario": ("studies.scenarios", "load_scenario"),
+    "bundled_scenarios": ("studies.scenarios", "bundled_scenarios"),
+    "make_controller": ("control", "make_controller"),
+    "metrics": ("sim.metrics", None),
+    "trajectories": ("sim.trajectories", None),
 }
 
 

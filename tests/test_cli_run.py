@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from fsmc_pin.cli import main
-from fsmc_pin.controllers import CONTROLLERS
-from fsmc_pin.result import Result
+from fsmc_pin.control import CONTROLLERS
+from fsmc_pin.sim.result import Result
 
 
 def run_json(capsys, *argv):

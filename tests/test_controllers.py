@@ -11,7 +11,7 @@ import pinocchio as pin
 import pytest
 
 from fsmc_pin import load_robot
-from fsmc_pin.controllers import (
+from fsmc_pin.control import (
     CONTROLLERS,
     AdaptiveFSMC,
     FuzzySMC,
@@ -19,7 +19,7 @@ from fsmc_pin.controllers import (
     make_controller,
 )
 from fsmc_pin.errors import GainError, InputError
-from fsmc_pin.fuzzy import fsmc_table, supervisor_gain
+from fsmc_pin.control.fuzzy import fsmc_table, supervisor_gain
 
 ROBOTS = {
     "two_link_payload": {},

@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 from scipy import integrate
 
-from fsmc_pin import fuzzy
+from fsmc_pin.control import fuzzy
 from fsmc_pin.errors import InputError
 
 LABELS = ["NB", "NM", "NS", "Z", "PS", "PM", "PB"]

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fsmc_pin import InputError
-from fsmc_pin import metrics as M
+from fsmc_pin.sim import metrics as M
 
 T_END = 2 * math.pi
 T = np.linspace(0.0, T_END, 200001)

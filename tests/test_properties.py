@@ -10,7 +10,7 @@ import pytest
 
 from fsmc_pin import load_robot
 from fsmc_pin.errors import GainError, InputError
-from fsmc_pin.properties import (
+from fsmc_pin.analysis.properties import (
     KF_MIN,
     ClosedFormModel,
     check_properties,
@@ -427,7 +427,7 @@ def test_continuous_joints_sample_the_whole_circle():
     rep = check_properties(robot, samples=200, seed=0, refine=False)
     assert rep.passed
     # Continuous joints map to [-pi, pi]; limited ones to their URDF range.
-    from fsmc_pin.properties import _RobotDynamics
+    from fsmc_pin.analysis.properties import _RobotDynamics
 
     dyn = _RobotDynamics(robot)
     types = robot.joint_types

@@ -10,7 +10,7 @@ import pytest
 
 import fsmc_pin
 from fsmc_pin import InputError, RobotModelError, load_robot
-from fsmc_pin.robot import example_robot_data_names
+from fsmc_pin.model.robot import example_robot_data_names
 
 PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 

@@ -5,12 +5,12 @@ from importlib.resources import files
 import pytest
 
 from fsmc_pin import ScenarioError, load_robot
-from fsmc_pin.scenarios import bundled_scenarios, load_scenario
-from fsmc_pin.trajectories import paper_scara_reference, paper_two_link_reference
+from fsmc_pin.studies.scenarios import bundled_scenarios, load_scenario
+from fsmc_pin.sim.trajectories import paper_scara_reference, paper_two_link_reference
 
 
 def bundled_text(name="paper_two_link"):
-    return (files("fsmc_pin.scenarios") / f"{name}.toml").read_text()
+    return (files("fsmc_pin.studies.scenarios") / f"{name}.toml").read_text()
 
 
 def test_bundled_scenarios_hold_the_paper_setup():

@@ -7,12 +7,12 @@ import pytest
 import scipy.linalg
 
 from fsmc_pin import InputError, SimulationDiverged, load_robot
-from fsmc_pin.controllers import CONTROLLERS, PD, Controller
-from fsmc_pin.metrics import iae
-from fsmc_pin.result import Result
-from fsmc_pin.scenarios import load_scenario
-from fsmc_pin.simulate import SineDisturbance, simulate
-from fsmc_pin.trajectories import MultiSine, Quintic
+from fsmc_pin.control import CONTROLLERS, PD, Controller
+from fsmc_pin.sim.metrics import iae
+from fsmc_pin.sim.result import Result
+from fsmc_pin.studies.scenarios import load_scenario
+from fsmc_pin.sim.simulate import SineDisturbance, simulate
+from fsmc_pin.sim.trajectories import MultiSine, Quintic
 
 SLIDER = """<?xml version="1.0"?>
 <robot name="slider">
@@ -224,7 +224,7 @@ def test_perturbation_changes_the_plant_not_the_controller_model(tmp_path, monke
     src = tmp_path / "s.toml"
     from importlib.resources import files
 
-    body = (files("fsmc_pin.scenarios") / "paper_two_link.toml").read_text()
+    body = (files("fsmc_pin.studies.scenarios") / "paper_two_link.toml").read_text()
     body = body[: body.index("[controllers.fsmc]")]
     src.write_text(body + '[controllers.spy]\ncontroller = "spy_test"\nkp = 55.0\nkd = 22.0\n')
     sc = load_scenario(src)

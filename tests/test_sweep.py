@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from fsmc_pin import InputError, load_robot
-from fsmc_pin.sweep import (
+from fsmc_pin.studies.sweep import (
     SAMPLES,
     load_records,
     open_store,
@@ -107,9 +107,9 @@ def test_sample_seed_depends_on_seed_and_index_only():
 
 def test_record_metrics_belong_to_the_recorded_plant(tmp_path):
     """Rebuild sample 3's plant from its recorded factors and recompute IAE by hand."""
-    from fsmc_pin.controllers import make_controller
-    from fsmc_pin.simulate import SineDisturbance, simulate
-    from fsmc_pin.trajectories import paper_two_link_reference
+    from fsmc_pin.control import make_controller
+    from fsmc_pin.sim.simulate import SineDisturbance, simulate
+    from fsmc_pin.sim.trajectories import paper_two_link_reference
 
     params = resolve_params(_scenario(tmp_path), samples=5, controllers=["pd"], seed=11)
     rec = run_sample(params, 3)
@@ -331,7 +331,7 @@ def test_dask_local_cluster_gives_the_local_pool_metrics(tmp_path):
 @pytest.mark.parametrize("name", ["ur5", "panda"])
 def test_bundled_arm_scenarios_follow_the_documented_gain_rule_and_sweep(name, tmp_path):
     """docs/arms.md: kp = M_ii(q*) wn^2, kd = 2 zeta M_ii wn, k above the gravity torque."""
-    from fsmc_pin.scenarios import load_scenario
+    from fsmc_pin.studies.scenarios import load_scenario
 
     sc = load_scenario(name)
     robot = sc.nominal_robot()
@@ -386,7 +386,7 @@ def test_pool_from_a_threaded_caller_uses_the_forkserver_and_gives_the_same_reco
     other = threading.Thread(target=stop.wait)  # as a GUI or a Dask client would hold
     other.start()
     try:
-        from fsmc_pin.sweep import _pool_context
+        from fsmc_pin.studies.sweep import _pool_context
 
         assert _pool_context(run_sample, params)[0].get_start_method() == "forkserver"
         pooled = run_sweep(params, tmp_path / "pooled", workers=2, progress=False)

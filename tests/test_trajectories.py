@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fsmc_pin import InputError, load_robot
-from fsmc_pin.trajectories import (
+from fsmc_pin.sim.trajectories import (
     FunctionReference,
     MultiSine,
     Quintic,

@@ -102,7 +102,7 @@ def test_mass_scale_is_the_smallest_eigenvalue_along_the_run():
 
 
 def test_bundled_smc_bl_widths_follow_the_chosen_rule():
-    from fsmc_pin.scenarios import bundled_scenarios, load_scenario
+    from fsmc_pin.studies.scenarios import bundled_scenarios, load_scenario
 
     checked = 0
     for name in bundled_scenarios():

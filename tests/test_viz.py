@@ -269,7 +269,7 @@ def test_ur5_meshes_and_size_for_20_s(tmp_path):
 
 
 def test_write_html_from_results(tmp_path):
-    from fsmc_pin.scenarios import load_scenario
+    from fsmc_pin.studies.scenarios import load_scenario
 
     scenario = load_scenario("paper_two_link")
     results = [scenario.run(label, duration=0.3) for label in ("pd", "ctc")]
@@ -325,7 +325,7 @@ def test_cli_view_scenario_to_html(tmp_path, capsys):
 
 
 def test_cli_view_result_files(tmp_path):
-    from fsmc_pin.scenarios import load_scenario
+    from fsmc_pin.studies.scenarios import load_scenario
 
     r = load_scenario("paper_scara").run("pd", duration=0.2)
     r.save(tmp_path / "a.npz")

@@ -89,7 +89,7 @@ def driver():
 
 @pytest.fixture(scope="module")
 def results():
-    from fsmc_pin.scenarios import load_scenario
+    from fsmc_pin.studies.scenarios import load_scenario
 
     scenario = load_scenario("paper_two_link")
     return [scenario.run(label, duration=DURATION) for label in ("fsmc", "smc")]

@@ -34,7 +34,7 @@ import math
 import numpy as np
 
 from fsmc_pin import load_robot
-from fsmc_pin.tuning import SMC_BL_RHO, phi_rule, smallest_mass_eigenvalue
+from fsmc_pin.studies.tuning import SMC_BL_RHO, phi_rule, smallest_mass_eigenvalue
 
 __all__ = ["suggest_gains", "scenario_toml"]
 
@@ -250,7 +250,7 @@ def main(argv=None) -> int:
     if args.toml:
         import os
 
-        from fsmc_pin.commands._common import write_atomic
+        from fsmc_pin.io import write_atomic
 
         spec = args.robot
         if os.path.isfile(spec):

@@ -1,0 +1,150 @@
+"""``fsmc-pin sweep SCENARIO --samples N``: Monte Carlo over model error, resumable.
+
+Thin over :mod:`fsmc_pin.sweep`: parses the options into the canonical
+parameters, runs the missing samples (local pool or Dask), prints the
+summary table.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from ..errors import InputError
+
+NAME = "sweep"
+HELP = (
+    "Monte Carlo sweep: run controllers on N randomly perturbed plants of a scenario "
+    "(resumable; local pool or Dask)"
+)
+ORDER = 40
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("scenario", metavar="SCENARIO", help="bundled scenario name or .toml path")
+    parser.add_argument(
+        "--samples", "-n", type=int, required=True, metavar="N", help="number of perturbed plants"
+    )
+    parser.add_argument(
+        "--perturb",
+        nargs="+",
+        action="extend",
+        default=None,
+        metavar="KEY=P",
+        help="relative model error per quantity (mass, friction, inertia); each body's factor "
+        "is drawn in [1-P, 1+P]; default: the scenario's, else mass=0.15 friction=0.15",
+    )
+    parser.add_argument(
+        "--controller",
+        "-c",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="controller of the scenario to run (repeatable; default: all of the scenario's)",
+    )
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="master seed (default 0)")
+    parser.add_argument(
+        "--duration", type=float, default=None, metavar="T", help="simulated time per run [s]"
+    )
+    parser.add_argument(
+        "--out",
+        "-o",
+        default=None,
+        metavar="DIR",
+        help="sweep folder (default sweeps/<scenario>-<hash of the parameters>); "
+        "rerunning the same command resumes it",
+    )
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        "-j",
+        type=int,
+        default=None,
+        metavar="K",
+        help="local processes (default: cores)",
+    )
+    where.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on this dask.distributed scheduler (e.g. tcp://host:8786)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def parse_perturb(items) -> dict | None:
+    """``["mass=0.15", "friction=0.1"]`` -> ``{"mass": 0.15, "friction": 0.1}``."""
+    if items is None:
+        return None
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise InputError(f"--perturb {item}: expected KEY=FRACTION, e.g. mass=0.15")
+        try:
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise InputError(f"--perturb {item}: '{value}' is not a number") from None
+    return out
+
+
+def _table(summary) -> str:
+    from ._common import format_table
+
+    rows = []
+    for name, c in summary["controllers"].items():
+        for key, s in c["metrics"].items():
+            if "." in key and not key.endswith(".total"):
+                continue  # per-joint rows live in summary.md / summary.json
+            rows.append(
+                [
+                    name,
+                    key,
+                    *(
+                        "-" if s[k] is None else f"{s[k]:.4g}"
+                        for k in ("mean", "std", "p5", "p50", "p95", "worst")
+                    ),
+                    s["worst_index"],
+                    f"{c['failures']}/{c['samples']}",
+                ]
+            )
+    headers = ["controller", "metric", "mean", "std", "p5", "p50", "p95", "worst", "at", "diverged"]
+    return format_table(headers, rows)
+
+
+def run(args) -> int:
+    import json
+
+    from ..studies.sweep import params_hash, resolve_params, run_sweep
+
+    params = resolve_params(
+        args.scenario,
+        samples=args.samples,
+        perturb=parse_perturb(args.perturb),
+        controllers=args.controller,
+        seed=args.seed,
+        duration=args.duration,
+    )
+    out = args.out
+    if out is None:
+        stem = Path(args.scenario).stem
+        out = Path("sweeps") / f"{stem}-{params_hash(params)[:8]}"
+    t0 = time.monotonic()
+    summary = run_sweep(
+        params,
+        out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+    )
+    wall = time.monotonic() - t0
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"sweep {params['scenario']}: {params['samples']} samples in {out}")
+        print(_table(summary))
+        print(f"reports: {out}/summary.md, summary.json, boxplots.png, histograms.png")
+    print(f"wall time {wall:.1f} s", file=sys.stderr)
+    return 0

@@ -1,0 +1,890 @@
+"""Robots: URDF files loaded into Pinocchio, with joint friction.
+
+The paper's manipulator model (eq. 1) is
+
+    M(q) q'' + N(q, q') q' + G(q) + H(q') + tau_d = tau
+
+Pinocchio provides M (CRBA), N (``computeCoriolisMatrix``), G and the full
+rigid-body dynamics (ABA, RNEA) but ignores the ``<dynamics damping=...
+friction=...>`` tags of a URDF in those algorithms. :class:`Robot` adds the
+friction H(q') = F_v q' + F_c sgn(q') and the disturbance tau_d.
+
+A robot is named by a *spec*: a bundled name (``"two_link_payload"``,
+``"scara3"``), the name of a fixed-base arm shipped by example-robot-data
+(spelled as that project's loader table spells it, e.g. ``"ur5"``,
+``"panda"``), or a path to a ``.urdf`` file.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import math
+import os
+import sys
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError, RobotModelError
+
+__all__ = [
+    "Robot",
+    "load_robot",
+    "bundled_robot_names",
+    "example_robot_data_names",
+    "example_robot_data_dir",
+    "known_robot_names",
+]
+
+# ---------------------------------------------------------------------------
+# Where robots come from
+# ---------------------------------------------------------------------------
+
+_BUNDLED = {
+    "two_link_payload": "two_link_payload.urdf",
+    "scara3": "scara3.urdf",
+}
+
+# Fixed-base robots of example-robot-data, keyed by the names of that
+# project's own loader table (python/example_robot_data/robots_loader.py),
+# with the URDF path relative to its robots/ folder. Floating-base robots
+# (quadrupeds, humanoids, drones) are left out: the controllers assume a
+# fixed base.
+_ERD_ROBOTS = {
+    "asr_twodof": "asr_twodof_description/urdf/TwoDofs.urdf",
+    "baxter": "baxter_description/urdf/baxter.urdf",
+    "double_pendulum": "double_pendulum_description/urdf/double_pendulum.urdf",
+    "double_pendulum_continuous": (
+        "double_pendulum_description/urdf/double_pendulum_continuous.urdf"
+    ),
+    "double_pendulum_simple": "double_pendulum_description/urdf/double_pendulum_simple.urdf",
+    "finger_edu": "finger_edu_description/robots/finger_edu.urdf",
+    "kinova": "kinova_description/robots/kinova.urdf",
+    "panda": "panda_description/urdf/panda.urdf",
+    "panda_collision": "panda_description/urdf/panda_collision.urdf",
+    "allegro_right_hand": "allegro_hand_description/urdf/allegro_right_hand.urdf",
+    "allegro_left_hand": "allegro_hand_description/urdf/allegro_left_hand.urdf",
+    "so100": "so_arm_description/urdf/so100.urdf",
+    "so101": "so_arm_description/urdf/so101.urdf",
+    "talos_arm": "talos_data/robots/talos_left_arm.urdf",
+    "ur3": "ur_description/urdf/ur3_robot.urdf",
+    "ur3_gripper": "ur_description/urdf/ur3_gripper.urdf",
+    "ur3_limited": "ur_description/urdf/ur3_joint_limited_robot.urdf",
+    "ur5": "ur_description/urdf/ur5_robot.urdf",
+    "ur5_gripper": "ur_description/urdf/ur5_gripper.urdf",
+    "ur5_limited": "ur_description/urdf/ur5_joint_limited_robot.urdf",
+    "ur10": "ur_description/urdf/ur10_robot.urdf",
+    "ur10_limited": "ur_description/urdf/ur10_joint_limited_robot.urdf",
+    "xarm7": "xarm_description/urdf/xarm7.urdf",
+    "z1": "z1_description/urdf/z1.urdf",
+}
+
+_ERD_ENV = "EXAMPLE_ROBOT_DATA_MODEL_DIR"
+_ERD_SUFFIX = ("share", "example-robot-data", "robots")
+
+
+def bundled_robot_names() -> list[str]:
+    """Names of the paper's arms shipped with fsmc_pin."""
+    return sorted(_BUNDLED)
+
+
+def example_robot_data_names() -> list[str]:
+    """Names of the fixed-base robots of example-robot-data that load here."""
+    return sorted(_ERD_ROBOTS)
+
+
+def known_robot_names() -> list[str]:
+    """Every name :func:`load_robot` accepts (besides a path)."""
+    return bundled_robot_names() + example_robot_data_names()
+
+
+def _bundled_dir() -> Path:
+    package = Path(__file__).resolve().parents[1]  # .../fsmc_pin
+    # A regular install (wheel) puts the repository's urdf/ folder at fsmc_pin/urdf;
+    # a source checkout or editable install has it beside the package.
+    for candidate in (package / "urdf", package.parent / "urdf"):
+        if (candidate / "two_link_payload.urdf").is_file():
+            return candidate
+    raise RobotModelError(
+        f"the bundled URDF folder is missing (looked in {package / 'urdf'} and "
+        f"{package.parent / 'urdf'}): reinstall fsmc-pin"
+    )
+
+
+def example_robot_data_dir() -> Path:
+    """Locate the ``robots/`` folder of the installed example-robot-data.
+
+    The PyPI wheel of example-robot-data holds data only (no Python module):
+    its files sit under ``<site-packages>/cmeel.prefix/share/example-robot-
+    data/robots``. The folder is found, in order, from the environment
+    variable ``EXAMPLE_ROBOT_DATA_MODEL_DIR``, from the installed
+    distribution's file list, and from the usual prefixes (every
+    ``sys.path`` entry's ``cmeel.prefix``, ``sys.prefix``, /opt/openrobots,
+    /usr).
+
+    Raises
+    ------
+    RobotModelError
+        If no such folder exists.
+    """
+    env = os.environ.get(_ERD_ENV)
+    if env:
+        path = Path(env)
+        if path.is_dir():
+            return path
+        raise RobotModelError(f"{_ERD_ENV}={env}: no such folder")
+    candidates: list[Path] = []
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+        for f in dist.files or ():
+            parts = Path(str(f)).parts
+            for i in range(len(parts) - 2):
+                if parts[i : i + 3] == _ERD_SUFFIX:
+                    candidates.append(Path(str(dist.locate_file(Path(*parts[: i + 3])))))
+                    break
+            if candidates:
+                break
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    for entry in sys.path:
+        if entry:
+            candidates.append(Path(entry, "cmeel.prefix", *_ERD_SUFFIX))
+    for prefix in (sys.prefix, "/opt/openrobots", "/usr/local", "/usr"):
+        candidates.append(Path(prefix, *_ERD_SUFFIX))
+    for c in candidates:
+        if c.is_dir():
+            return c
+    raise RobotModelError(
+        "example-robot-data: its robots/ folder was not found "
+        f"(pip install example-robot-data, or set {_ERD_ENV})"
+    )
+
+
+def _resolve_spec(spec: str | os.PathLike) -> tuple[str, Path, list[str]]:
+    """Return (name, urdf path, package dirs) for a robot spec."""
+    text = os.fspath(spec)
+    if text in _BUNDLED:
+        path = _bundled_dir() / _BUNDLED[text]
+        return text, path, [str(path.parent)]
+    if text in _ERD_ROBOTS:
+        robots = example_robot_data_dir()
+        path = robots / _ERD_ROBOTS[text]
+        if not path.is_file():
+            raise RobotModelError(
+                f"robot '{text}': {path.name} is missing from example-robot-data at {robots}"
+            )
+        # package://example-robot-data/robots/... resolves against share/.
+        return text, path, [str(robots.parent.parent)]
+    looks_like_path = (
+        text.endswith((".urdf", ".xml")) or os.sep in text or "/" in text or Path(text).exists()
+    )
+    if not looks_like_path:
+        raise RobotModelError(
+            f"unknown robot '{text}': give a path to a .urdf file or one of "
+            + ", ".join(known_robot_names())
+        )
+    path = Path(text).expanduser()
+    if not path.is_file():
+        raise RobotModelError(f"{path}: no such file")
+    path = path.resolve()
+    dirs = [str(p) for p in (path.parent, path.parent.parent, path.parent.parent.parent)]
+    return path.stem, path, dirs
+
+
+# ---------------------------------------------------------------------------
+# URDF validation (before Pinocchio sees the file, for one-line messages)
+# ---------------------------------------------------------------------------
+
+
+def _validate_urdf(path: Path) -> ET.Element:
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise RobotModelError(f"{path}: malformed XML ({exc})") from None
+    except OSError as exc:
+        raise RobotModelError(f"{path}: cannot be read ({exc.strerror})") from None
+    if root.tag != "robot":
+        raise RobotModelError(f"{path}: the root element is <{root.tag}>, not <robot>")
+    for joint in root.iter("joint"):
+        if joint.get("type") in ("floating", "planar"):
+            raise RobotModelError(
+                f"{path}: joint '{joint.get('name')}' is {joint.get('type')}: "
+                "fsmc_pin controls fixed-base arms only"
+            )
+    for link in root.findall("link"):
+        name = link.get("name")
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        mass_el = inertial.find("mass")
+        if mass_el is not None:
+            try:
+                mass = float(mass_el.get("value", "nan"))
+            except ValueError:
+                mass = math.nan
+            if not math.isfinite(mass) or mass < 0:
+                raise RobotModelError(
+                    f"{path}: link '{name}' has mass {mass_el.get('value')}, "
+                    "which is not a finite number >= 0"
+                )
+        inertia_el = inertial.find("inertia")
+        if inertia_el is not None:
+            keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+            try:
+                v = {k: float(inertia_el.get(k, "0")) for k in keys}
+            except ValueError:
+                raise RobotModelError(
+                    f"{path}: link '{name}' has a non-numeric <inertia> entry"
+                ) from None
+            mat = np.array(
+                [
+                    [v["ixx"], v["ixy"], v["ixz"]],
+                    [v["ixy"], v["iyy"], v["iyz"]],
+                    [v["ixz"], v["iyz"], v["izz"]],
+                ]
+            )
+            if not np.all(np.isfinite(mat)):
+                raise RobotModelError(f"{path}: link '{name}' has a non-finite inertia")
+            eig = np.linalg.eigvalsh(mat)
+            if eig[0] < -1e-9 * max(1.0, abs(eig[-1])):
+                raise RobotModelError(
+                    f"{path}: link '{name}' has an inertia that is not positive "
+                    f"semi-definite (smallest eigenvalue {eig[0]:.3g} kg m^2)"
+                )
+    return root
+
+
+def _urdf_joint_dynamics(path: Path) -> dict[str, tuple[float, float]]:
+    """(damping, friction) of every joint, read with yourdfpy."""
+    import logging
+
+    import yourdfpy
+
+    # yourdfpy logs a warning for every mesh it cannot find; meshes are
+    # irrelevant here.
+    logging.getLogger("yourdfpy").setLevel(logging.ERROR)
+    try:
+        urdf = yourdfpy.URDF.load(
+            str(path),
+            build_scene_graph=False,
+            load_meshes=False,
+            build_collision_scene_graph=False,
+            load_collision_meshes=False,
+        )
+    except Exception as exc:  # yourdfpy raises many kinds; report one line
+        raise RobotModelError(f"{path}: not a valid URDF ({exc})") from None
+    out = {}
+    for name, joint in urdf.joint_map.items():
+        dyn = joint.dynamics
+        damping = float(dyn.damping) if dyn is not None and dyn.damping is not None else 0.0
+        friction = float(dyn.friction) if dyn is not None and dyn.friction is not None else 0.0
+        if damping < 0 or friction < 0 or not (math.isfinite(damping) and math.isfinite(friction)):
+            raise RobotModelError(
+                f"{path}: joint '{name}' has <dynamics damping={damping} friction={friction}>: "
+                "both must be finite and >= 0"
+            )
+        out[name] = (damping, friction)
+    return out
+
+
+# ---------------------------------------------------------------------------
+# Robot
+# ---------------------------------------------------------------------------
+
+_KIND = {
+    "JointModelRX": "revolute",
+    "JointModelRY": "revolute",
+    "JointModelRZ": "revolute",
+    "JointModelRevoluteUnaligned": "revolute",
+    "JointModelRUBX": "continuous",
+    "JointModelRUBY": "continuous",
+    "JointModelRUBZ": "continuous",
+    "JointModelRevoluteUnboundedUnaligned": "continuous",
+    "JointModelPX": "prismatic",
+    "JointModelPY": "prismatic",
+    "JointModelPZ": "prismatic",
+    "JointModelPrismaticUnaligned": "prismatic",
+}
+
+
+class Robot:
+    """A fixed-base arm: a Pinocchio model plus joint friction.
+
+    Build one with :func:`load_robot`. All vectors are in SI units (rad,
+    m, rad/s, N m or N). Configurations ``q`` have ``nq`` entries (Pinocchio's
+    convention: a continuous joint takes two, cos and sin); velocities,
+    accelerations and torques have ``nv``. Methods that take ``q`` also
+    accept an ``nv`` vector of joint coordinates (angles, positions), see
+    :meth:`configuration`.
+
+    Attributes
+    ----------
+    name : str
+        The spec it was loaded from (or the URDF's file stem).
+    model : pinocchio.Model
+        The rigid-body model. Never shared between two Robots.
+    urdf_path : pathlib.Path
+        The URDF it was built from.
+    viscous : ndarray, shape (nv,)
+        Viscous friction F_v [N m s/rad or N s/m] from ``<dynamics damping>``.
+    coulomb : ndarray, shape (nv,)
+        Coulomb friction F_c [N m or N] from ``<dynamics friction>``.
+    coulomb_velocity_scale : float
+        0 (default): H uses sgn(q') with sgn(0) = 0, as eq. (33) prints.
+        > 0: sgn is replaced by tanh(q' / scale) [rad/s], a smooth model.
+    perturbation : dict or None
+        How this robot was derived from its nominal model by
+        :meth:`perturbed` (factors per body and joint, seed), or None.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        *,
+        name: str,
+        urdf_path: Path,
+        package_dirs: Sequence[str],
+        viscous: np.ndarray,
+        coulomb: np.ndarray,
+        locked_joints: Mapping[str, float] | None = None,
+        coulomb_velocity_scale: float = 0.0,
+        perturbation: dict | None = None,
+    ):
+        self.model = model
+        self.data = model.createData()
+        self.name = name
+        self.urdf_path = Path(urdf_path)
+        self.package_dirs = list(package_dirs)
+        self.locked_joints = dict(locked_joints or {})
+        self.viscous = np.asarray(viscous, dtype=float).copy()
+        self.coulomb = np.asarray(coulomb, dtype=float).copy()
+        scale = float(coulomb_velocity_scale)
+        if not math.isfinite(scale) or scale < 0:
+            raise InputError(f"coulomb_velocity_scale={coulomb_velocity_scale}: must be >= 0")
+        self.coulomb_velocity_scale = scale
+        self.perturbation = perturbation
+        self._neutral = pin.neutral(model)
+        self._joints = []
+        for jid in range(1, model.njoints):
+            jm = model.joints[jid]
+            kind = _KIND.get(jm.shortname(), jm.shortname())
+            self._joints.append((model.names[jid], kind, jm.idx_q, jm.idx_v, jm.nq, jm.nv))
+
+    # -- description -------------------------------------------------------
+    @property
+    def nq(self) -> int:
+        """Size of a configuration vector."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Number of degrees of freedom (size of q', tau)."""
+        return self.model.nv
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the moving joints, in velocity order."""
+        return [j[0] for j in self._joints]
+
+    @property
+    def joint_types(self) -> list[str]:
+        """'revolute', 'continuous' or 'prismatic' for each moving joint."""
+        return [j[1] for j in self._joints]
+
+    @property
+    def position_limits(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) joint coordinate limits [rad or m]; +-inf if none."""
+        lo = np.full(self.nv, -np.inf)
+        hi = np.full(self.nv, np.inf)
+        for _, kind, iq, iv, nq, nv in self._joints:
+            if kind == "continuous" or nq != nv:
+                continue
+            lo[iv : iv + nv] = self.model.lowerPositionLimit[iq : iq + nq]
+            hi[iv : iv + nv] = self.model.upperPositionLimit[iq : iq + nq]
+        big = 1e300  # Pinocchio's "no limit" is +-max double
+        lo[lo < -big] = -np.inf
+        hi[hi > big] = np.inf
+        return lo, hi
+
+    @property
+    def velocity_limits(self) -> np.ndarray:
+        """Largest joint speed [rad/s or m/s] from the URDF ``<limit velocity>``."""
+        return np.asarray(self.model.velocityLimit, dtype=float).copy()
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Largest joint torque [N m or N] from the URDF ``<limit effort>``."""
+        return np.asarray(self.model.effortLimit, dtype=float).copy()
+
+    @property
+    def body_names(self) -> list[str]:
+        """Names of the rigid bodies, one per moving joint (fixed links merged)."""
+        return list(self.joint_names)
+
+    @property
+    def body_masses(self) -> np.ndarray:
+        """Mass [kg] of each body (child links of fixed joints merged in)."""
+        return np.array([self.model.inertias[j].mass for j in range(1, self.model.njoints)])
+
+    @property
+    def total_mass(self) -> float:
+        """Mass [kg] of everything the joints move."""
+        return float(self.body_masses.sum())
+
+    def neutral(self) -> np.ndarray:
+        """The neutral configuration (all joint coordinates zero), shape (nq,)."""
+        return self._neutral.copy()
+
+    def configuration(self, theta) -> np.ndarray:
+        """Configuration q (nq) from joint coordinates theta (nv) [rad or m]."""
+        theta = self._vec(theta, self.nv, "joint coordinates")
+        if self.nq == self.nv:
+            return theta.copy()
+        return pin.integrate(self.model, self._neutral, theta)
+
+    def joint_coordinates(self, q) -> np.ndarray:
+        """Joint coordinates (nv) of a configuration q; continuous joints in (-pi, pi]."""
+        q = self._config(q)
+        if self.nq == self.nv:
+            return q.copy()
+        return pin.difference(self.model, self._neutral, q)
+
+    def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
+        """A configuration drawn uniformly within the joint limits (continuous: full circle)."""
+        lo, hi = self.position_limits
+        lo = np.where(np.isfinite(lo), lo, -np.pi)
+        hi = np.where(np.isfinite(hi), hi, np.pi)
+        return self.configuration(rng.uniform(lo, hi))
+
+    # -- checks ------------------------------------------------------------
+    def _vec(self, x, n: int, what: str) -> np.ndarray:
+        try:
+            arr = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"{what}: not a numeric vector") from None
+        if arr.shape != (n,):
+            raise InputError(
+                f"{what}: expected {n} values for robot '{self.name}', got shape {arr.shape}"
+            )
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            i = int(bad[0])
+            label = self.joint_names[i] if n == self.nv and i < self.nv else f"entry {i}"
+            raise InputError(f"{what}: {label} is {arr[i]}")
+        return arr
+
+    def _config(self, q) -> np.ndarray:
+        arr = np.asarray(q, dtype=float) if not isinstance(q, np.ndarray) else q
+        if arr.shape == (self.nq,):
+            return self._vec(arr, self.nq, "q")
+        if arr.shape == (self.nv,):
+            return self.configuration(arr)
+        raise InputError(
+            f"q: expected {self.nq} values for robot '{self.name}'"
+            + (f" (or {self.nv} joint coordinates)" if self.nq != self.nv else "")
+            + f", got shape {np.shape(q)}"
+        )
+
+    # -- dynamics ----------------------------------------------------------
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q), the joint-space inertia matrix (CRBA, armature included), shape (nv, nv)."""
+        M = pin.crba(self.model, self.data, self._config(q))
+        # CRBA fills the upper triangle only.
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """N(q, q'), the Coriolis/centrifugal matrix (Christoffel form), shape (nv, nv).
+
+        With this N, M' - 2N is skew-symmetric (Property 6).
+        """
+        q = self._config(q)
+        v = self._vec(v, self.nv, "v")
+        return pin.computeCoriolisMatrix(self.model, self.data, q, v).copy()
+
+    def gravity(self, q) -> np.ndarray:
+        """G(q) [N m or N], shape (nv,)."""
+        return pin.computeGeneralizedGravity(self.model, self.data, self._config(q)).copy()
+
+    def friction_torque(self, v) -> np.ndarray:
+        """H(q') = F_v q' + F_c sgn(q') [N m or N], shape (nv,).
+
+        sgn(0) = 0: a joint at rest feels no Coulomb friction. With
+        ``coulomb_velocity_scale > 0``, sgn(x) is replaced by tanh(x / scale).
+        """
+        v = self._vec(v, self.nv, "v")
+        return self._friction(v)
+
+    def _friction(self, v: np.ndarray) -> np.ndarray:
+        if self.coulomb_velocity_scale > 0:
+            s = np.tanh(v / self.coulomb_velocity_scale)
+        else:
+            s = np.sign(v)
+        return self.viscous * v + self.coulomb * s
+
+    def forward_dynamics(self, q, v, tau, tau_d=None) -> np.ndarray:
+        """q'' from eq. (1): M q'' + N q' + G + H(q') + tau_d = tau (ABA).
+
+        Parameters
+        ----------
+        q : array_like, shape (nq,) or (nv,)
+            Configuration.
+        v : array_like, shape (nv,)
+            Joint velocity [rad/s or m/s].
+        tau : array_like, shape (nv,)
+            Applied joint torque [N m or N].
+        tau_d : array_like, shape (nv,), optional
+            Disturbance torque with the sign of eq. (1) (it opposes tau).
+
+        Returns
+        -------
+        ndarray, shape (nv,)
+            Joint acceleration [rad/s^2 or m/s^2].
+        """
+        q = self._config(q)
+        v = self._vec(v, self.nv, "v")
+        net = self._vec(tau, self.nv, "tau") - self._friction(v)
+        if tau_d is not None:
+            net = net - self._vec(tau_d, self.nv, "tau_d")
+        return pin.aba(self.model, self.data, q, v, net).copy()
+
+    def inverse_dynamics(self, q, v, a) -> np.ndarray:
+        """tau = M q'' + N q' + G + H(q') (RNEA plus friction), shape (nv,)."""
+        q = self._config(q)
+        v = self._vec(v, self.nv, "v")
+        a = self._vec(a, self.nv, "a")
+        return pin.rnea(self.model, self.data, q, v, a) + self._friction(v)
+
+    # -- model error ---------------------------------------------------------
+    def _factors(self, spec, what: str, rng, names: list[str]) -> np.ndarray:
+        """Per-joint factors 1 + p (seed None) or U(1-|p|, 1+|p|) (seeded)."""
+        n = len(names)
+        if spec is None:
+            return np.ones(n)
+        if isinstance(spec, Mapping):
+            p = np.zeros(n)
+            link_to_joint = self._link_to_joint()
+            for key, val in spec.items():
+                jname = key if key in names else link_to_joint.get(key)
+                if jname is None:
+                    raise InputError(
+                        f"{what}: '{key}' is neither a joint nor a link of '{self.name}' "
+                        f"(joints: {', '.join(names)})"
+                    )
+                p[names.index(jname)] = float(val)
+        else:
+            p = np.broadcast_to(np.asarray(spec, dtype=float), (n,)).copy()
+        if not np.all(np.isfinite(p)) or np.any(p <= -1):
+            raise InputError(f"{what}: fractions must be finite and > -1, got {p.tolist()}")
+        if rng is None:
+            return 1.0 + p
+        return 1.0 + rng.uniform(-np.abs(p), np.abs(p))
+
+    def _link_to_joint(self) -> dict[str, str]:
+        out = {}
+        for frame in self.model.frames:
+            if frame.type == pin.FrameType.BODY and frame.parentJoint > 0:
+                out[frame.name] = self.model.names[frame.parentJoint]
+        return out
+
+    def perturbed(
+        self,
+        mass=None,
+        friction=None,
+        inertia=None,
+        *,
+        seed: int | None = None,
+    ) -> Robot:
+        """A new Robot with scaled masses, inertias and friction; self is untouched.
+
+        Parameters
+        ----------
+        mass : float, sequence or mapping, optional
+            Relative change p of each body's mass (0.15 is +15 %): one value
+            for all bodies, one per body (moving joint, fixed child links
+            merged in), or ``{joint_or_link_name: p}``.
+        friction : float, sequence or mapping, optional
+            Relative change of each joint's viscous and Coulomb friction.
+        inertia : float, sequence or mapping, optional
+            Relative change of each body's rotational inertia about its centre
+            of mass; defaults to ``mass`` (the body is scaled as a whole).
+        seed : int, optional
+            None: every factor is exactly 1 + p (the paper's "changed by 15 %").
+            An integer: each factor is drawn independently and uniformly in
+            [1 - |p|, 1 + |p|] from ``numpy.random.default_rng(seed)``.
+        """
+        rng = None if seed is None else np.random.default_rng(seed)
+        names = self.joint_names
+        fm = self._factors(mass, "mass", rng, names)
+        fi = fm if inertia is None else self._factors(inertia, "inertia", rng, names)
+        ff = self._factors(friction, "friction", rng, names)
+        model = self.model.copy()
+        for k, jid in enumerate(range(1, model.njoints)):
+            Y = model.inertias[jid]
+            model.inertias[jid] = pin.Inertia(Y.mass * fm[k], Y.lever.copy(), Y.inertia * fi[k])
+        fv = np.empty(self.nv)
+        for k, (_, _, _, iv, _, nv) in enumerate(self._joints):
+            fv[iv : iv + nv] = ff[k]
+        record = {
+            "mass_factors": fm.tolist(),
+            "inertia_factors": fi.tolist(),
+            "friction_factors": ff.tolist(),
+            "seed": seed,
+            "base": self.perturbation,
+        }
+        return Robot(
+            model,
+            name=self.name,
+            urdf_path=self.urdf_path,
+            package_dirs=self.package_dirs,
+            viscous=self.viscous * fv,
+            coulomb=self.coulomb * fv,
+            locked_joints=self.locked_joints,
+            coulomb_velocity_scale=self.coulomb_velocity_scale,
+            perturbation=record,
+        )
+
+    def with_point_mass(self, body: str, mass: float, position) -> Robot:
+        """A copy with a point mass added to (or, if negative, removed from) a body.
+
+        Used to vary the paper's payload: ``two_link_payload`` carries mp =
+        0.5 kg at (1, 0, 0) in the frame of ``joint2``, so
+        ``with_point_mass("joint2", 0.5, [1, 0, 0])`` gives mp = 1 kg and
+        ``-0.5`` gives no payload. The change is made on the body's dynamic
+        parameters, which are linear in the masses, so adding and removing
+        the same point mass restores the original exactly.
+
+        Parameters
+        ----------
+        body : str
+            A moving joint's name or a link name (its body).
+        mass : float
+            Mass to add [kg]; negative removes.
+        position : array_like, shape (3,)
+            Where, in the frame of the body's joint [m].
+        """
+        names = self.joint_names
+        jname = body if body in names else self._link_to_joint().get(body)
+        if jname is None:
+            raise InputError(
+                f"body '{body}' is neither a joint nor a link of '{self.name}' "
+                f"(joints: {', '.join(names)})"
+            )
+        mass = float(mass)
+        pos = np.asarray(position, dtype=float)
+        if pos.shape != (3,) or not np.all(np.isfinite(pos)) or not math.isfinite(mass):
+            raise InputError(f"point mass: mass {mass} at {position} is not finite 3-D data")
+        jid = self.model.getJointId(jname)
+        model = self.model.copy()
+        point = pin.Inertia(abs(mass), pos, np.zeros((3, 3))).toDynamicParameters()
+        phi = model.inertias[jid].toDynamicParameters() + math.copysign(1.0, mass) * point
+        if phi[0] <= 0:
+            raise InputError(
+                f"point mass: body of '{jname}' would have mass {phi[0]:.4g} kg (must stay > 0)"
+            )
+        model.inertias[jid] = pin.Inertia.FromDynamicParameters(phi)
+        return Robot(
+            model,
+            name=self.name,
+            urdf_path=self.urdf_path,
+            package_dirs=self.package_dirs,
+            viscous=self.viscous,
+            coulomb=self.coulomb,
+            locked_joints=self.locked_joints,
+            coulomb_velocity_scale=self.coulomb_velocity_scale,
+            perturbation=self.perturbation,
+        )
+
+    def with_friction(self, viscous=None, coulomb=None, coulomb_velocity_scale=None) -> Robot:
+        """A copy with other friction coefficients (None keeps the current ones)."""
+        return Robot(
+            self.model.copy(),
+            name=self.name,
+            urdf_path=self.urdf_path,
+            package_dirs=self.package_dirs,
+            viscous=self.viscous
+            if viscous is None
+            else np.broadcast_to(np.asarray(viscous, float), (self.nv,)),
+            coulomb=self.coulomb
+            if coulomb is None
+            else np.broadcast_to(np.asarray(coulomb, float), (self.nv,)),
+            locked_joints=self.locked_joints,
+            coulomb_velocity_scale=self.coulomb_velocity_scale
+            if coulomb_velocity_scale is None
+            else coulomb_velocity_scale,
+            perturbation=self.perturbation,
+        )
+
+    # -- geometry (for visualisation) --------------------------------------
+    def geometry_models(self):
+        """(visual_model, collision_model) as Pinocchio GeometryModels.
+
+        Mesh URIs (``package://``) are resolved against the robot's package
+        folders. Locked joints are removed as in :attr:`model`.
+        """
+        full = pin.buildModelFromUrdf(str(self.urdf_path))
+        visual = pin.buildGeomFromUrdf(
+            full, str(self.urdf_path), pin.GeometryType.VISUAL, package_dirs=self.package_dirs
+        )
+        collision = pin.buildGeomFromUrdf(
+            full, str(self.urdf_path), pin.GeometryType.COLLISION, package_dirs=self.package_dirs
+        )
+        if self.locked_joints:
+            ids = [full.getJointId(n) for n in self.locked_joints]
+            q_ref = _lock_configuration(full, self.locked_joints)
+            _, (visual, collision) = pin.buildReducedModel(full, [visual, collision], ids, q_ref)
+        return visual, collision
+
+    def describe(self) -> dict:
+        """A JSON-ready summary: joints, limits, friction, masses, M at neutral."""
+        lo, hi = self.position_limits
+        joints = []
+        for k, name in enumerate(self.joint_names):
+            joints.append(
+                {
+                    "name": name,
+                    "type": self.joint_types[k],
+                    "lower": None if not np.isfinite(lo[k]) else float(lo[k]),
+                    "upper": None if not np.isfinite(hi[k]) else float(hi[k]),
+                    "velocity_limit": float(self.velocity_limits[k]),
+                    "effort_limit": float(self.effort_limits[k]),
+                    "viscous": float(self.viscous[k]),
+                    "coulomb": float(self.coulomb[k]),
+                    "body_mass": float(self.body_masses[k]),
+                }
+            )
+        return {
+            "name": self.name,
+            "urdf": str(self.urdf_path),
+            "nq": self.nq,
+            "nv": self.nv,
+            "locked_joints": self.locked_joints,
+            "joints": joints,
+            "total_mass": self.total_mass,
+            "gravity": self.model.gravity.linear.tolist(),
+            "mass_matrix_neutral": self.mass_matrix(self._neutral).tolist(),
+        }
+
+    def __repr__(self) -> str:
+        return f"Robot(name={self.name!r}, nq={self.nq}, nv={self.nv})"
+
+
+def _lock_configuration(full: pin.Model, locked: Mapping[str, float]) -> np.ndarray:
+    q = pin.neutral(full)
+    for name, value in locked.items():
+        jm = full.joints[full.getJointId(name)]
+        if value is not None and jm.nq == 1:
+            q[jm.idx_q] = float(value)
+    return q
+
+
+def _check_mass_matrix(robot: Robot, path: Path) -> None:
+    """Raise if some joint moves nothing massive (M(q) singular)."""
+    rng = np.random.default_rng(0)
+    configs = [robot.neutral()] + [robot.random_configuration(rng) for _ in range(3)]
+    for q in configs:
+        M = robot.mass_matrix(q)
+        scale = max(1.0, float(np.max(np.abs(np.diag(M)))))
+        diag = np.diag(M)
+        k = int(np.argmin(diag))
+        if diag[k] <= 1e-12 * scale:
+            raise RobotModelError(
+                f"{path}: joint '{robot.joint_names[k]}' moves nothing massive "
+                f"(M[{k},{k}] = {diag[k]:.3g}): M(q) is singular"
+            )
+        eig = np.linalg.eigvalsh(M)
+        if eig[0] <= 1e-12 * scale:
+            raise RobotModelError(
+                f"{path}: M(q) is singular (smallest eigenvalue {eig[0]:.3g}); "
+                f"joint '{robot.joint_names[k]}' has the smallest inertia"
+            )
+
+
+def load_robot(
+    spec: str | os.PathLike,
+    *,
+    locked_joints: Sequence[str] | Mapping[str, float] = (),
+    package_dirs: Sequence[str] | None = None,
+    coulomb_velocity_scale: float = 0.0,
+) -> Robot:
+    """Load a fixed-base arm.
+
+    Parameters
+    ----------
+    spec : str or path
+        ``"two_link_payload"`` or ``"scara3"`` (the paper's arms), a name of
+        example-robot-data's loader table (``"ur5"``, ``"panda"``,
+        ``"kinova"``, ...; see :func:`example_robot_data_names`), or a path to
+        a ``.urdf`` file.
+    locked_joints : sequence of str or mapping str -> float
+        Joints to remove from the model, held at 0 (sequence) or at the given
+        position [rad or m] (mapping); e.g. panda's fingers.
+    package_dirs : sequence of str, optional
+        Extra folders in which ``package://`` mesh URIs are looked up.
+    coulomb_velocity_scale : float
+        See :attr:`Robot.coulomb_velocity_scale`; 0 keeps sgn(q').
+
+    Raises
+    ------
+    RobotModelError
+        With one line naming the file and the fault.
+    """
+    name, path, dirs = _resolve_spec(spec)
+    if package_dirs:
+        dirs = [os.fspath(p) for p in package_dirs] + dirs
+    try:
+        erd_share = str(example_robot_data_dir().parent.parent)
+        if erd_share not in dirs:
+            dirs.append(erd_share)
+    except RobotModelError:
+        pass
+    _validate_urdf(path)
+    dynamics = _urdf_joint_dynamics(path)
+    try:
+        full = pin.buildModelFromUrdf(str(path))
+    except Exception as exc:  # Pinocchio raises ValueError/RuntimeError/std::exception
+        raise RobotModelError(f"{path}: Pinocchio cannot build a model ({exc})") from None
+
+    if isinstance(locked_joints, Mapping):
+        locked = {str(k): (None if v is None else float(v)) for k, v in locked_joints.items()}
+    else:
+        if isinstance(locked_joints, str):
+            locked_joints = [locked_joints]
+        locked = {str(k): None for k in locked_joints}
+    moving = [full.names[j] for j in range(1, full.njoints)]
+    for jname in locked:
+        if jname not in moving:
+            raise RobotModelError(
+                f"{path}: locked joint '{jname}' does not exist (moving joints: "
+                + ", ".join(moving)
+                + ")"
+            )
+    model = full
+    if locked:
+        ids = [full.getJointId(n) for n in locked]
+        model = pin.buildReducedModel(full, ids, _lock_configuration(full, locked))
+    if model.nv == 0:
+        raise RobotModelError(f"{path}: no movable joint")
+
+    viscous = np.zeros(model.nv)
+    coulomb = np.zeros(model.nv)
+    for jid in range(1, model.njoints):
+        jname = model.names[jid]
+        jm = model.joints[jid]
+        damping, friction = dynamics.get(jname, (0.0, 0.0))
+        viscous[jm.idx_v : jm.idx_v + jm.nv] = damping
+        coulomb[jm.idx_v : jm.idx_v + jm.nv] = friction
+    robot = Robot(
+        model,
+        name=name,
+        urdf_path=path,
+        package_dirs=dirs,
+        viscous=viscous,
+        coulomb=coulomb,
+        locked_joints=locked,
+        coulomb_velocity_scale=coulomb_velocity_scale,
+    )
+    _check_mass_matrix(robot, path)
+    return robot

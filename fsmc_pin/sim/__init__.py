@@ -1,0 +1,1 @@
+"""The simulation layer: ``simulate(plant, controller, reference) -> Result``, references, metrics."""

@@ -1,0 +1,162 @@
+"""Tracking and control-effort metrics of a run, per joint.
+
+Every integral is the trapezoid rule on the saved time grid, through the
+single function :func:`integrate`, so a metric recomputed from a saved
+result equals the one reported at run time.
+
+Definitions, for the error e(t) = qd(t) - q(t) of one joint on [t0, tf]:
+
+* IAE  = integral |e| dt             (eq. 32)        [rad s or m s]
+* ISE  = integral e^2 dt                             [rad^2 s]
+* ITAE = integral (t - t0) |e| dt                    [rad s^2]
+* RMS  = sqrt(ISE / (tf - t0))                       [rad]
+* max |e|                                            [rad]
+* effort = integral tau^2 dt                         [N^2 m^2 s]
+* chattering index = total variation of tau per second,
+  sum_k |tau_k+1 - tau_k| / (tf - t0)                [N m / s].
+  A smooth torque that follows a slow reference has a small index; a
+  switching torque (sgn(s) at the sample rate) has an index of the order of
+  2 K / dt.
+* high-frequency share = fraction of the power of the linearly detrended
+  torque at frequencies above ``cutoff_hz`` (default 10 Hz), from its FFT
+  (one-sided periodogram, DC excluded). 0 for a smooth torque, near 1 for a
+  torque dominated by switching.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = [
+    "integrate",
+    "iae",
+    "ise",
+    "itae",
+    "rms",
+    "max_abs",
+    "effort",
+    "total_variation_rate",
+    "high_frequency_share",
+    "chattering_index",
+    "summary",
+    "DEFAULT_CUTOFF_HZ",
+]
+
+#: Cut-off frequency [Hz] above which torque power counts as chattering.
+DEFAULT_CUTOFF_HZ = 10.0
+
+
+def _check(t, y):
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise InputError(f"metrics: t must be a 1-D time grid of >= 2 points, got {t.shape}")
+    if y.shape[0] != t.size:
+        raise InputError(f"metrics: signal has {y.shape[0]} samples, the time grid {t.size}")
+    if np.any(np.diff(t) <= 0):
+        raise InputError("metrics: the time grid must be strictly increasing")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(y))):
+        raise InputError("metrics: the signal or the time grid is not finite")
+    return t, y
+
+
+def integrate(t, y) -> np.ndarray:
+    """Trapezoid integral of y (shape (N,) or (N, nv)) over the grid t, per column."""
+    t, y = _check(t, y)
+    dt = np.diff(t).reshape((-1,) + (1,) * (y.ndim - 1))
+    return np.sum(0.5 * (y[1:] + y[:-1]) * dt, axis=0)
+
+
+def iae(t, e) -> np.ndarray:
+    """Integral of |e| dt (eq. 32), per joint."""
+    return integrate(t, np.abs(e))
+
+
+def ise(t, e) -> np.ndarray:
+    """Integral of e^2 dt, per joint."""
+    return integrate(t, np.square(e))
+
+
+def itae(t, e) -> np.ndarray:
+    """Integral of (t - t0) |e| dt, per joint."""
+    t = np.asarray(t, dtype=float)
+    w = t - t[0]
+    e = np.abs(np.asarray(e, dtype=float))
+    return integrate(t, w.reshape((-1,) + (1,) * (e.ndim - 1)) * e)
+
+
+def rms(t, e) -> np.ndarray:
+    """sqrt(ISE / duration), per joint."""
+    t = np.asarray(t, dtype=float)
+    return np.sqrt(ise(t, e) / (t[-1] - t[0]))
+
+
+def max_abs(e) -> np.ndarray:
+    """max |e| over the run, per joint."""
+    return np.max(np.abs(np.asarray(e, dtype=float)), axis=0)
+
+
+def effort(t, tau) -> np.ndarray:
+    """Control effort: integral of tau^2 dt, per joint."""
+    return integrate(t, np.square(tau))
+
+
+def total_variation_rate(t, tau) -> np.ndarray:
+    """sum |tau_k+1 - tau_k| / duration, per joint [N m / s]."""
+    t, tau = _check(t, tau)
+    return np.sum(np.abs(np.diff(tau, axis=0)), axis=0) / (t[-1] - t[0])
+
+
+def high_frequency_share(t, tau, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> np.ndarray:
+    """Fraction of the detrended torque's power above ``cutoff_hz``, per joint.
+
+    The torque must be sampled uniformly. A least-squares line is removed
+    (so a constant or ramping torque has no spectrum), then the one-sided
+    periodogram |FFT|^2 is summed above and below the cut-off (DC
+    excluded). A torque that is exactly a line gives 0.
+    """
+    t, tau = _check(t, tau)
+    d = np.diff(t)
+    if np.ptp(d) > 1e-6 * d.mean():
+        raise InputError("high_frequency_share: the time grid must be uniform")
+    if not cutoff_hz > 0:
+        raise InputError(f"cutoff_hz={cutoff_hz}: must be > 0 [Hz]")
+    y = tau.reshape(t.size, -1)
+    # Remove the least-squares line a + b t of every column.
+    A = np.column_stack([np.ones_like(t), t - t.mean()])
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    r = y - A @ coef
+    spec = np.abs(np.fft.rfft(r, axis=0)) ** 2
+    freq = np.fft.rfftfreq(t.size, d.mean())
+    spec[0] = 0.0
+    total = spec.sum(axis=0)
+    high = spec[freq > cutoff_hz].sum(axis=0)
+    # A residual at rounding level is no signal: report 0, not noise / noise.
+    flat = np.sum(r * r, axis=0) <= 1e-20 * (np.sum(y * y, axis=0) + 1e-300)
+    out = np.where(flat | (total <= 0), 0.0, high / np.where(total > 0, total, 1.0))
+    return out.reshape(tau.shape[1:])
+
+
+def chattering_index(t, tau) -> np.ndarray:
+    """The chattering index: total variation of tau per second (see module doc)."""
+    return total_variation_rate(t, tau)
+
+
+def summary(result, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
+    """Every metric of a :class:`~fsmc_pin.result.Result`, JSON-ready, per joint lists."""
+    t = result.t
+    e = result.qd - result.q
+    tau = result.tau
+    return {
+        "iae": iae(t, e).tolist(),
+        "ise": ise(t, e).tolist(),
+        "itae": itae(t, e).tolist(),
+        "rms": rms(t, e).tolist(),
+        "max_abs_error": max_abs(e).tolist(),
+        "effort": effort(t, tau).tolist(),
+        "chattering_index": chattering_index(t, tau).tolist(),
+        "hf_power_share": high_frequency_share(t, tau, cutoff_hz).tolist(),
+        "cutoff_hz": float(cutoff_hz),
+    }

@@ -1,0 +1,169 @@
+"""The result of one closed-loop simulation: time series plus rerun metadata.
+
+A :class:`Result` is saved as one ``.npz`` file (numpy's zip of arrays)
+holding the arrays below and one entry ``metadata_json``: a 0-d unicode
+array with the JSON metadata. It loads without pickle. Every array is
+sampled on the controller's time grid ``t`` (N + 1 points, 0 .. duration).
+
+========================  ==========  =========================================
+entry                     shape       meaning
+========================  ==========  =========================================
+``t``                     (N+1,)      sample times [s]
+``q``                     (N+1, nv)   joint coordinates [rad or m] (continuous
+                                      joints unwrapped)
+``v``                     (N+1, nv)   joint velocities [rad/s or m/s]
+``qd``, ``vd``, ``ad``    (N+1, nv)   reference and its derivatives
+``tau``                   (N+1, nv)   applied torque (after saturation), held
+                                      over [t_k, t_k+1) [N m or N]
+``tau_cmd``               (N+1, nv)   torque the controller asked for
+``signal__<name>``        (N+1, nv)   the controller's internal signal <name>
+========================  ==========  =========================================
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["Result", "load_result"]
+
+_ARRAYS = ("t", "q", "v", "qd", "vd", "ad", "tau", "tau_cmd")
+_SIGNAL_PREFIX = "signal__"
+
+
+class Result:
+    """Time series of a closed-loop run and everything needed to rerun it.
+
+    Attributes
+    ----------
+    t, q, v, qd, vd, ad, tau, tau_cmd : ndarray
+        See the module docstring.
+    signals : dict of str -> ndarray, shape (N+1, nv)
+        The controller's internal signals by name (s, kr, u_f, ...).
+    metadata : dict
+        JSON-ready: robot spec, locked joints, perturbation record, seeds,
+        controller name and parameters, simulate options, scenario name,
+        saturation report, library versions, wall time.
+    """
+
+    def __init__(self, *, t, q, v, qd, vd, ad, tau, tau_cmd, signals=None, metadata=None):
+        self.t = np.asarray(t, dtype=float)
+        self.q = np.asarray(q, dtype=float)
+        self.v = np.asarray(v, dtype=float)
+        self.qd = np.asarray(qd, dtype=float)
+        self.vd = np.asarray(vd, dtype=float)
+        self.ad = np.asarray(ad, dtype=float)
+        self.tau = np.asarray(tau, dtype=float)
+        self.tau_cmd = np.asarray(tau_cmd, dtype=float)
+        self.signals = {k: np.asarray(val, dtype=float) for k, val in (signals or {}).items()}
+        self.metadata = dict(metadata or {})
+
+    # -- derived -------------------------------------------------------------
+    @property
+    def joint_names(self) -> list[str]:
+        names = self.metadata.get("joint_names")
+        return list(names) if names else [f"joint{i + 1}" for i in range(self.q.shape[1])]
+
+    @property
+    def error(self) -> np.ndarray:
+        """Tracking error E = qd - q [rad or m], shape (N+1, nv)."""
+        return self.qd - self.q
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """True where saturation changed the commanded torque, shape (N+1, nv)."""
+        return self.tau != self.tau_cmd
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    def metrics(self, **kwargs) -> dict:
+        """:func:`fsmc_pin.metrics.summary` of this result."""
+        from .metrics import summary
+
+        return summary(self, **kwargs)
+
+    # -- files ---------------------------------------------------------------
+    def _arrays(self) -> dict:
+        out = {k: getattr(self, k) for k in _ARRAYS}
+        for name, arr in self.signals.items():
+            out[_SIGNAL_PREFIX + name] = arr
+        return out
+
+    def save(self, path) -> Path:
+        """Write one ``.npz`` file atomically (temporary file, then rename)."""
+        from ..io import write_atomic
+
+        path = Path(path)
+        buf = io.BytesIO()
+        meta = json.dumps(self.metadata, sort_keys=True)
+        np.savez(buf, metadata_json=np.array(meta), **self._arrays())
+        return write_atomic(path, buf.getvalue())
+
+    @classmethod
+    def load(cls, path) -> Result:
+        """Read a file written by :meth:`save`."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                files = set(z.files)
+                missing = [k for k in (*_ARRAYS, "metadata_json") if k not in files]
+                if missing:
+                    raise InputError(
+                        f"{path}: not a fsmc_pin result (missing {', '.join(missing)})"
+                    )
+                arrays = {k: z[k] for k in _ARRAYS}
+                signals = {
+                    k[len(_SIGNAL_PREFIX) :]: z[k] for k in z.files if k.startswith(_SIGNAL_PREFIX)
+                }
+                meta = json.loads(str(z["metadata_json"]))
+        except (OSError, ValueError) as exc:
+            if isinstance(exc, InputError):
+                raise
+            raise InputError(f"{path}: cannot be read as a result ({exc})") from None
+        return cls(**arrays, signals=signals, metadata=meta)
+
+    def to_csv(self, path) -> Path:
+        """Write every time series as one CSV file (one row per sample), atomically."""
+        from ..io import write_atomic
+
+        names = self.joint_names
+        cols = [("t", self.t[:, None])]
+        for k in ("q", "v", "qd", "vd", "ad", "tau", "tau_cmd"):
+            cols.append((k, getattr(self, k)))
+        for name, arr in self.signals.items():
+            cols.append((name, arr.reshape(arr.shape[0], -1)))
+        header = []
+        blocks = []
+        for label, arr in cols:
+            if label == "t":
+                header.append("t")
+            elif arr.shape[1] == len(names):
+                header += [f"{label}_{j}" for j in names]
+            else:
+                header += [f"{label}_{i}" for i in range(arr.shape[1])]
+            blocks.append(arr)
+        table = np.hstack(blocks)
+        buf = io.StringIO()
+        buf.write(",".join(header) + "\n")
+        np.savetxt(buf, table, delimiter=",", fmt="%.17g")
+        return write_atomic(os.fspath(path), buf.getvalue())
+
+    def __repr__(self) -> str:
+        ctrl = self.metadata.get("controller", {}).get("name", "?")
+        return (
+            f"Result(controller={ctrl!r}, samples={self.t.size}, nv={self.q.shape[1]}, "
+            f"duration={self.duration:g} s)"
+        )
+
+
+def load_result(path) -> Result:
+    """Shorthand for :meth:`Result.load`."""
+    return Result.load(path)

@@ -1,0 +1,494 @@
+"""Scenarios: one experiment (robot, model error, disturbance, reference, gains) as TOML.
+
+A scenario file has a strict schema: an unknown key, a missing value or a
+value of the wrong type is rejected with :class:`~fsmc_pin.errors.ScenarioError`
+naming the file and the key (``reference.kind``, ``controllers.fsmc.kp``).
+The paper's two experiments are bundled (:func:`bundled_scenarios`):
+``paper_two_link`` (Sec. 5.1) and ``paper_scara`` (Sec. 5.2).
+
+Layout (every key of the bundled files carries a comment; keys whose value
+the paper does not print are marked ASSUMED there)::
+
+    name, description, duration
+    [robot]        spec, locked_joints, coulomb_velocity_scale, viscous?, coulomb?
+    [perturbation] mass, inertia, friction, seed ("none" or an integer)
+    [disturbance]  kind = "none" | "sine" (amplitude, omega, phase, joints)
+    [reference]    kind = "paper_two_link" | "paper_scara" | "multisine"
+                   (offset, terms) | "quintic" (q_start, q_end, move_time, t_start)
+    [initial]      q0, v0
+    [simulation]   dt, substeps, saturate, noise_q, noise_v, noise_seed
+    [controllers.<label>]  controller?, then the controller's parameters
+
+Keys marked ``?`` are optional. ``controller`` defaults to the label (a
+registry name of :mod:`fsmc_pin.controllers`). ``dt`` is never a controller
+key: every controller runs at ``simulation.dt``.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import inspect
+import math
+import os
+import sys
+from pathlib import Path
+
+from ...errors import FsmcError, ScenarioError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised on Python 3.10 only
+    import tomli as tomllib
+
+__all__ = ["Scenario", "load_scenario", "bundled_scenarios", "CONTROLLER_NAMES"]
+
+#: Registry names fixed project-wide (some may be provided by later modules).
+CONTROLLER_NAMES = ("fsmc", "fuzzy_smc", "smc", "smc_bl", "pd", "pd_gravity", "ctc")
+
+# -- the schema -------------------------------------------------------------
+# Each entry: key -> (type, required). Types: "float" (int accepted), "int",
+# "bool", "str", "floats" (a number or a list of numbers), "seed" ("none" or
+# an int), "joints" ("all" or a list of ints), "terms" (list of 4-number lists).
+
+_TOP = {
+    "name": ("str", True),
+    "description": ("str", True),
+    "duration": ("float", True),
+}
+_TABLES = {
+    "robot": {
+        "spec": ("str", True),
+        "locked_joints": ("strs", True),
+        "coulomb_velocity_scale": ("float", True),
+        "viscous": ("floats", False),
+        "coulomb": ("floats", False),
+    },
+    "perturbation": {
+        "mass": ("floats", True),
+        "inertia": ("floats", True),
+        "friction": ("floats", True),
+        "seed": ("seed", True),
+    },
+    "initial": {"q0": ("floats", True), "v0": ("floats", True)},
+    "simulation": {
+        "dt": ("float", True),
+        "substeps": ("int", True),
+        "saturate": ("bool", True),
+        "noise_q": ("floats", True),
+        "noise_v": ("floats", True),
+        "noise_seed": ("seed", True),
+    },
+}
+_DISTURBANCE = {
+    "none": {},
+    "sine": {
+        "amplitude": ("floats", True),
+        "omega": ("float", True),
+        "phase": ("float", True),
+        "joints": ("joints", True),
+    },
+}
+_REFERENCE = {
+    "paper_two_link": {},
+    "paper_scara": {},
+    "multisine": {"offset": ("floats", True), "terms": ("terms", True)},
+    "quintic": {
+        "q_start": ("floats", True),
+        "q_end": ("floats", True),
+        "move_time": ("float", True),
+        "t_start": ("float", True),
+    },
+}
+
+
+def _is_num(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _check_type(value, kind: str, key: str, where: str):
+    def bad(expected):
+        return ScenarioError(f"{where}: key '{key}' must be {expected}, got {value!r}")
+
+    if kind == "float":
+        if not _is_num(value) or not math.isfinite(value):
+            raise bad("a finite number")
+        return float(value)
+    if kind == "int":
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise bad("an integer")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise bad("true or false")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise bad("a string")
+        return value
+    if kind == "strs":
+        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+            raise bad("a list of strings")
+        return list(value)
+    if kind == "floats":
+        if _is_num(value) and math.isfinite(value):
+            return float(value)
+        if (
+            isinstance(value, list)
+            and value
+            and all(_is_num(x) and math.isfinite(x) for x in value)
+        ):
+            return [float(x) for x in value]
+        raise bad("a finite number or a list of finite numbers")
+    if kind == "seed":
+        if value == "none":
+            return None
+        if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
+            return value
+        raise bad('"none" or an integer >= 0')
+    if kind == "joints":
+        if value == "all":
+            return None
+        if isinstance(value, list) and all(
+            isinstance(x, int) and not isinstance(x, bool) for x in value
+        ):
+            return list(value)
+        raise bad('"all" or a list of joint indices')
+    if kind == "terms":
+        ok = isinstance(value, list) and all(
+            isinstance(r, list) and len(r) == 4 and all(_is_num(x) for x in r) for r in value
+        )
+        if not ok:
+            raise bad("a list of [joint, amplitude, omega, phase] lists")
+        return [[int(r[0]), float(r[1]), float(r[2]), float(r[3])] for r in value]
+    raise AssertionError(kind)  # pragma: no cover
+
+
+def _check_table(table, schema: dict, prefix: str, where: str, skip=()) -> dict:
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where}: '{prefix.rstrip('.')}' must be a table")
+    out = {}
+    for key in table:
+        if key not in schema and key not in skip:
+            raise ScenarioError(
+                f"{where}: unknown key '{prefix}{key}' (known: {', '.join(sorted(schema))})"
+            )
+    for key, (kind, required) in schema.items():
+        if key not in table:
+            if required:
+                raise ScenarioError(f"{where}: missing key '{prefix}{key}'")
+            continue
+        out[key] = _check_type(table[key], kind, prefix + key, where)
+    return out
+
+
+def _controller_class(name: str):
+    from ...control import CONTROLLERS
+
+    return CONTROLLERS.get(name)
+
+
+def _check_controller(label: str, table, where: str) -> dict:
+    prefix = f"controllers.{label}."
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{where}: 'controllers.{label}' must be a table")
+    table = dict(table)
+    name = table.pop("controller", label)
+    if not isinstance(name, str):
+        raise ScenarioError(f"{where}: key '{prefix}controller' must be a string")
+    from ...control import CONTROLLERS
+
+    known = sorted(set(CONTROLLER_NAMES) | set(CONTROLLERS))
+    if name not in known:
+        key = f"{prefix}controller" if "controller" in table else f"controllers.{label}"
+        raise ScenarioError(
+            f"{where}: '{key}': unknown controller '{name}' (known: {', '.join(known)})"
+        )
+    if "dt" in table:
+        raise ScenarioError(
+            f"{where}: key '{prefix}dt' is not allowed: controllers run at simulation.dt"
+        )
+    params = {}
+    for key, value in table.items():
+        if isinstance(value, (bool, str)):
+            params[key] = value
+        elif _is_num(value) or isinstance(value, list):
+            params[key] = _check_type(value, "floats", prefix + key, where)
+        else:
+            raise ScenarioError(
+                f"{where}: key '{prefix}{key}' must be a number, a list of numbers, "
+                f"a string or a boolean, got {value!r}"
+            )
+    cls = _controller_class(name)
+    if cls is not None:
+        sig = inspect.signature(cls.__init__)
+        takes_kwargs = any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
+        accepted = [p for p in sig.parameters if p not in ("self", "robot", "dt")]
+        if not takes_kwargs:
+            for key in params:
+                if key not in accepted:
+                    raise ScenarioError(
+                        f"{where}: unknown key '{prefix}{key}' for controller '{name}' "
+                        f"(its parameters: {', '.join(accepted)})"
+                    )
+    return {"controller": name, "params": params}
+
+
+class Scenario:
+    """A validated scenario. Build the pieces with the methods; run with :meth:`run`.
+
+    Attributes
+    ----------
+    name, description : str
+    duration : float
+        Simulated time [s].
+    robot, perturbation, disturbance, reference, initial, simulation : dict
+        The validated tables ("seed" / "joints" values already mapped to
+        None for "none" / "all").
+    controllers : dict
+        label -> {"controller": registry name, "params": {...}}.
+    source : str
+        The file it was read from (or the bundled name).
+    """
+
+    def __init__(self, data: dict, source: str, base_dir: Path | None = None):
+        self.source = source
+        self.base_dir = base_dir
+        where = source
+        top = {k: v for k, v in data.items() if k in _TOP}
+        sections = set(_TABLES) | {"disturbance", "reference", "controllers"}
+        for key in data:
+            if key not in _TOP and key not in sections:
+                raise ScenarioError(
+                    f"{where}: unknown key '{key}' (known: "
+                    + ", ".join(sorted(set(_TOP) | sections))
+                    + ")"
+                )
+        for key in sections:
+            if key not in data:
+                raise ScenarioError(f"{where}: missing table '[{key}]'")
+        top = _check_table(top, _TOP, "", where)
+        self.name = top["name"]
+        self.description = top["description"]
+        self.duration = top["duration"]
+        if self.duration <= 0:
+            raise ScenarioError(f"{where}: key 'duration' must be > 0 [s], got {self.duration}")
+        self.robot = _check_table(data["robot"], _TABLES["robot"], "robot.", where)
+        self.perturbation = _check_table(
+            data["perturbation"], _TABLES["perturbation"], "perturbation.", where
+        )
+        self.initial = _check_table(data["initial"], _TABLES["initial"], "initial.", where)
+        self.simulation = _check_table(
+            data["simulation"], _TABLES["simulation"], "simulation.", where
+        )
+        if self.simulation["dt"] <= 0:
+            raise ScenarioError(f"{where}: key 'simulation.dt' must be > 0 [s]")
+        if self.simulation["substeps"] < 1:
+            raise ScenarioError(f"{where}: key 'simulation.substeps' must be >= 1")
+        self.disturbance = self._kinded(data["disturbance"], _DISTURBANCE, "disturbance", where)
+        self.reference = self._kinded(data["reference"], _REFERENCE, "reference", where)
+        ctrls = data["controllers"]
+        if not isinstance(ctrls, dict) or not ctrls:
+            raise ScenarioError(f"{where}: '[controllers]' must hold at least one controller table")
+        self.controllers = {label: _check_controller(label, t, where) for label, t in ctrls.items()}
+
+    @staticmethod
+    def _kinded(table, kinds: dict, section: str, where: str) -> dict:
+        if not isinstance(table, dict):
+            raise ScenarioError(f"{where}: '{section}' must be a table")
+        if "kind" not in table:
+            raise ScenarioError(f"{where}: missing key '{section}.kind'")
+        kind = table["kind"]
+        if kind not in kinds:
+            raise ScenarioError(
+                f"{where}: key '{section}.kind' must be one of {', '.join(kinds)}, got {kind!r}"
+            )
+        out = _check_table(table, kinds[kind], f"{section}.", where, skip=("kind",))
+        out["kind"] = kind
+        return out
+
+    # -- builders ----------------------------------------------------------------
+    def _err(self, exc: FsmcError) -> ScenarioError:
+        return ScenarioError(f"{self.source}: {exc}")
+
+    def nominal_robot(self):
+        """The nominal model (what model-based controllers know), a new Robot each call."""
+        from ...model.robot import load_robot
+
+        spec = self.robot["spec"]
+        if self.base_dir is not None and (spec.endswith((".urdf", ".xml")) or "/" in spec):
+            path = Path(spec)
+            if not path.is_absolute():
+                spec = str(self.base_dir / path)
+        try:
+            robot = load_robot(
+                spec,
+                locked_joints=self.robot["locked_joints"],
+                coulomb_velocity_scale=self.robot["coulomb_velocity_scale"],
+            )
+            if "viscous" in self.robot or "coulomb" in self.robot:
+                robot = robot.with_friction(
+                    viscous=self.robot.get("viscous"), coulomb=self.robot.get("coulomb")
+                )
+        except FsmcError as exc:
+            raise self._err(exc) from None
+        return robot
+
+    def plant(self, nominal=None):
+        """The simulated arm: the nominal model changed by [perturbation]."""
+        nominal = nominal if nominal is not None else self.nominal_robot()
+        p = self.perturbation
+        try:
+            return nominal.perturbed(
+                mass=p["mass"], inertia=p["inertia"], friction=p["friction"], seed=p["seed"]
+            )
+        except FsmcError as exc:
+            raise self._err(exc) from None
+
+    def make_reference(self):
+        from ...sim import trajectories as tr
+
+        r = self.reference
+        try:
+            if r["kind"] == "paper_two_link":
+                return tr.paper_two_link_reference()
+            if r["kind"] == "paper_scara":
+                return tr.paper_scara_reference()
+            if r["kind"] == "multisine":
+                return tr.MultiSine(r["offset"], r["terms"])
+            return tr.Quintic(r["q_start"], r["q_end"], r["move_time"], r["t_start"])
+        except FsmcError as exc:
+            raise self._err(exc) from None
+
+    def make_disturbance(self):
+        from ...sim.simulate import SineDisturbance
+
+        d = self.disturbance
+        if d["kind"] == "none":
+            return None
+        return SineDisturbance(d["amplitude"], d["omega"], d["phase"], d["joints"])
+
+    def make_controller(self, label: str, nominal=None):
+        """Build the controller ``label`` on its own nominal Robot, at simulation.dt."""
+        from ...control import make_controller
+
+        if label not in self.controllers:
+            raise ScenarioError(
+                f"{self.source}: no controller '{label}' (has: {', '.join(self.controllers)})"
+            )
+        entry = self.controllers[label]
+        nominal = nominal if nominal is not None else self.nominal_robot()
+        try:
+            return make_controller(
+                entry["controller"], nominal, dt=self.simulation["dt"], **entry["params"]
+            )
+        except FsmcError as exc:
+            raise ScenarioError(f"{self.source}: controllers.{label}: {exc}") from None
+
+    def simulate_options(self, nv: int) -> dict:
+        """The keyword arguments of :func:`~fsmc_pin.simulate.simulate` this scenario sets.
+
+        dt, substeps, saturate, disturbance, noise_std, seed, q0, v0 and
+        scenario, for a robot with ``nv`` joints; the plant, the controller,
+        the reference and the duration are the caller's.
+        """
+        sim = self.simulation
+        noise = None
+        if _any(sim["noise_q"]) or _any(sim["noise_v"]):
+            noise = (sim["noise_q"], sim["noise_v"])
+        return dict(
+            dt=sim["dt"],
+            substeps=sim["substeps"],
+            saturate=sim["saturate"],
+            disturbance=self.make_disturbance(),
+            noise_std=noise,
+            seed=sim["noise_seed"],
+            q0=self._vector(self.initial["q0"], nv, "initial.q0"),
+            v0=self._vector(self.initial["v0"], nv, "initial.v0"),
+            scenario=self.name,
+        )
+
+    def run(self, label: str, *, duration: float | None = None, **overrides):
+        """Simulate controller ``label`` on this scenario; returns a Result.
+
+        ``overrides`` are passed to :func:`~fsmc_pin.simulate.simulate`.
+        """
+        from ...sim.simulate import simulate
+
+        nominal = self.nominal_robot()
+        plant = self.plant(nominal)
+        # The controller gets its own fresh nominal model, never the plant.
+        controller = self.make_controller(label, self.nominal_robot())
+        options = self.simulate_options(plant.nv)
+        options["metadata"] = {"scenario_file": self.source, "controller_label": label}
+        options.update(overrides)
+        try:
+            return simulate(
+                plant,
+                controller,
+                self.make_reference(),
+                self.duration if duration is None else duration,
+                **options,
+            )
+        except FsmcError as exc:
+            if type(exc).__name__ == "SimulationDiverged":
+                raise
+            raise self._err(exc) from None
+
+    def _vector(self, value, n: int, key: str):
+        if isinstance(value, list):
+            if len(value) != n:
+                raise ScenarioError(
+                    f"{self.source}: key '{key}' has {len(value)} values, the robot has {n} joints"
+                )
+            return value
+        return [value] * n
+
+    def __repr__(self) -> str:
+        return f"Scenario({self.name!r}, controllers={list(self.controllers)})"
+
+
+def _any(x) -> bool:
+    return any(v != 0 for v in x) if isinstance(x, list) else x != 0
+
+
+def _bundled_dir():
+    return importlib.resources.files(__name__)
+
+
+def bundled_scenarios() -> list[str]:
+    """Names of the scenarios shipped with fsmc_pin."""
+    return sorted(
+        p.name[: -len(".toml")] for p in _bundled_dir().iterdir() if p.name.endswith(".toml")
+    )
+
+
+def load_scenario(spec) -> Scenario:
+    """Load a bundled scenario by name, or a scenario TOML file by path.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file and the key at fault.
+    """
+    text = os.fspath(spec)
+    if text in bundled_scenarios():
+        res = _bundled_dir() / f"{text}.toml"
+        raw = res.read_text(encoding="utf-8")
+        source, base = f"{text}.toml", None
+    else:
+        path = Path(text).expanduser()
+        if not path.is_file():
+            raise ScenarioError(
+                f"unknown scenario '{text}': not a file, and not a bundled scenario "
+                f"({', '.join(bundled_scenarios())})"
+            )
+        try:
+            raw = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"{path}: cannot be read ({exc})") from None
+        source, base = str(path), path.resolve().parent
+    try:
+        data = tomllib.loads(raw)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML ({exc})") from None
+    return Scenario(data, source, base)
