@@ -62,8 +62,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
-    from fsmc_pin.control import fuzzy
-    from fsmc_pin.control import PD, AdaptiveFSMC, FuzzySMC
+    from fsmc_pin.control import PD, AdaptiveFSMC, FuzzySMC, fuzzy
 
     t_import = time.perf_counter() - t0
     numba_loaded = "numba" in sys.modules

@@ -24,10 +24,10 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from fsmc_pin.sim import _compiled
 from fsmc_pin.control import CONTROLLERS, make_controller
-from fsmc_pin.studies.scenarios import load_scenario
+from fsmc_pin.sim import _compiled
 from fsmc_pin.sim.simulate import simulate
+from fsmc_pin.studies.scenarios import load_scenario
 
 
 def plain_loop(robot, qd_fn, duration, dt, kp, kd, q0):

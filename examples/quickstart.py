@@ -11,9 +11,9 @@ Everything here is also a command: ``fsmc-pin info``, ``fsmc-pin check``,
 import numpy as np
 
 import fsmc_pin
-from fsmc_pin.sim import metrics
-from fsmc_pin.control import make_controller
 from fsmc_pin.analysis.properties import check_properties
+from fsmc_pin.control import make_controller
+from fsmc_pin.sim import metrics
 from fsmc_pin.sim.simulate import SineDisturbance
 from fsmc_pin.sim.trajectories import paper_two_link_reference
 

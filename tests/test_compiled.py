@@ -17,12 +17,11 @@ import pinocchio as pin
 import pytest
 
 from fsmc_pin import InputError, SimulationDiverged, load_robot
-from fsmc_pin.control import fuzzy
+from fsmc_pin.control import PD, Controller, fuzzy, make_controller
 from fsmc_pin.sim import _compiled
-from fsmc_pin.control import PD, Controller, make_controller
-from fsmc_pin.studies.scenarios import load_scenario
 from fsmc_pin.sim.simulate import simulate
 from fsmc_pin.sim.trajectories import MultiSine, Quintic
+from fsmc_pin.studies.scenarios import load_scenario
 
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 

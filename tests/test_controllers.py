@@ -18,8 +18,8 @@ from fsmc_pin.control import (
     SlidingModeController,
     make_controller,
 )
-from fsmc_pin.errors import GainError, InputError
 from fsmc_pin.control.fuzzy import fsmc_table, supervisor_gain
+from fsmc_pin.errors import GainError, InputError
 
 ROBOTS = {
     "two_link_payload": {},

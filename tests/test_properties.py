@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from fsmc_pin import load_robot
-from fsmc_pin.errors import GainError, InputError
 from fsmc_pin.analysis.properties import (
     KF_MIN,
     ClosedFormModel,
@@ -17,6 +16,7 @@ from fsmc_pin.analysis.properties import (
     format_report,
     reaching_gain_margin,
 )
+from fsmc_pin.errors import GainError, InputError
 
 g0 = 9.81  # Pinocchio's default gravity, as in the URDFs
 

@@ -5,8 +5,8 @@ from importlib.resources import files
 import pytest
 
 from fsmc_pin import ScenarioError, load_robot
-from fsmc_pin.studies.scenarios import bundled_scenarios, load_scenario
 from fsmc_pin.sim.trajectories import paper_scara_reference, paper_two_link_reference
+from fsmc_pin.studies.scenarios import bundled_scenarios, load_scenario
 
 
 def bundled_text(name="paper_two_link"):

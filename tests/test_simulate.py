@@ -10,9 +10,9 @@ from fsmc_pin import InputError, SimulationDiverged, load_robot
 from fsmc_pin.control import CONTROLLERS, PD, Controller
 from fsmc_pin.sim.metrics import iae
 from fsmc_pin.sim.result import Result
-from fsmc_pin.studies.scenarios import load_scenario
 from fsmc_pin.sim.simulate import SineDisturbance, simulate
 from fsmc_pin.sim.trajectories import MultiSine, Quintic
+from fsmc_pin.studies.scenarios import load_scenario
 
 SLIDER = """<?xml version="1.0"?>
 <robot name="slider">

@@ -1,1 +1,1 @@
-"""The analysis layer: the paper's assumptions (Properties 1-6, linear parameterization) on any arm."""
+"""The analysis layer: the paper's assumptions (Properties 1-6, linear parameterization)."""

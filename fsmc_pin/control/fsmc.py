@@ -37,8 +37,8 @@ import math
 
 import numpy as np
 
-from . import fuzzy
 from ..errors import GainError, InputError
+from . import fuzzy
 from .base import Controller, as_gain
 
 __all__ = [

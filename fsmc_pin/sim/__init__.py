@@ -1,1 +1,1 @@
-"""The simulation layer: ``simulate(plant, controller, reference) -> Result``, references, metrics."""
+"""The simulation layer: ``simulate(plant, controller, reference)`` -> Result, metrics."""

@@ -174,8 +174,8 @@ def robot_figures(key: str, title: str, files: dict, out) -> tuple:
 
     Module-level so that a worker process can run it.
     """
-    from .reproduce import LABELS
     from ..sim.result import load_result
+    from .reproduce import LABELS
 
     results = {label: load_result(path) for label, path in files.items()}
     first = next(iter(results.values()))
