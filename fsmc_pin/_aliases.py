@@ -24,6 +24,8 @@ ALIASES = {
     "fsmc_pin.controllers.smc": "fsmc_pin.control.smc",
     "fsmc_pin.fuzzy": "fsmc_pin.control.fuzzy",
     "fsmc_pin.simulate": "fsmc_pin.sim.simulate",
+    "fsmc_pin._compiled": "fsmc_pin.sim.compiled",
+    "fsmc_pin.sim._compiled": "fsmc_pin.sim.compiled",
     "fsmc_pin.trajectories": "fsmc_pin.sim.trajectories",
     "fsmc_pin.result": "fsmc_pin.sim.result",
     "fsmc_pin.metrics": "fsmc_pin.sim.metrics",

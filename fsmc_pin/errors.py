@@ -14,6 +14,8 @@ __all__ = [
     "InputError",
     "GainError",
     "ScenarioError",
+    "ControllerError",
+    "KernelError",
     "SimulationDiverged",
 ]
 
@@ -36,6 +38,14 @@ class GainError(FsmcError, ValueError):
 
 class ScenarioError(FsmcError, ValueError):
     """A scenario file has an unknown key, a missing value or a wrong type."""
+
+
+class ControllerError(FsmcError, ValueError):
+    """A controller spec (name, ``module:Class``, ``file.py:Class``) cannot be resolved or loaded."""
+
+
+class KernelError(FsmcError, RuntimeError):
+    """A controller's compiled kernel is malformed or does not compile (names the controller)."""
 
 
 class SimulationDiverged(FsmcError, RuntimeError):

@@ -1,4 +1,4 @@
-"""The compiled engine (fsmc_pin._compiled) against independent references.
+"""The compiled engine (fsmc_pin.sim.compiled) and the kernels against independent references.
 
 * its ABA against Pinocchio's ``pin.aba`` at random states, on several arms
   (serial, tree, continuous joints, perturbed plants, armature);
@@ -17,8 +17,8 @@ import pinocchio as pin
 import pytest
 
 from fsmc_pin import InputError, SimulationDiverged, load_robot
-from fsmc_pin.control import PD, Controller, fuzzy, make_controller
-from fsmc_pin.sim import _compiled
+from fsmc_pin.control import PD, Controller, fuzzy, fuzzy_kernel, make_controller
+from fsmc_pin.sim import compiled as _compiled
 from fsmc_pin.sim.simulate import simulate
 from fsmc_pin.sim.trajectories import MultiSine, Quintic
 from fsmc_pin.studies.scenarios import load_scenario
@@ -98,12 +98,14 @@ def test_model_terms_match_pinocchio_at_random_states():
 
 
 def test_fuzzy_kernels_match_the_brute_force_references():
+    # The one copy of the closed forms, which the FSMC kernels call.
     # Breakpoints of the sets (multiples of 1/3), their neighbours, beyond +-1 and +-inf.
     pts = np.concatenate(
         [np.linspace(-1.4, 1.4, 57), np.arange(-3, 4) / 3.0, [-np.inf, np.inf, 1e-17, -1e-17]]
     )
     S, DS = (x.ravel() for x in np.meshgrid(pts, pts, indexing="ij"))
-    table, kf = _compiled.fuzzy_kernels(S, DS)
+    table, kf = np.empty_like(S), np.empty_like(S)
+    assert fuzzy_kernel.engine_loop(S, DS, S, table, kf) == 0
     np.testing.assert_allclose(table, fuzzy.fsmc_table_reference(S, DS), rtol=0, atol=1e-15)
     np.testing.assert_allclose(kf, fuzzy.supervisor_gain_reference(S), rtol=0, atol=1e-15)
     assert kf.min() == pytest.approx(1 / 9) and kf.max() == pytest.approx(8 / 9)
@@ -187,8 +189,8 @@ def test_saturation_tanh_friction_and_difference_init_match():
     p, c = ctrls["python"], ctrls["compiled"]
     for name in p.signal_names:
         np.testing.assert_allclose(c.signals[name], p.signals[name], rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(c._ds, p._ds, rtol=1e-9, atol=1e-6)
-    assert c._calls == p._calls == 2001
+    np.testing.assert_allclose(c.ds, p.ds, rtol=1e-9, atol=1e-6)
+    assert c.samples == p.samples == 2001
 
 
 def test_continuous_joints_match():
@@ -262,7 +264,7 @@ def test_unsupported_cases_fall_back_or_say_why():
         def _compute(self, t, q, v, qd, vd, ad):
             return np.zeros(self.n)
 
-    with pytest.raises(InputError, match="no compiled kernel"):
+    with pytest.raises(InputError, match="has no kernel"):
         simulate(plant, Zero(plant), ref, 0.05, engine="compiled")
 
     # A joint type without a compiled model (a spherical joint).

@@ -11,7 +11,15 @@ spirit of Drake's ``systems/controllers``:
   logging.
 
 It runs at the fixed sample time ``dt`` given at construction and holds no
-hidden global state: :meth:`reset` brings it back to its initial state.
+hidden global state: :meth:`reset` brings it back to its initial state, and
+its state (filter memories, sample counters) is public: named in
+:attr:`Controller.state_names`, read with :meth:`get_state`, written with
+:meth:`set_state`.
+
+A controller may also offer a compiled *kernel* (:meth:`Controller.kernel`,
+the protocol of :mod:`fsmc_pin.control.kernel`): then the compiled engine
+runs the whole closed loop without calling Python per sample. Without one
+it runs in the Python engine, unchanged.
 
 Model-free controllers receive the robot only to read the joint count and
 names; model-based ones (SMC, computed torque, PD + gravity) receive their
@@ -25,9 +33,9 @@ import math
 
 import numpy as np
 
-from ..errors import GainError
+from ..errors import GainError, InputError
 
-__all__ = ["Controller", "as_gain"]
+__all__ = ["Controller", "as_gain", "state_vector"]
 
 
 def as_gain(value, n: int, name: str, *, allow_zero: bool = False) -> np.ndarray:
@@ -57,6 +65,20 @@ def as_gain(value, n: int, name: str, *, allow_zero: bool = False) -> np.ndarray
     return arr.copy()
 
 
+def state_vector(x, n: int, what: str) -> np.ndarray:
+    """``x`` as an (n,) float64 array; raises InputError naming ``what`` otherwise."""
+    # Fast path for what the simulator passes; anything else is checked.
+    if type(x) is np.ndarray and x.shape == (n,) and x.dtype == np.float64:
+        return x
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: not a numeric vector") from None
+    if arr.shape != (n,):
+        raise InputError(f"{what}: expected {n} values, got shape {arr.shape}")
+    return arr
+
+
 class Controller:
     """Base class: ``tau = controller(t, q, v, qd, vd, ad)``.
 
@@ -78,6 +100,11 @@ class Controller:
     signal_names: tuple[str, ...] = ()
     #: True if the controller uses a dynamic model (its own nominal Robot).
     model_based: bool = False
+    #: Names of the public state attributes (arrays or numbers) that :meth:`reset` clears.
+    state_names: tuple[str, ...] = ()
+    #: Units of the constructor's parameters, for listings (``fsmc-pin controllers``);
+    #: parameters missing here take the bracketed unit of their numpydoc entry.
+    parameter_units: dict[str, str] = {}
 
     def __init__(self, robot, dt: float = 1e-3):
         dt = float(dt)
@@ -92,6 +119,42 @@ class Controller:
         """Clear the internal state (filters, memories) and the signals."""
         for v in self.signals.values():
             v[:] = 0.0
+
+    def get_state(self) -> dict[str, np.ndarray]:
+        """A copy of the state: ``{name: array}`` for every name in :attr:`state_names`."""
+        return {n: np.array(getattr(self, n), dtype=float) for n in self.state_names}
+
+    def set_state(self, state) -> None:
+        """Set the state from ``{name: value}`` (names of :attr:`state_names`, same shapes).
+
+        Raises
+        ------
+        GainError
+            For an unknown name or a value of the wrong shape.
+        """
+        for name, value in state.items():
+            if name not in self.state_names:
+                raise GainError(
+                    f"state '{name}': {type(self).__name__} has state "
+                    + (", ".join(self.state_names) or "none")
+                )
+            current = getattr(self, name)
+            arr = np.asarray(value, dtype=float)
+            if arr.shape != np.shape(current):
+                raise GainError(
+                    f"state '{name}': expected shape {np.shape(current)}, got {arr.shape}"
+                )
+            if isinstance(current, np.ndarray):
+                current[...] = arr
+            else:  # a Python number (a counter): keep its type
+                setattr(self, name, type(current)(arr))
+
+    def kernel(self):
+        """The compiled kernel (:class:`~fsmc_pin.control.kernel.Kernel`), or None.
+
+        None (the default) runs the controller in the Python engine.
+        """
+        return None
 
     def __call__(self, t, q, v, qd, vd, ad) -> np.ndarray:
         """Torque [N m or N] for the measured state and the reference at time t [s]."""

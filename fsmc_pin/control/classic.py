@@ -1,11 +1,63 @@
-"""Classic baselines: PD (model-free), PD + gravity, computed torque."""
+"""Classic baselines: PD (model-free), PD + gravity, computed torque; with their kernels.
+
+Each kernel (the protocol of :mod:`fsmc_pin.control.kernel`) performs the
+operations of its class's ``_compute`` in the same order. Parameters:
+``kp, kd`` (nv each); no state.
+"""
 
 from __future__ import annotations
 
-from .base import Controller, as_gain
-from .fsmc import _state_vector
+import numpy as np
 
-__all__ = ["PD", "PDGravity", "ComputedTorque"]
+from .base import Controller, as_gain, state_vector
+from .kernel import Kernel, kernel_step
+
+__all__ = ["PD", "PDGravity", "ComputedTorque", "pd_step", "pd_gravity_step", "ctc_step"]
+
+
+@kernel_step
+def pd_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+    """tau = kp E + kd E'; signals e, de."""
+    n = q.size
+    for i in range(n):
+        e = qd[i] - q[i]
+        de = vd[i] - v[i]
+        sig[0, i] = e
+        sig[1, i] = de
+        tau[i] = params[i] * e + params[n + i] * de
+    return 0
+
+
+@kernel_step
+def pd_gravity_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+    """tau = kp E + kd E' + G(q) of the nominal model; signals e, de, g."""
+    n = q.size
+    for i in range(n):
+        e = qd[i] - q[i]
+        de = vd[i] - v[i]
+        sig[0, i] = e
+        sig[1, i] = de
+        sig[2, i] = G[i]
+        tau[i] = (params[i] * e + params[n + i] * de) + G[i]
+    return 0
+
+
+@kernel_step
+def ctc_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+    """tau = M a + N q' + G + H with a = qd'' + kd E' + kp E; signals e, de, a."""
+    n = q.size
+    for i in range(n):
+        e = qd[i] - q[i]
+        de = vd[i] - v[i]
+        sig[0, i] = e
+        sig[1, i] = de
+        sig[2, i] = ad[i] + params[n + i] * de + params[i] * e
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += M[i, j] * sig[2, j] + N[i, j] * v[j]
+        tau[i] = acc + G[i] + H[i]
+    return 0
 
 
 class PD(Controller):
@@ -38,6 +90,9 @@ class PD(Controller):
         self.signals["de"][:] = de
         return self.kp * e + self.kd * de
 
+    def kernel(self) -> Kernel:
+        return Kernel(pd_step, np.concatenate([self.kp, self.kd]))
+
     def params(self) -> dict:
         return {"dt": self.dt, "kp": self.kp.tolist(), "kd": self.kd.tolist()}
 
@@ -62,10 +117,14 @@ class PDGravity(PD):
         self.robot = robot
 
     def _compute(self, t, q, v, qd, vd, ad):
-        q = _state_vector(q, self.n, "q")
+        q = state_vector(q, self.n, "q")
         g = self.robot.gravity(self.robot.configuration(q))
         self.signals["g"][:] = g
         return super()._compute(t, q, v, qd, vd, ad) + g
+
+    def kernel(self) -> Kernel:
+        params = np.concatenate([self.kp, self.kd])
+        return Kernel(pd_gravity_step, params, nominal=self.robot, needs="G")
 
 
 class ComputedTorque(Controller):
@@ -98,16 +157,20 @@ class ComputedTorque(Controller):
 
     def _compute(self, t, q, v, qd, vd, ad):
         n = self.n
-        q = _state_vector(q, n, "q")
-        v = _state_vector(v, n, "q'")
-        e = _state_vector(qd, n, "qd") - q
-        de = _state_vector(vd, n, "qd'") - v
-        a = _state_vector(ad, n, "qd''") + self.kd * de + self.kp * e
+        q = state_vector(q, n, "q")
+        v = state_vector(v, n, "q'")
+        e = state_vector(qd, n, "qd") - q
+        de = state_vector(vd, n, "qd'") - v
+        a = state_vector(ad, n, "qd''") + self.kd * de + self.kp * e
         self.signals["e"][:] = e
         self.signals["de"][:] = de
         self.signals["a"][:] = a
         # RNEA: M a + N q' + G (N q' does not depend on how N is factored), plus H.
         return self.robot.inverse_dynamics(self.robot.configuration(q), v, a)
+
+    def kernel(self) -> Kernel:
+        params = np.concatenate([self.kp, self.kd])
+        return Kernel(ctc_step, params, nominal=self.robot, needs="MNGH")
 
     def params(self) -> dict:
         return {"dt": self.dt, "kp": self.kp.tolist(), "kd": self.kd.tolist()}

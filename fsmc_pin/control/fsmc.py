@@ -39,7 +39,8 @@ import numpy as np
 
 from ..errors import GainError, InputError
 from . import fuzzy
-from .base import Controller, as_gain
+from .base import Controller, as_gain, state_vector
+from .kernel import Kernel
 
 __all__ = [
     "AdaptiveFSMC",
@@ -72,23 +73,13 @@ DEFAULT_DS_CUTOFF_HZ = 50.0
 _DS_INIT = ("zero", "difference")
 
 
-def _state_vector(x, n: int, what: str) -> np.ndarray:
-    # Fast path for what the simulator passes; anything else is checked.
-    if type(x) is np.ndarray and x.shape == (n,) and x.dtype == np.float64:
-        return x
-    try:
-        arr = np.asarray(x, dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"{what}: not a numeric vector") from None
-    if arr.shape != (n,):
-        raise InputError(f"{what}: expected {n} values, got shape {arr.shape}")
-    return arr
-
-
 class _FuzzySliding(Controller):
     """Shared part: s, the s' estimate, the normalizations and u_eq."""
 
     signal_names = ("s", "ds", "u_eq", "u_f", "kr", "u_r")
+    #: s_prev: s at the previous sample [rad/s or m/s]; ds: the filtered s' [rad/s^2 or
+    #: m/s^2]; samples: how many samples the controller has run since reset.
+    state_names = ("s_prev", "ds", "samples")
 
     def __init__(
         self,
@@ -149,25 +140,25 @@ class _FuzzySliding(Controller):
 
     def reset(self) -> None:
         super().reset()
-        self._s_prev = np.zeros(self.n)
-        self._ds = np.zeros(self.n)
-        self._calls = 0
+        self.s_prev = np.zeros(self.n)
+        self.ds = np.zeros(self.n)
+        self.samples = 0
 
     def _surface(self, q, v, qd, vd):
         n = self.n
-        e = _state_vector(qd, n, "qd") - _state_vector(q, n, "q")
-        de = _state_vector(vd, n, "qd'") - _state_vector(v, n, "q'")
+        e = state_vector(qd, n, "qd") - state_vector(q, n, "q")
+        de = state_vector(vd, n, "qd'") - state_vector(v, n, "q'")
         s = self.C * e + de
-        if self._calls == 0:
-            self._ds[:] = 0.0  # no difference yet: s'(0) = 0
+        if self.samples == 0:
+            self.ds[:] = 0.0  # no difference yet: s'(0) = 0
         else:
-            d = (s - self._s_prev) / self.dt
-            if self._calls == 1 and self.ds_init == "difference":
-                self._ds[:] = d
+            d = (s - self.s_prev) / self.dt
+            if self.samples == 1 and self.ds_init == "difference":
+                self.ds[:] = d
             else:
-                self._ds += self.alpha * (d - self._ds)
-        self._calls += 1
-        self._s_prev[:] = s
+                self.ds += self.alpha * (d - self.ds)
+        self.samples += 1
+        self.s_prev[:] = s
         return e, de, s
 
     def _nan_check(self, exc: InputError, q, v, qd, vd):
@@ -184,12 +175,21 @@ class _FuzzySliding(Controller):
         u_r = kr * u_f  # eq. (10)
         sig = self.signals
         sig["s"][:] = s
-        sig["ds"][:] = self._ds
+        sig["ds"][:] = self.ds
         sig["u_eq"][:] = u_eq
         sig["u_f"][:] = u_f
         sig["kr"][:] = kr
         sig["u_r"][:] = u_r
         return u_eq - u_r  # eq. (8)
+
+    def _kernel_params(self, gain, supervisor: bool) -> np.ndarray:
+        # The layout fsmc_kernel.fuzzy_sliding_step reads. The reciprocals are the
+        # ones _compute multiplies by, so both engines compute the same numbers.
+        flags = [self.alpha, self.dt, float(self.ds_init == "difference"), float(supervisor)]
+        inv_sup = self._inv_sup if supervisor else np.zeros(self.n)
+        return np.concatenate(
+            [self.kp, self.kd, self.C, gain, self._inv_s, self._inv_ds, inv_sup, flags]
+        )
 
     def _norm_params(self) -> dict:
         return {
@@ -248,16 +248,45 @@ class AdaptiveFSMC(_FuzzySliding):
     name = "fsmc"
     signal_names = ("s", "ds", "u_eq", "u_f", "kf", "kr", "u_r")
 
-    def __init__(self, robot, kp, kd, k, dt: float = 1e-3, **options):
+    def __init__(
+        self,
+        robot,
+        kp,
+        kd,
+        k,
+        dt: float = 1e-3,
+        *,
+        s_scale=None,
+        ds_scale=None,
+        s_sup_scale=None,
+        ds_cutoff_hz: float | None = DEFAULT_DS_CUTOFF_HZ,
+        ds_init: str = "zero",
+    ):
         k = as_gain(k, getattr(robot, "nv", 0) or np.size(k), "k")
-        super().__init__(robot, kp, kd, dt, reaching_gain=k, **options)
+        super().__init__(
+            robot,
+            kp,
+            kd,
+            dt,
+            reaching_gain=k,
+            s_scale=s_scale,
+            ds_scale=ds_scale,
+            s_sup_scale=s_sup_scale,
+            ds_cutoff_hz=ds_cutoff_hz,
+            ds_init=ds_init,
+        )
         self.k = k
+
+    def kernel(self) -> Kernel:
+        from . import fsmc_kernel  # deferred on purpose: it imports numba (~0.4 s)
+
+        return Kernel(fsmc_kernel.adaptive_fsmc_step, self._kernel_params(self.k, True))
 
     def _compute(self, t, q, v, qd, vd, ad):
         e, de, s = self._surface(q, v, qd, vd)
         try:
             fuzzy._engine(
-                s * self._inv_s, self._ds * self._inv_ds, s * self._inv_sup, self._table, self._kf
+                s * self._inv_s, self.ds * self._inv_ds, s * self._inv_sup, self._table, self._kf
             )
         except InputError as exc:
             raise self._nan_check(exc, q, v, qd, vd) from None
@@ -285,17 +314,42 @@ class FuzzySMC(_FuzzySliding):
 
     name = "fuzzy_smc"
 
-    def __init__(self, robot, kp, kd, kr, dt: float = 1e-3, **options):
-        if "s_sup_scale" in options:
-            raise GainError("parameter 's_sup_scale': fuzzy_smc has no supervisor (use fsmc)")
+    def __init__(
+        self,
+        robot,
+        kp,
+        kd,
+        kr,
+        dt: float = 1e-3,
+        *,
+        s_scale=None,
+        ds_scale=None,
+        ds_cutoff_hz: float | None = DEFAULT_DS_CUTOFF_HZ,
+        ds_init: str = "zero",
+    ):
         kr = as_gain(kr, getattr(robot, "nv", 0) or np.size(kr), "kr")
-        super().__init__(robot, kp, kd, dt, reaching_gain=kr, **options)
+        super().__init__(
+            robot,
+            kp,
+            kd,
+            dt,
+            reaching_gain=kr,
+            s_scale=s_scale,
+            ds_scale=ds_scale,
+            ds_cutoff_hz=ds_cutoff_hz,
+            ds_init=ds_init,
+        )
         self.kr = kr
+
+    def kernel(self) -> Kernel:
+        from . import fsmc_kernel  # deferred on purpose: it imports numba (~0.4 s)
+
+        return Kernel(fsmc_kernel.fuzzy_smc_step, self._kernel_params(self.kr, False))
 
     def _compute(self, t, q, v, qd, vd, ad):
         e, de, s = self._surface(q, v, qd, vd)
         try:
-            fuzzy._table_into(s * self._inv_s, self._ds * self._inv_ds, self._table)
+            fuzzy._table_into(s * self._inv_s, self.ds * self._inv_ds, self._table)
         except InputError as exc:
             raise self._nan_check(exc, q, v, qd, vd) from None
         return self._finish(e, de, s, self.kr)

@@ -31,10 +31,9 @@ Each function exists twice:
 * a *fast path* (:func:`fsmc_table`, :func:`supervisor_gain`) that uses that
   with clipped inputs only two adjacent sets per input are active (so at most
   four rules of Table 1 and two output sets of the supervisor fire) and
-  writes the result in closed form, compiled with numba on first use
-  (``cache=True``, so later processes load the machine code from disk).
-  Importing this module does not import numba; if numba cannot be imported
-  the fast path falls back to the reference.
+  writes the result in closed form (:mod:`fsmc_pin.control.fuzzy_kernel`,
+  compiled with numba on first use, ``cache=True``; the same functions the
+  compiled FSMC kernels call). Importing this module does not import numba.
 
 All functions broadcast their inputs like numpy ufuncs and return a float
 for scalar input, an array otherwise. Non-finite inputs: +-inf saturate like
@@ -42,8 +41,6 @@ any input beyond +-1; NaN raises :class:`~fsmc_pin.errors.InputError`.
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -176,151 +173,20 @@ def supervisor_gain_reference(s):
     return float(out) if out.ndim == 0 else out
 
 
-# ---------------------------------------------------------------------------
-# fast path: closed form of the few active rules (plain Python, numba-compiled)
-# ---------------------------------------------------------------------------
-def _table_one(x, y):
-    """Table 1 at one point from its <= 4 active rules."""
-    x = min(max(x, -1.0), 1.0)
-    y = min(max(y, -1.0), 1.0)
-    # Active sets: i and i + 1 (0..6) with degrees 1 - fx and fx (same for y).
-    ax = (x + 1.0) * 3.0
-    ay = (y + 1.0) * 3.0
-    i = min(int(ax), 5)
-    j = min(int(ay), 5)
-    fx = ax - i
-    fy = ay - j
-    num = 0.0
-    den = 0.0
-    for a in range(2):
-        mx = fx if a == 1 else 1.0 - fx
-        for b in range(2):
-            my = fy if b == 1 else 1.0 - fy
-            wgt = min(mx, my)
-            k = min(max(i + a + j + b - 6, -3), 3)  # clamp(i_s + i_ds), indices -3..3
-            num += wgt * (k / 3.0)
-            den += wgt
-    return num / den
+def _kernels():
+    """The compiled closed forms (:mod:`fsmc_pin.control.fuzzy_kernel`)."""
+    from . import fuzzy_kernel  # deferred on purpose: it imports numba (~0.4 s)
 
-
-def _kf_one(x):
-    """Exact centroid of the supervisor's aggregated set at one point.
-
-    Only two adjacent output sets m, m + 1 fire, with heights h1 = 1 - f and
-    h2 = f. Their union min(T_m, h1) v min(T_{m+1}, h2) is the polygon
-    (p - w, 0), (p - w h2, h1), (p + w min(h1, h2), h1), (p + w max(h1, h2), h2),
-    (p + w (1 + h1), h2), (p + 2w, 0) with p = m w, cut to the universe [0, 1].
-    """
-    a = min(abs(x), 1.0) * 3.0  # kf depends on |s| only: NS/PS etc. share a rule
-    m = min(int(a), 2)
-    h2 = a - m
-    h1 = 1.0 - h2
-    w = 1.0 / 3.0
-    p = m * w
-    lo = min(h1, h2)
-    hi = max(h1, h2)
-    px = (p - w, p - w * h2, p + w * lo, p + w * hi, p + w * (1.0 + h1), p + 2.0 * w)
-    py = (0.0, h1, h1, h2, h2, 0.0)
-    area = 0.0
-    moment = 0.0
-    for k in range(5):
-        xa = px[k]
-        xb = px[k + 1]
-        if xb <= xa:
-            continue
-        ya = py[k]
-        yb = py[k + 1]
-        slope = (yb - ya) / (xb - xa)
-        ca = max(xa, 0.0)
-        cb = min(xb, 1.0)
-        if cb <= ca:
-            continue
-        fa = ya + slope * (ca - xa)
-        fb = ya + slope * (cb - xa)
-        d = cb - ca
-        area += d * (fa + fb) * 0.5
-        moment += d / 6.0 * (ca * (2.0 * fa + fb) + cb * (fa + 2.0 * fb))
-    return moment / area
-
-
-def _table_loop(s, ds, out):
-    """out[i] = table(s[i], ds[i]) for 1-D arrays; returns the number of NaN inputs."""
-    bad = 0
-    for i in range(s.size):
-        x = s[i]
-        y = ds[i]
-        if x != x or y != y:
-            bad += 1
-            out[i] = math.nan
-        else:
-            out[i] = _table_one(x, y)
-    return bad
-
-
-def _kf_loop(s, out):
-    """out[i] = kf(s[i]) for 1-D arrays; returns the number of NaN inputs."""
-    bad = 0
-    for i in range(s.size):
-        x = s[i]
-        if x != x:
-            bad += 1
-            out[i] = math.nan
-        else:
-            out[i] = _kf_one(x)
-    return bad
-
-
-def _engine_loop(s_n, ds_n, sup_n, table, kf):
-    """Both systems on n joints in one compiled call (the controller's hot path)."""
-    bad = 0
-    for i in range(s_n.size):
-        x = s_n[i]
-        y = ds_n[i]
-        z = sup_n[i]
-        if x != x or y != y or z != z:
-            bad += 1
-            table[i] = math.nan
-            kf[i] = math.nan
-        else:
-            table[i] = _table_one(x, y)
-            kf[i] = _kf_one(z)
-    return bad
-
-
-# Pure-Python originals, kept for the numba-less fallback and for reading.
-_PY = {
-    "_table_one": _table_one,
-    "_kf_one": _kf_one,
-    "_table_loop": _table_loop,
-    "_kf_loop": _kf_loop,
-    "_engine_loop": _engine_loop,
-}
-_KERNELS: dict | None = None
-
-
-def _kernels() -> dict:
-    """Compile the fast path on first use (numba is slow to import; keep import cheap)."""
-    global _KERNELS
-    if _KERNELS is not None:
-        return _KERNELS
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - numba is a dependency
-        _KERNELS = {}
-        return _KERNELS
-    jit = numba.njit(cache=True, nogil=True)
-    g = globals()
-    # numba resolves callees through the module globals at compile time, so the
-    # scalar helpers are rebound to their compiled versions before the loops.
-    for name in ("_table_one", "_kf_one"):
-        g[name] = jit(_PY[name])
-    _KERNELS = {name: jit(_PY[name]) for name in ("_table_loop", "_kf_loop", "_engine_loop")}
-    return _KERNELS
+    return fuzzy_kernel
 
 
 def fast_path_available() -> bool:
-    """True if the compiled fast path is in use (numba importable)."""
-    return bool(_kernels())
+    """True if the compiled fast path can be used (numba importable)."""
+    try:
+        _kernels()
+    except ImportError:  # pragma: no cover - numba is a dependency
+        return False
+    return True
 
 
 def _prepare(x, name: str) -> np.ndarray:
@@ -362,15 +228,13 @@ def fsmc_table(s, ds):
     s = _prepare(s, "s")
     ds = _prepare(ds, "ds")
     k = _kernels()
-    if not k:
-        return fsmc_table_reference(s, ds)
     if s.shape != ds.shape:
         s, ds = np.broadcast_arrays(s, ds)
     shape = s.shape
     sf = np.ascontiguousarray(s).reshape(-1)
     df = np.ascontiguousarray(ds).reshape(-1)
     out = np.empty(sf.size)
-    if k["_table_loop"](sf, df, out):
+    if k.table_loop(sf, df, out):
         raise _nan_error("s" if np.isnan(sf).any() else "ds", s if np.isnan(sf).any() else ds)
     return float(out[0]) if not shape else out.reshape(shape)
 
@@ -396,25 +260,17 @@ def supervisor_gain(s):
     """
     s = _prepare(s, "s")
     k = _kernels()
-    if not k:
-        return supervisor_gain_reference(s)
     shape = s.shape
     sf = np.ascontiguousarray(s).reshape(-1)
     out = np.empty(sf.size)
-    if k["_kf_loop"](sf, out):
+    if k.kf_loop(sf, out):
         raise _nan_error("s", s)
     return float(out[0]) if not shape else out.reshape(shape)
 
 
 def _engine(s_n: np.ndarray, ds_n: np.ndarray, sup_n: np.ndarray, table, kf) -> None:
     """Controller hot path: fill ``table`` and ``kf`` (1-D float64, same length) in place."""
-    k = _kernels()
-    if k:
-        bad = k["_engine_loop"](s_n, ds_n, sup_n, table, kf)
-    else:  # pragma: no cover - numba is a dependency
-        table[:] = fsmc_table_reference(s_n, ds_n)
-        kf[:] = supervisor_gain_reference(sup_n)
-        bad = 0
+    bad = _kernels().engine_loop(s_n, ds_n, sup_n, table, kf)
     if bad:
         for name, arr in (("s", s_n), ("ds", ds_n), ("s (supervisor)", sup_n)):
             if np.isnan(arr).any():
@@ -423,12 +279,7 @@ def _engine(s_n: np.ndarray, ds_n: np.ndarray, sup_n: np.ndarray, table, kf) -> 
 
 def _table_into(s_n: np.ndarray, ds_n: np.ndarray, table) -> None:
     """Table 1 only, in place on 1-D float64 arrays (FuzzySMC's hot path)."""
-    k = _kernels()
-    if k:
-        bad = k["_table_loop"](s_n, ds_n, table)
-    else:  # pragma: no cover - numba is a dependency
-        table[:] = fsmc_table_reference(s_n, ds_n)
-        bad = 0
+    bad = _kernels().table_loop(s_n, ds_n, table)
     if bad:
         for name, arr in (("s", s_n), ("ds", ds_n)):
             if np.isnan(arr).any():

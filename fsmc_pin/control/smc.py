@@ -17,10 +17,48 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import GainError
-from .base import Controller, as_gain
-from .fsmc import _state_vector
+from .base import Controller, as_gain, state_vector
+from .kernel import Kernel, kernel_step
 
-__all__ = ["SlidingModeController", "BoundaryLayerSMC"]
+__all__ = ["SlidingModeController", "BoundaryLayerSMC", "smc_step"]
+
+
+@kernel_step
+def smc_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+    """The kernel of both classes (protocol of :mod:`fsmc_pin.control.kernel`).
+
+    Parameters: ``C, k, phi`` (nv each), then ``use_phi``; the operations of
+    ``_compute`` in the same order; signals s, u_eq, u_r.
+    """
+    n = q.size
+    use_phi = params[3 * n] != 0.0
+    qr_d = np.empty(n)
+    qr_dd = np.empty(n)
+    for i in range(n):
+        e = qd[i] - q[i]
+        de = vd[i] - v[i]
+        ce = params[i] * e
+        sig[0, i] = ce + de  # s
+        qr_d[i] = vd[i] + ce  # eq. (19)
+        qr_dd[i] = ad[i] + params[i] * de
+    for i in range(n):
+        mq = 0.0
+        nq = 0.0
+        for j in range(n):
+            mq += M[i, j] * qr_dd[j]
+            nq += N[i, j] * qr_d[j]
+        u_eq = mq + nq + G[i] + H[i]
+        s = sig[0, i]
+        if use_phi:
+            sw = min(max(s / params[2 * n + i], -1.0), 1.0)  # np.clip(s / phi, -1, 1)
+            if s != s:
+                sw = s
+        else:
+            sw = 1.0 if s > 0 else (-1.0 if s < 0 else (0.0 if s == 0 else s))  # np.sign
+        sig[1, i] = u_eq
+        sig[2, i] = params[n + i] * sw
+        tau[i] = u_eq + sig[2, i]
+    return 0
 
 
 class SlidingModeController(Controller):
@@ -68,14 +106,14 @@ class SlidingModeController(Controller):
 
     def _compute(self, t, q, v, qd, vd, ad):
         n, rob = self.n, self.robot
-        q = _state_vector(q, n, "q")
-        v = _state_vector(v, n, "q'")
-        e = _state_vector(qd, n, "qd") - q
-        de = _state_vector(vd, n, "qd'") - v
+        q = state_vector(q, n, "q")
+        v = state_vector(v, n, "q'")
+        e = state_vector(qd, n, "qd") - q
+        de = state_vector(vd, n, "qd'") - v
         ce = self.C * e
         s = ce + de
-        qr_d = _state_vector(vd, n, "qd'") + ce  # eq. (19)
-        qr_dd = _state_vector(ad, n, "qd''") + self.C * de
+        qr_d = state_vector(vd, n, "qd'") + ce  # eq. (19)
+        qr_dd = state_vector(ad, n, "qd''") + self.C * de
         cfg = rob.configuration(q)  # joint coordinates -> nq configuration (checks q)
         u_eq = (
             rob.mass_matrix(cfg) @ qr_dd
@@ -88,6 +126,11 @@ class SlidingModeController(Controller):
         self.signals["u_eq"][:] = u_eq
         self.signals["u_r"][:] = u_r
         return u_eq + u_r
+
+    def kernel(self) -> Kernel:
+        phi = np.ones(self.n) if self.phi is None else self.phi
+        params = np.concatenate([self.C, self.k, phi, [float(self.phi is not None)]])
+        return Kernel(smc_step, params, nominal=self.robot, needs="MNGH")
 
     def params(self) -> dict:
         p = {"dt": self.dt, "kp": self.kp.tolist(), "kd": self.kd.tolist(), "k": self.k.tolist()}

@@ -26,194 +26,22 @@ from __future__ import annotations
 
 import math
 import time as _time
-from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
 
+from .._version import __version__
 from ..errors import InputError, SimulationDiverged
+from .disturbances import SineDisturbance, as_disturbance, noise_levels
+from .python_loop import LoopInputs, run_python_loop
 from .result import Result
 from .trajectories import as_reference, check_limits
 
+# SineDisturbance and as_disturbance are re-exported: this was their module.
 __all__ = ["simulate", "SineDisturbance", "as_disturbance"]
 
 # Speed bound used when a joint has no velocity limit in its URDF [rad/s or m/s].
 _FALLBACK_SPEED = 1e3
-
-
-class SineDisturbance:
-    """tau_d(t) = amplitude sin(omega t + phase) on the selected joints.
-
-    The paper's experiments use ``SineDisturbance(5.0, 3.0)`` (d = 5 sin 3t)
-    on every joint.
-
-    Parameters
-    ----------
-    amplitude : float or array_like
-        Amplitude [N m or N], one value or one per joint.
-    omega : float
-        Angular frequency [rad/s].
-    phase : float
-        Phase [rad].
-    joints : sequence of int, optional
-        Joint indices that feel it; all joints when None.
-    """
-
-    def __init__(self, amplitude, omega: float, phase: float = 0.0, joints=None):
-        self.amplitude = np.asarray(amplitude, dtype=float)
-        self.omega = float(omega)
-        self.phase = float(phase)
-        self.joints = None if joints is None else [int(j) for j in joints]
-        if not (np.all(np.isfinite(self.amplitude)) and math.isfinite(self.omega)):
-            raise InputError("disturbance: amplitude and omega must be finite")
-
-    def sample(self, t, n: int) -> np.ndarray:
-        """tau_d at the times t [s], shape (len(t), n)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        amp = np.broadcast_to(self.amplitude, (n,)).copy()
-        if self.joints is not None:
-            mask = np.zeros(n, dtype=bool)
-            for j in self.joints:
-                if not 0 <= j < n:
-                    raise InputError(f"disturbance: joint index {j} not in 0..{n - 1}")
-                mask[j] = True
-            amp[~mask] = 0.0
-        return np.sin(self.omega * t + self.phase)[:, None] * amp[None, :]
-
-    def __call__(self, t: float) -> np.ndarray:
-        n = self.amplitude.size if self.amplitude.ndim else 1
-        return self.sample([t], n)[0]
-
-    def describe(self) -> dict:
-        return {
-            "kind": "sine",
-            "amplitude": self.amplitude.tolist(),
-            "omega": self.omega,
-            "phase": self.phase,
-            "joints": self.joints,
-        }
-
-
-class _FunctionDisturbance:
-    def __init__(self, fn: Callable):
-        self.fn = fn
-
-    def sample(self, t, n: int) -> np.ndarray:
-        out = np.empty((len(t), n))
-        for k, tk in enumerate(t):
-            try:
-                val = np.asarray(self.fn(float(tk)), dtype=float)
-                out[k] = np.broadcast_to(val, (n,))
-            except (TypeError, ValueError) as exc:
-                raise InputError(
-                    f"disturbance: at t={tk:g} s it must return a number or {n} numbers: {exc}"
-                ) from None
-        bad = ~np.isfinite(out)
-        if bad.any():
-            k, j = np.argwhere(bad)[0]
-            raise InputError(f"disturbance: joint {j} is {out[k, j]} at t={t[k]:g} s")
-        return out
-
-    def describe(self) -> dict:
-        return {"kind": "function", "name": getattr(self.fn, "__name__", repr(self.fn))}
-
-
-def as_disturbance(obj):
-    """None, an object with ``sample(t, n)``, or a callable ``t -> tau_d`` (scalar or nv)."""
-    if obj is None or hasattr(obj, "sample"):
-        return obj
-    if callable(obj):
-        return _FunctionDisturbance(obj)
-    raise InputError(f"disturbance: {obj!r} is neither callable nor has sample(t, n)")
-
-
-def _noise_levels(noise_std, nv):
-    """(position std, velocity std) as nv-vectors, or None."""
-    if noise_std is None:
-        return None
-    if isinstance(noise_std, dict):
-        unknown = set(noise_std) - {"q", "v"}
-        if unknown:
-            raise InputError(f"noise_std: unknown keys {sorted(unknown)} (use 'q' and 'v')")
-        pair = (noise_std.get("q", 0.0), noise_std.get("v", 0.0))
-    elif np.ndim(noise_std) == 0:
-        pair = (noise_std, noise_std)
-    else:
-        pair = tuple(noise_std)
-        if len(pair) != 2:
-            raise InputError("noise_std: give one value, (q_std, v_std) or {'q': .., 'v': ..}")
-    out = []
-    for label, val in zip(("q", "v"), pair):
-        arr = np.broadcast_to(np.asarray(val, dtype=float), (nv,)).copy()
-        if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-            raise InputError(f"noise_std[{label}]: {arr.tolist()} must be finite and >= 0")
-        out.append(arr)
-    if not (out[0].any() or out[1].any()):
-        return None
-    return out
-
-
-def _state_vector(x, n, what, robot):
-    arr = np.asarray(x, dtype=float)
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise InputError(f"{what}: expected {n} finite values for robot '{robot.name}', got {x!r}")
-    return arr.copy()
-
-
-def _versions() -> dict:
-    from .._version import __version__
-
-    return {"fsmc_pin": __version__, "pinocchio": pin.__version__, "numpy": np.__version__}
-
-
-def _diverged(t, theta, v, center, inv_halfwidth, vbound, names, kinds):
-    """Build the SimulationDiverged error for the first offending joint."""
-    for j, name in enumerate(names):
-        unit = "m" if kinds[j] == "prismatic" else "rad"
-        if not math.isfinite(theta[j]) or not math.isfinite(v[j]):
-            return SimulationDiverged(
-                f"simulation diverged at t={t:.6g} s: joint '{name}' has position "
-                f"{theta[j]} {unit} and velocity {v[j]} {unit}/s (not finite)",
-                time=t,
-                joint=name,
-            )
-        if abs(v[j]) > vbound[j]:
-            return SimulationDiverged(
-                f"simulation diverged at t={t:.6g} s: joint '{name}' velocity "
-                f"{v[j]:.4g} {unit}/s is beyond the bound {vbound[j]:.4g} {unit}/s",
-                time=t,
-                joint=name,
-            )
-        if abs(theta[j] - center[j]) * inv_halfwidth[j] > 1.0:
-            return SimulationDiverged(
-                f"simulation diverged at t={t:.6g} s: joint '{name}' position "
-                f"{theta[j]:.4g} {unit} is far beyond its limits",
-                time=t,
-                joint=name,
-            )
-    return SimulationDiverged(  # pragma: no cover - the caller saw an offence
-        f"simulation diverged at t={t:.6g} s", time=t, joint=names[0]
-    )
-
-
-_ENGINES = ("auto", "python", "compiled")
-
-
-def _compiled_plan(engine, plant, controller):
-    """(plan of the compiled loop or None, why not) for the engine option."""
-    if engine not in _ENGINES:
-        raise InputError(f"engine={engine!r}: must be one of " + ", ".join(_ENGINES))
-    if engine == "python":
-        return None, None
-    try:
-        from . import _compiled  # imports numba: only when the compiled engine may run
-    except ImportError as exc:  # pragma: no cover - numba is a dependency
-        plan, why = None, f"numba cannot be imported ({exc})"
-    else:
-        plan, why = _compiled.plan(plant, controller)
-    if plan is None and engine == "compiled":
-        raise InputError(f"engine='compiled' cannot run this case: {why}")
-    return plan, why
 
 
 def simulate(
@@ -280,13 +108,13 @@ def simulate(
     metadata : dict, optional
         Extra JSON-ready entries merged into the result's metadata.
     engine : {"auto", "python", "compiled"}
-        "python": the loop below, the reference. "compiled": the same loop
-        compiled with numba (:mod:`fsmc_pin._compiled`; plants of one-DoF
-        revolute, continuous or prismatic joints under any registry
-        controller: ``pd``, ``fsmc``, ``fuzzy_smc``, ``smc``, ``smc_bl``,
-        ``pd_gravity``, ``ctc``), an InputError saying why if the case is not
-        supported. "auto": compiled when supported, else Python. The engine
-        used is recorded in ``metadata["simulate"]["engine"]``.
+        "python": :mod:`~fsmc_pin.sim.python_loop`, the reference.
+        "compiled": the same loop compiled with numba
+        (:mod:`fsmc_pin.sim.compiled`; plants of one-DoF revolute,
+        continuous or prismatic joints under any controller with a kernel,
+        :mod:`fsmc_pin.control.kernel`), an InputError saying why if the
+        case is not supported. "auto": compiled when supported, else Python.
+        The engine used is recorded in ``metadata["simulate"]["engine"]``.
 
     Returns
     -------
@@ -297,42 +125,105 @@ def simulate(
     InputError
         On malformed options or a reference outside the limits.
     SimulationDiverged
-        When the state blows up (naming time and joint).
+        When the state blows up (naming time, joint and controller).
+    KernelError
+        When the controller's compiled kernel is malformed or does not compile.
     """
-    nv, nq = plant.nv, plant.nq
-    model, data = plant.model, plant.data
-    names = plant.joint_names
-    kinds = plant.joint_types
+    dt, substeps, duration, n_steps = _check_timing(dt, substeps, duration)
+    _check_controller(controller, dt, plant.nv)
+    if not (math.isfinite(divergence_factor) and divergence_factor > 1):
+        raise InputError(f"divergence_factor={divergence_factor}: must be > 1")
+    ref = as_reference(reference, plant.nv)
+    if check_reference:
+        check_limits(ref, plant, duration, dt=dt)
+    dist = as_disturbance(disturbance)
+    theta, v = _initial_state(plant, q0, v0)
+    levels = noise_levels(noise_std, plant.nv)
+    if levels is not None and seed is None:
+        seed = int(np.random.SeedSequence().entropy % (2**32))
+    li = _loop_inputs(plant, ref, dist, levels, seed, dt, substeps, n_steps, saturate)
+    li.vbound, li.inv_vbound = _speed_bounds(plant, divergence_factor)
 
+    plan, fallback = _compiled_plan(engine, plant, controller)
+    controller.reset()
+    shape = (n_steps + 1, plant.nv)
+    Q, V, TAU, TAU_CMD = (np.empty(shape) for _ in range(4))
+    if plan is not None:
+        from . import compiled  # deferred on purpose: it imports numba (~0.4 s)
+
+        compiled.warm_up()  # compile (or load) once per process, outside the timing
+    wall0 = _time.perf_counter()
+    sig_bufs = None
+    if plan is not None:
+        sig_bufs, fallback = _run_compiled(
+            plan, li, theta, v, Q, V, TAU, TAU_CMD, plant, controller
+        )
+        if sig_bufs is None:
+            plan = None
+            controller.reset()
+    if plan is None:
+        k, theta_end, v_end, sig_bufs = run_python_loop(
+            plant, controller, li, theta, v, Q, V, TAU, TAU_CMD
+        )
+        if k is not None:
+            raise _diverged(li.T[k + 1], theta_end, v_end, li, plant, controller)
+    wall = _time.perf_counter() - wall0
+    _check_torque(li.T, TAU_CMD, plant, controller)
+    options = {
+        "duration": duration, "dt": dt, "substeps": substeps, "saturate": bool(saturate),
+        "noise_std": None if levels is None else [levels[0].tolist(), levels[1].tolist()],
+        "seed": seed, "q0": Q[0].tolist(), "v0": V[0].tolist(),
+        "disturbance": None if dist is None else dist.describe(),
+        "reference": ref.describe() if hasattr(ref, "describe") else None,
+        "divergence_factor": divergence_factor,
+        "engine": "python" if plan is None else "compiled", "engine_fallback": fallback,
+    }  # fmt: skip
+    meta = _metadata(plant, controller, scenario, options, _saturation(li, TAU, TAU_CMD), wall)
+    if metadata:
+        meta.update(metadata)
+    return Result(
+        t=li.T, q=Q, v=V, qd=li.QD, vd=li.VD, ad=li.AD, tau=TAU, tau_cmd=TAU_CMD,
+        signals=dict(sig_bufs or []), metadata=meta,
+    )  # fmt: skip
+
+
+def _check_timing(dt, substeps, duration):
+    """(dt, substeps, duration, n_steps), validated."""
     dt = float(dt)
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"dt={dt}: must be a positive sample time [s]")
     if int(substeps) != substeps or substeps < 1:
         raise InputError(f"substeps={substeps}: must be an integer >= 1")
-    substeps = int(substeps)
     duration = float(duration)
     if not (math.isfinite(duration) and duration > 0):
         raise InputError(f"duration={duration}: must be a positive time [s]")
     n_steps = int(round(duration / dt))
     if n_steps < 1 or abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise InputError(f"duration={duration} s is not a whole number of samples dt={dt} s")
+    return dt, int(substeps), duration, n_steps
+
+
+def _controller_name(controller) -> str:
+    return getattr(controller, "name", type(controller).__name__)
+
+
+def _check_controller(controller, dt, nv):
     cdt = getattr(controller, "dt", dt)
     if abs(float(cdt) - dt) > 1e-12 * dt:
         raise InputError(
-            f"controller '{getattr(controller, 'name', controller)}' has dt={cdt} s "
+            f"controller '{_controller_name(controller)}' has dt={cdt} s "
             f"but the simulation samples every dt={dt} s"
         )
     if getattr(controller, "n", nv) != nv:
-        raise InputError(f"controller is built for {controller.n} joints, the plant has {nv}")
-    if not (math.isfinite(divergence_factor) and divergence_factor > 1):
-        raise InputError(f"divergence_factor={divergence_factor}: must be > 1")
+        raise InputError(
+            f"controller '{_controller_name(controller)}' is built for {controller.n} joints, "
+            f"the plant has {nv}"
+        )
 
-    ref = as_reference(reference, nv)
-    if check_reference:
-        check_limits(ref, plant, duration, dt=dt)
-    dist = as_disturbance(disturbance)
 
-    # -- initial state -------------------------------------------------------
+def _initial_state(plant, q0, v0):
+    """(theta, v): joint coordinates (nv; from an nq configuration too) and velocity."""
+    nv, nq = plant.nv, plant.nq
     if q0 is None:
         theta = np.zeros(nv)
     else:
@@ -342,186 +233,124 @@ def simulate(
         else:
             theta = _state_vector(arr, nv, "q0", plant)
     v = np.zeros(nv) if v0 is None else _state_vector(v0, nv, "v0", plant)
-    q = plant.configuration(theta)
-    euclidean = nq == nv  # then q is theta and pin.integrate is q + dq
+    return theta, v
 
-    # -- everything the loop reads, precomputed --------------------------------
+
+def _loop_inputs(plant, ref, dist, levels, seed, dt, substeps, n_steps, saturate) -> LoopInputs:
+    """The grids (reference, disturbance, noise) and the plant's bounds, precomputed."""
+    nv = plant.nv
     T = np.arange(n_steps + 1) * dt
     QD, VD, AD = (np.ascontiguousarray(x) for x in ref.sample(T))
     h = dt / substeps
+    D = None
     if dist is not None:
         t_half = np.arange(2 * n_steps * substeps + 1) * (h / 2)
         D = np.ascontiguousarray(dist.sample(t_half, nv))
         if D.shape != (t_half.size, nv):
             raise InputError(f"disturbance: expected {nv} values per time, got {D.shape[1:]}")
-    else:
-        D = None
-
-    levels = _noise_levels(noise_std, nv)
-    if levels is not None and seed is None:
-        seed = int(np.random.SeedSequence().entropy % (2**32))
+    NQ = NV = None
     if levels is not None:
         rng = np.random.default_rng(seed)
         NQ = rng.standard_normal((n_steps + 1, nv)) * levels[0]
         NV = rng.standard_normal((n_steps + 1, nv)) * levels[1]
-    else:
-        NQ = NV = None
-
     limit = plant.effort_limits
     limit = np.where(np.isfinite(limit) & (limit > 0), limit, np.inf)
-    sat_on = bool(saturate) and bool(np.isfinite(limit).any())
-    neg_limit = -limit
-
     lo, hi = plant.position_limits
     # A URDF without <limit lower/upper> gives lo == hi (Pinocchio reads 0, 0): no limit.
     finite = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
     lo_f, hi_f = np.where(finite, lo, 0.0), np.where(finite, hi, 1.0)
-    center = np.where(finite, 0.5 * (lo_f + hi_f), 0.0)
-    # |theta - center| <= 1.5 (hi - lo): beyond the limits by more than the range width.
-    inv_halfwidth = np.where(finite, 1.0 / (1.5 * (hi_f - lo_f)), 0.0)
-    vlim = plant.velocity_limits
-    vbound = np.where(np.isfinite(vlim) & (vlim > 0), divergence_factor * vlim, _FALLBACK_SPEED)
-    inv_vbound = 1.0 / vbound
-
-    fv = plant.viscous.copy()
     fc = plant.coulomb.copy()
-    cscale = plant.coulomb_velocity_scale
-    has_coulomb = bool(np.any(fc != 0))
+    return LoopInputs(
+        n_steps=n_steps, substeps=substeps, h=h, T=T, QD=QD, VD=VD, AD=AD, D=D, NQ=NQ, NV=NV,
+        fv=plant.viscous.copy(), fc=fc, cscale=plant.coulomb_velocity_scale,
+        has_coulomb=bool(np.any(fc != 0)), limit=limit,
+        sat_on=bool(saturate) and bool(np.isfinite(limit).any()),
+        center=np.where(finite, 0.5 * (lo_f + hi_f), 0.0),
+        # |theta - center| <= 1.5 (hi - lo): beyond the limits by more than the range width.
+        inv_halfwidth=np.where(finite, 1.0 / (1.5 * (hi_f - lo_f)), 0.0),
+        vbound=np.zeros(nv), inv_vbound=np.zeros(nv), euclidean=plant.nq == nv,
+    )  # fmt: skip
 
-    Q = np.empty((n_steps + 1, nv))
-    V = np.empty((n_steps + 1, nv))
-    TAU = np.empty((n_steps + 1, nv))
-    TAU_CMD = np.empty((n_steps + 1, nv))
 
-    plan, fallback = _compiled_plan(engine, plant, controller)
-    controller.reset()
-    sig_names = tuple(getattr(controller, "signal_names", ()))
-    sig_bufs = None
+def _speed_bounds(plant, factor):
+    """(vbound, 1 / vbound): ``factor`` times the URDF velocity limits [rad/s or m/s]."""
+    vlim = plant.velocity_limits
+    vbound = np.where(np.isfinite(vlim) & (vlim > 0), factor * vlim, _FALLBACK_SPEED)
+    return vbound, 1.0 / vbound
 
-    aba = pin.aba
-    integrate = pin.integrate
-    sign = np.sign
-    tanh = np.tanh
-    h2 = 0.5 * h
-    h6 = h / 6.0
 
-    def friction(vel):
-        # Inline H(q') of the plant (Robot._friction without the checks).
-        if not has_coulomb:
-            return fv * vel
-        if cscale > 0:
-            return fv * vel + fc * tanh(vel / cscale)
-        return fv * vel + fc * sign(vel)
+_ENGINES = ("auto", "python", "compiled")
 
-    if plan is not None:
-        from . import _compiled
 
-        _compiled.warm_up()  # compile (or load) once per process, outside the timing
-    wall0 = _time.perf_counter()
-    if plan is not None:
-        status, k, theta_end, v_end, sig_bufs = plan.run(
-            theta=theta, v=v, T=T, QD=QD, VD=VD, AD=AD, D=D, NQ=NQ, NV=NV,
-            Q=Q, V=V, TAU=TAU, TAU_CMD=TAU_CMD, fv=fv, fc=fc, cscale=cscale,
-            has_coulomb=has_coulomb, limit=limit, sat_on=sat_on, center=center,
-            inv_halfwidth=inv_halfwidth, inv_vbound=inv_vbound, euclidean=euclidean,
-            n_steps=n_steps, substeps=substeps, h=h,
-        )  # fmt: skip
-        if status == 1:
-            raise _diverged(T[k + 1], theta_end, v_end, center, inv_halfwidth, vbound, names, kinds)
-        if status == 2:  # a NaN reached the fuzzy engine: rerun in Python for its exact error
-            plan, fallback, sig_bufs = None, "NaN controller input", None
-            controller.reset()
-    if plan is None:
-        j = 0  # index into the half-step disturbance grid
-        for k in range(n_steps + 1):
-            t = T[k]
-            if NQ is None:
-                qm, vm = theta, v
-            else:
-                qm, vm = theta + NQ[k], v + NV[k]
-            tc = controller(t, qm, vm, QD[k], VD[k], AD[k])
-            TAU_CMD[k] = tc
-            if sat_on:
-                tau = np.minimum(np.maximum(TAU_CMD[k], neg_limit), limit)
-                TAU[k] = tau
-            else:
-                tau = TAU_CMD[k].copy()
-                TAU[k] = tau
-            Q[k] = theta
-            V[k] = v
-            if sig_names:
-                sig = controller.signals
-                if sig_bufs is None:
-                    sig_bufs = [
-                        (name, np.zeros((n_steps + 1, *np.shape(sig[name])))) for name in sig_names
-                    ]
-                for name, buf in sig_bufs:
-                    buf[k] = sig[name]
-            if k == n_steps:
-                break  # the last sample records the state and the next command only
+def _compiled_plan(engine, plant, controller):
+    """(plan of the compiled loop or None, why not) for the engine option."""
+    if engine not in _ENGINES:
+        raise InputError(f"engine={engine!r}: must be one of " + ", ".join(_ENGINES))
+    if engine == "python":
+        return None, None
+    try:
+        from . import compiled  # deferred on purpose: it imports numba (~0.4 s)
+    except ImportError as exc:  # pragma: no cover - numba is a dependency
+        plan, why = None, f"numba cannot be imported ({exc})"
+    else:
+        plan, why = compiled.plan(plant, controller)
+    if plan is None and engine == "compiled":
+        raise InputError(f"engine='compiled' cannot run this case: {why}")
+    return plan, why
 
-            for _ in range(substeps):
-                if D is None:
-                    f0 = fm = f1 = tau
-                else:
-                    f0 = tau - D[j]
-                    fm = tau - D[j + 1]
-                    f1 = tau - D[j + 2]
-                j += 2
-                a1 = aba(model, data, q, v, f0 - friction(v))
-                v2 = v + h2 * a1
-                q2 = integrate(model, q, h2 * v)
-                a2 = aba(model, data, q2, v2, fm - friction(v2))
-                v3 = v + h2 * a2
-                q3 = integrate(model, q, h2 * v2)
-                a3 = aba(model, data, q3, v3, fm - friction(v3))
-                v4 = v + h * a3
-                q4 = integrate(model, q, h * v3)
-                a4 = aba(model, data, q4, v4, f1 - friction(v4))
-                dq = h6 * (v + 2.0 * (v2 + v3) + v4)
-                q = integrate(model, q, dq)
-                theta = q if euclidean else theta + dq
-                v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
 
-            # Divergence: NaN makes the comparisons False, so it is caught too.
-            if not (
-                (np.abs(v) * inv_vbound).max() <= 1.0
-                and (np.abs(theta - center) * inv_halfwidth).max() <= 1.0
-                and (euclidean or np.isfinite(theta).all())
-            ):
-                raise _diverged(T[k + 1], theta, v, center, inv_halfwidth, vbound, names, kinds)
-    wall = _time.perf_counter() - wall0
+def _run_compiled(plan, li, theta, v, Q, V, TAU, TAU_CMD, plant, controller):
+    """(signal buffers, fallback reason); buffers None when the run must be redone in Python."""
+    status, k, theta_end, v_end, sig_bufs = plan.run(
+        theta=theta, v=v, T=li.T, QD=li.QD, VD=li.VD, AD=li.AD, D=li.D, NQ=li.NQ, NV=li.NV,
+        Q=Q, V=V, TAU=TAU, TAU_CMD=TAU_CMD, fv=li.fv, fc=li.fc, cscale=li.cscale,
+        has_coulomb=li.has_coulomb, limit=li.limit, sat_on=li.sat_on, center=li.center,
+        inv_halfwidth=li.inv_halfwidth, inv_vbound=li.inv_vbound, euclidean=li.euclidean,
+        n_steps=li.n_steps, substeps=li.substeps, h=li.h,
+    )  # fmt: skip
+    if status == 1:
+        raise _diverged(li.T[k + 1], theta_end, v_end, li, plant, controller)
+    if status == 2:  # the kernel refused an input: rerun in Python for the controller's error
+        return None, "the kernel refused an input (rerun in Python)"
+    return sig_bufs, None
 
+
+def _check_torque(T, TAU_CMD, plant, controller):
     bad = ~np.isfinite(TAU_CMD)
     if bad.any():
         k, jj = np.argwhere(bad)[0]
         raise SimulationDiverged(
-            f"simulation diverged at t={T[k]:.6g} s: the controller's torque for joint "
-            f"'{names[jj]}' is {TAU_CMD[k, jj]}",
+            f"simulation diverged at t={T[k]:.6g} s: controller "
+            f"'{_controller_name(controller)}' commands {TAU_CMD[k, jj]} for joint "
+            f"'{plant.joint_names[jj]}'",
             time=T[k],
-            joint=names[jj],
+            joint=plant.joint_names[jj],
         )
 
-    signals = {name: buf for name, buf in (sig_bufs or [])}
+
+def _saturation(li: LoopInputs, TAU, TAU_CMD) -> dict:
     hit = TAU != TAU_CMD
     count = hit.sum(axis=0)
-    first_time = [float(T[np.argmax(hit[:, i])]) if count[i] else None for i in range(nv)]
-    saturation = {
-        "enabled": sat_on,
-        "limits": [None if not math.isfinite(x) else float(x) for x in limit],
+    T = li.T
+    return {
+        "enabled": li.sat_on,
+        "limits": [None if not math.isfinite(x) else float(x) for x in li.limit],
         "hit": bool(count.any()),
         "count": count.tolist(),
         "fraction": (count / T.size).tolist(),
-        "first_time": first_time,
+        "first_time": [float(T[np.argmax(hit[:, i])]) if c else None for i, c in enumerate(count)],
     }
+
+
+def _metadata(plant, controller, scenario, options, saturation, wall) -> dict:
     try:
         ctrl_params = controller.params()
     except Exception:  # a params() that fails must not lose the run
         ctrl_params = {}
-    meta = {
+    return {
         "scenario": scenario,
-        "joint_names": names,
-        "joint_types": kinds,
+        "joint_names": plant.joint_names,
+        "joint_types": plant.joint_types,
         "robot": {
             "spec": plant.name,
             "urdf": str(plant.urdf_path),
@@ -532,34 +361,57 @@ def simulate(
             "coulomb": plant.coulomb.tolist(),
         },
         "controller": {
-            "name": getattr(controller, "name", type(controller).__name__),
+            "name": _controller_name(controller),
             "class": type(controller).__name__,
             "model_based": bool(getattr(controller, "model_based", False)),
             "params": ctrl_params,
         },
-        "simulate": {
-            "duration": duration,
-            "dt": dt,
-            "substeps": substeps,
-            "integrator": "rk4",
-            "zero_order_hold": True,
-            "saturate": bool(saturate),
-            "noise_std": None if levels is None else [levels[0].tolist(), levels[1].tolist()],
-            "seed": seed,
-            "q0": Q[0].tolist(),
-            "v0": V[0].tolist(),
-            "disturbance": None if dist is None else dist.describe(),
-            "reference": ref.describe() if hasattr(ref, "describe") else None,
-            "divergence_factor": divergence_factor,
-            "engine": "python" if plan is None else "compiled",
-            "engine_fallback": fallback,
-        },
+        "simulate": {"integrator": "rk4", "zero_order_hold": True, **options},
         "saturation": saturation,
-        "versions": _versions(),
+        "versions": {
+            "fsmc_pin": __version__,
+            "pinocchio": pin.__version__,
+            "numpy": np.__version__,
+        },  # fmt: skip
         "wall_time_s": wall,
     }
-    if metadata:
-        meta.update(metadata)
-    return Result(
-        t=T, q=Q, v=V, qd=QD, vd=VD, ad=AD, tau=TAU, tau_cmd=TAU_CMD, signals=signals, metadata=meta
+
+
+def _state_vector(x, n, what, robot):
+    arr = np.asarray(x, dtype=float)
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"{what}: expected {n} finite values for robot '{robot.name}', got {x!r}")
+    return arr.copy()
+
+
+def _diverged(t, theta, v, li: LoopInputs, plant, controller):
+    """Build the SimulationDiverged error for the first offending joint."""
+    center, inv_halfwidth, vbound = li.center, li.inv_halfwidth, li.vbound
+    names, kinds = plant.joint_names, plant.joint_types
+    who = f"controller '{_controller_name(controller)}': "
+    for j, name in enumerate(names):
+        unit = "m" if kinds[j] == "prismatic" else "rad"
+        if not math.isfinite(theta[j]) or not math.isfinite(v[j]):
+            return SimulationDiverged(
+                f"simulation diverged at t={t:.6g} s: {who}joint '{name}' has position "
+                f"{theta[j]} {unit} and velocity {v[j]} {unit}/s (not finite)",
+                time=t,
+                joint=name,
+            )
+        if abs(v[j]) > vbound[j]:
+            return SimulationDiverged(
+                f"simulation diverged at t={t:.6g} s: {who}joint '{name}' velocity "
+                f"{v[j]:.4g} {unit}/s is beyond the bound {vbound[j]:.4g} {unit}/s",
+                time=t,
+                joint=name,
+            )
+        if abs(theta[j] - center[j]) * inv_halfwidth[j] > 1.0:
+            return SimulationDiverged(
+                f"simulation diverged at t={t:.6g} s: {who}joint '{name}' position "
+                f"{theta[j]:.4g} {unit} is far beyond its limits",
+                time=t,
+                joint=name,
+            )
+    return SimulationDiverged(  # pragma: no cover - the caller saw an offence
+        f"simulation diverged at t={t:.6g} s", time=t, joint=names[0]
     )

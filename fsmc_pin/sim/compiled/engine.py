@@ -1,0 +1,230 @@
+"""The compiled engine's Python side: what it can run, argument marshalling, write-back.
+
+:func:`plan` decides whether a (plant, controller) pair runs compiled. It
+asks the controller for its kernel (:meth:`~fsmc_pin.control.base.Controller.kernel`,
+the protocol of :mod:`fsmc_pin.control.kernel`) and never looks at the
+controller's class otherwise: a built-in controller and a user's plugin go
+through the same door.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numba
+import numpy as np
+import pinocchio as pin
+
+from ...control.kernel import kernel_status, pack_state, unpack_state
+from ...errors import FsmcError, KernelError
+from ...model.robot import Robot
+from .loop import loop_function
+from .model_arrays import ModelArrays, Unsupported, model_arrays
+
+__all__ = ["Plan", "plan", "warm_up", "compile_seconds"]
+
+
+def _vec(x) -> np.ndarray:
+    # C-contiguous, writeable float64: the one layout the loop's signature accepts.
+    return np.require(x, dtype=np.float64, requirements=("C", "W"))
+
+
+def _loop():
+    sample = _pendulum_arrays()
+    return loop_function(numba.typeof(sample.args), numba.typeof(sample.dyn_args))
+
+
+class Plan:
+    """A supported (plant, controller) pair, ready to run the compiled loop.
+
+    Built by :func:`plan`; :meth:`run` is called by
+    :func:`~fsmc_pin.sim.simulate.simulate` with the arrays it has precomputed.
+    """
+
+    def __init__(self, arrays: ModelArrays, controller, kernel, step, nominal=None):
+        self.arrays = arrays
+        self.controller = controller
+        self.kernel = kernel
+        self.step = step
+        self.params = _vec(kernel.params)
+        self.needs = np.array([int(c in kernel.needs) for c in "MNGH"], dtype=np.int64)
+        n = arrays.parent.size
+        if nominal is None:
+            # The plant's arrays stand in, unused, so that the loop has one signature.
+            self.nominal = arrays
+            self.nfv = self.nfc = np.zeros(n)
+            self.ncscale = 0.0
+        else:
+            self.nominal = nominal[0]
+            self.nfv = _vec(nominal[1].viscous)
+            self.nfc = _vec(nominal[1].coulomb)
+            self.ncscale = float(nominal[1].coulomb_velocity_scale)
+        self.signal_names = tuple(controller.signal_names)
+
+    def run(self, *, theta, v, T, QD, VD, AD, D, NQ, NV, Q, V, TAU, TAU_CMD, **plant):
+        """Run the loop, filling Q, V, TAU, TAU_CMD in place.
+
+        ``plant`` holds fv, fc, cscale, has_coulomb, limit, sat_on, center,
+        inv_halfwidth, inv_vbound, euclidean, n_steps, substeps, h as
+        :func:`~fsmc_pin.sim.simulate.simulate` computes them.
+
+        Returns
+        -------
+        status : int
+            0 done, 1 diverged after integrating sample ``k``, 2 the kernel
+            refused an input at sample ``k`` (nothing usable: rerun in Python).
+        k : int
+        theta, v : ndarray
+            Final state (the diverged one for status 1).
+        signals : list of (name, ndarray)
+            The controller's signals, (samples, nv) each.
+        """
+        n = theta.size
+        c = self.controller
+        template = c.get_state()
+        state = _vec(pack_state(template, c.state_names)).copy()
+        theta = _vec(theta).copy()
+        v = _vec(v).copy()
+        SIG = np.zeros((T.size, len(self.signal_names), n))
+        dummy = np.zeros((1, n))
+        p = plant
+        status, k = _loop()(
+            self.step, self.params, state, self.needs,
+            self.nominal.dyn_args, self.nfv, self.nfc, self.ncscale,
+            self.arrays.args, _vec(p["fv"]), _vec(p["fc"]), float(p["cscale"]),
+            bool(p["has_coulomb"]), _vec(p["limit"]), bool(p["sat_on"]), _vec(p["center"]),
+            _vec(p["inv_halfwidth"]), _vec(p["inv_vbound"]), bool(p["euclidean"]),
+            int(p["n_steps"]), int(p["substeps"]), float(p["h"]),
+            _vec(T), _vec(QD), _vec(VD), _vec(AD),
+            D is not None, dummy if D is None else _vec(D),
+            NQ is not None, dummy if NQ is None else _vec(NQ), dummy if NV is None else _vec(NV),
+            theta, v, Q, V, TAU, TAU_CMD, SIG,
+        )  # fmt: skip
+        status, k = int(status), int(k)
+        signals = [(name, SIG[:, r, :]) for r, name in enumerate(self.signal_names)]
+        if status != 2:
+            # Leave the controller as the Python loop leaves it (k + 1 calls).
+            c.set_state(unpack_state(state, template, c.state_names))
+            for name, buf in signals:
+                c.signals[name][:] = buf[k]
+        return status, k, theta, v, signals
+
+
+def _controller_name(controller) -> str:
+    return getattr(controller, "name", type(controller).__name__)
+
+
+def _kernel_of(controller):
+    """The validated kernel, or None; a kernel() that raises becomes a KernelError naming it."""
+    name = _controller_name(controller)
+    try:
+        kernel = controller.kernel()
+    except FsmcError:
+        raise
+    except Exception as exc:
+        raise KernelError(
+            f"controller '{name}': kernel() raised {type(exc).__name__}: {exc}"
+        ) from None
+    return None if kernel is None else kernel.validated(controller)
+
+
+def _nominal_arrays(name, kernel, n):
+    rob = kernel.nominal
+    if rob is None:
+        return None, None
+    if type(rob) is not Robot:
+        # A Robot subclass may compute M, N, G or H differently from its Pinocchio model.
+        return None, (
+            f"controller '{name}': its nominal model is a {type(rob).__name__}, not a Robot "
+            "(compiled: Robot's own M, N, G, H)"
+        )
+    try:
+        nom = model_arrays(rob.model)
+    except Unsupported as exc:
+        return None, f"controller '{name}': nominal model '{rob.name}': {exc}"
+    if nom.parent.size != n:
+        return None, (
+            f"controller '{name}': nominal model '{rob.name}' has {nom.parent.size} joints, "
+            f"the plant {n}"
+        )
+    return (nom, rob), None
+
+
+def plan(plant, controller):
+    """(Plan, None) if the compiled loop runs the pair, else (None, the reason).
+
+    Supported: a plant whose ``pin.Model`` has only one-DoF revolute,
+    continuous or prismatic joints (any axis, serial or tree) and any
+    controller whose ``kernel()`` returns a kernel (a subclass that changes
+    ``_compute`` without its own ``kernel()`` runs in Python). A model-based
+    kernel's nominal model must be a plain :class:`~fsmc_pin.model.robot.Robot`
+    of the same kind of joints and the plant's joint count.
+
+    Raises
+    ------
+    KernelError
+        If the controller's kernel is malformed or its step does not compile
+        (a broken kernel is an error, never a silent fallback).
+    """
+    name = _controller_name(controller)
+    ok, why = kernel_status(type(controller))
+    if not ok:
+        return None, f"controller '{name}': {why}"
+    model = getattr(plant, "model", None)
+    if model is None:
+        return None, f"plant {plant!r} has no Pinocchio model"
+    try:
+        arrays = model_arrays(model)
+    except Unsupported as exc:
+        return None, f"robot '{getattr(plant, 'name', '?')}': {exc}"
+    kernel = _kernel_of(controller)
+    if kernel is None:
+        return None, f"controller '{name}': kernel() returned None"
+    n = arrays.parent.size
+    if controller.n != n:
+        return None, f"controller '{name}' is built for {controller.n} joints, the plant has {n}"
+    for sig in controller.signal_names:
+        if np.shape(controller.signals.get(sig)) != (n,):
+            return None, f"controller '{name}': signal '{sig}' is not one value per joint"
+    nominal, why = _nominal_arrays(name, kernel, n)
+    if why:
+        return None, why
+    step = kernel.step.compile(owner=name)
+    return Plan(arrays, controller, kernel, step, nominal), None
+
+
+_PENDULUM = None
+
+
+def _pendulum_arrays() -> ModelArrays:
+    """A one-joint pendulum's arrays (their numba types are those of every model)."""
+    global _PENDULUM
+    if _PENDULUM is None:
+        model = pin.Model()
+        jid = model.addJoint(0, pin.JointModelRY(), pin.SE3.Identity(), "j")
+        model.appendBodyToJoint(jid, pin.Inertia.FromSphere(1.0, 0.1), pin.SE3.Identity())
+        _PENDULUM = model_arrays(model)
+    return _PENDULUM
+
+
+_COMPILE_SECONDS: float | None = None
+
+
+def compile_seconds() -> float | None:
+    """Seconds the first :func:`warm_up` of this process took (compile or cache load)."""
+    return _COMPILE_SECONDS
+
+
+def warm_up() -> float:
+    """Compile (or load from the disk cache) the loop once per process; returns seconds.
+
+    Kernels compile on their own (:meth:`~fsmc_pin.control.kernel.KernelStep.compile`)
+    when :func:`plan` first meets them.
+    """
+    global _COMPILE_SECONDS
+    if _COMPILE_SECONDS is not None:
+        return 0.0
+    t0 = time.perf_counter()
+    _loop()
+    _COMPILE_SECONDS = time.perf_counter() - t0
+    return _COMPILE_SECONDS

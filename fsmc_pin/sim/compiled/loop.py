@@ -1,0 +1,208 @@
+"""The compiled closed loop: any kernel-protocol controller on a compiled plant (numba).
+
+:func:`closed_loop` is :func:`fsmc_pin.sim.simulate.simulate`'s Python loop
+written as one numba function: the measured state (plus precomputed noise),
+the nominal terms the kernel needs, the controller's step through a
+*function pointer* (``numba.types.FunctionType`` of the protocol's fixed
+signature), saturation, zero-order hold, RK4 substeps on the plant (ABA plus
+friction, the disturbance at the stage times), the divergence test and the
+logging into preallocated arrays, operation for operation as the Python
+loop does them.
+
+Because the step arrives as a typed function pointer, the loop is compiled
+once, with an explicit signature, and loaded from numba's disk cache in
+every later process whatever the controller; the step itself is compiled
+(and cached) on its own. :func:`loop_function` compiles it on first use,
+keyed by the contents of this package's files (:func:`fsmc_pin.jit.cached_njit`).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numba
+import numpy as np
+from numba import types as nt
+
+from ...control.kernel import step_signature
+from ...jit import cached_njit
+from .aba import _aba_into, _workspace
+from .terms import _coriolis_into, _dyn_workspace, _gravity_into, _mass_into, _world_kinematics
+
+__all__ = ["closed_loop", "loop_function", "loop_signature"]
+
+_jit = numba.njit(cache=True, nogil=True)
+
+
+@_jit
+def _friction_into(vel, fv, fc, cscale, has_coulomb, out):
+    # H(q') as the Python loop's friction(): F_v q' (+ F_c tanh(q' / scale) or F_c sgn(q')).
+    for i in range(vel.size):
+        x = vel[i]
+        if not has_coulomb:
+            out[i] = fv[i] * x
+        elif cscale > 0:
+            out[i] = fv[i] * x + fc[i] * math.tanh(x / cscale)
+        else:
+            sg = 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
+            out[i] = fv[i] * x + fc[i] * sg
+
+
+@_jit
+def _rk4_sample(mdl, theta, v, tau, D, j, has_dist, substeps, h, fv, fc, cscale, has_coulomb, w):
+    """Integrate one held sample with ``substeps`` RK4 steps; returns the next disturbance index."""
+    ws, fr, f0, fm, f1, net, a1, a2, a3, a4, v2, v3, v4, q2, q3, q4 = w
+    n = theta.size
+    h2 = 0.5 * h
+    h6 = h / 6.0
+    for _ in range(substeps):
+        for i in range(n):
+            if has_dist:
+                f0[i] = tau[i] - D[j, i]
+                fm[i] = tau[i] - D[j + 1, i]
+                f1[i] = tau[i] - D[j + 2, i]
+            else:
+                f0[i] = tau[i]
+                fm[i] = tau[i]
+                f1[i] = tau[i]
+        j += 2
+        _friction_into(v, fv, fc, cscale, has_coulomb, fr)
+        for i in range(n):
+            net[i] = f0[i] - fr[i]
+        _aba_into(mdl, theta, v, net, a1, ws)
+        for i in range(n):
+            v2[i] = v[i] + h2 * a1[i]
+            q2[i] = theta[i] + h2 * v[i]
+        _friction_into(v2, fv, fc, cscale, has_coulomb, fr)
+        for i in range(n):
+            net[i] = fm[i] - fr[i]
+        _aba_into(mdl, q2, v2, net, a2, ws)
+        for i in range(n):
+            v3[i] = v[i] + h2 * a2[i]
+            q3[i] = theta[i] + h2 * v2[i]
+        _friction_into(v3, fv, fc, cscale, has_coulomb, fr)
+        for i in range(n):
+            net[i] = fm[i] - fr[i]
+        _aba_into(mdl, q3, v3, net, a3, ws)
+        for i in range(n):
+            v4[i] = v[i] + h * a3[i]
+            q4[i] = theta[i] + h * v3[i]
+        _friction_into(v4, fv, fc, cscale, has_coulomb, fr)
+        for i in range(n):
+            net[i] = f1[i] - fr[i]
+        _aba_into(mdl, q4, v4, net, a4, ws)
+        for i in range(n):
+            dq = h6 * (v[i] + 2.0 * (v2[i] + v3[i]) + v4[i])
+            theta[i] = theta[i] + dq
+            v[i] = v[i] + h6 * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i])
+    return j
+
+
+def closed_loop(
+    step, params, state, needs,
+    dm, nfv, nfc, ncscale,
+    mdl, fv, fc, cscale, has_coulomb, limit, sat_on, center, inv_halfwidth, inv_vbound, euclidean,
+    n_steps, substeps, h, T, QD, VD, AD, has_dist, D, has_noise, NQ, NV,
+    theta, v, Q, V, TAU, TAU_CMD, SIG,
+):  # fmt: skip
+    """The sampling loop of simulate(); returns (status, k). Compiled by :func:`loop_function`.
+
+    status 0: done (k = n_steps); 1: the state diverged after integrating
+    sample k (theta, v hold it); 2: the step returned non-zero at sample k
+    (the caller reruns in Python, which raises the controller's own error).
+    needs: int64 flags (M, N, G, H) of the nominal terms to compute on the
+    nominal model ``dm`` with friction ``nfv, nfc, ncscale``.
+    """
+    n = theta.size
+    model_terms = needs[0] != 0 or needs[1] != 0 or needs[2] != 0
+    dws = _dyn_workspace(n) if model_terms else _dyn_workspace(1)
+    M = dws[12] if model_terms else np.zeros((n, n))
+    N = dws[13] if model_terms else np.zeros((n, n))
+    G = dws[14] if model_terms else np.zeros(n)
+    H = np.zeros(n)
+    sig = np.zeros((SIG.shape[1], n))
+    tau = np.empty(n)
+    qm = np.empty(n)
+    vm = np.empty(n)
+    e = np.empty
+    w = (_workspace(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n),
+         e(n), e(n), e(n))  # fmt: skip
+    j = 0  # index into the half-step disturbance grid
+    for k in range(n_steps + 1):
+        # -- controller at t_k on the measured state ---------------------------
+        for i in range(n):
+            qm[i] = theta[i] + NQ[k, i] if has_noise else theta[i]
+            vm[i] = v[i] + NV[k, i] if has_noise else v[i]
+        if model_terms:
+            _world_kinematics(dm, qm, vm, dws, needs[1] != 0)
+            if needs[0] != 0:
+                _mass_into(dm, dws, M)
+            if needs[1] != 0:
+                _coriolis_into(dm, dws, N)
+            if needs[2] != 0:
+                _gravity_into(dm, dws, G)
+        if needs[3] != 0:
+            _friction_into(vm, nfv, nfc, ncscale, True, H)
+        status = step(T[k], qm, vm, QD[k], VD[k], AD[k], M, N, G, H, params, state, tau, sig)
+        if status != 0:
+            return 2, k
+        for r in range(sig.shape[0]):
+            for i in range(n):
+                SIG[k, r, i] = sig[r, i]
+        # -- saturation, zero-order hold, logging --------------------------------
+        for i in range(n):
+            x = tau[i]
+            TAU_CMD[k, i] = x
+            if sat_on:
+                # np.minimum(np.maximum(x, -lim), lim), NaN passing through
+                if x < -limit[i]:
+                    x = -limit[i]
+                elif x > limit[i]:
+                    x = limit[i]
+            tau[i] = x
+            TAU[k, i] = x
+            Q[k, i] = theta[i]
+            V[k, i] = v[i]
+        if k == n_steps:
+            break
+        j = _rk4_sample(
+            mdl, theta, v, tau, D, j, has_dist, substeps, h, fv, fc, cscale, has_coulomb, w
+        )
+        # -- divergence (NaN fails every comparison, so it is caught too) --------
+        for i in range(n):
+            if not (abs(v[i]) * inv_vbound[i] <= 1.0):
+                return 1, k
+            if not (abs(theta[i] - center[i]) * inv_halfwidth[i] <= 1.0):
+                return 1, k
+            if not euclidean and not math.isfinite(theta[i]):
+                return 1, k
+    return 0, n_steps
+
+
+def loop_signature(model_args_type, dyn_args_type):
+    """The explicit numba signature of :func:`closed_loop` (model tuple types from numba.typeof)."""
+    v1, m2, m3 = nt.float64[::1], nt.float64[:, ::1], nt.float64[:, :, ::1]
+    f8, i8, b1 = nt.float64, nt.int64, nt.boolean
+    return nt.Tuple((i8, i8))(
+        nt.FunctionType(step_signature()), v1, v1, nt.int64[::1],
+        dyn_args_type, v1, v1, f8,
+        model_args_type, v1, v1, f8, b1, v1, b1, v1, v1, v1, b1,
+        i8, i8, f8, v1, m2, m2, m2, b1, m2, b1, m2, m2,
+        v1, v1, m2, m2, m2, m2, m3,
+    )  # fmt: skip
+
+
+_LOOP = None
+
+
+def loop_function(model_args_type, dyn_args_type):
+    """:func:`closed_loop` compiled with its explicit signature (disk-cached), once per process."""
+    global _LOOP
+    if _LOOP is None:
+        here = Path(__file__).parent
+        sources = sorted(here.glob("*.py")) + [Path(step_signature.__code__.co_filename)]
+        _LOOP = cached_njit(
+            closed_loop, loop_signature(model_args_type, dyn_args_type), sources=sources
+        )
+    return _LOOP

@@ -1,0 +1,143 @@
+"""The Python engine: the reference closed loop of :func:`~fsmc_pin.sim.simulate.simulate`.
+
+Any controller runs here (it is called once per sample as
+``controller(t, q, v, qd, vd, ad)``); the plant is integrated with
+``pin.aba`` and ``pin.integrate``. The compiled engine
+(:mod:`fsmc_pin.sim.compiled`) performs the same operations in the same
+order and is tested against this loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+__all__ = ["LoopInputs", "run_python_loop"]
+
+
+@dataclass
+class LoopInputs:
+    """Everything the sampling loop reads, precomputed by ``simulate`` (both engines).
+
+    Arrays of the plant: friction ``fv, fc`` (nv) and ``cscale`` [m/s or
+    rad/s, 0: sgn], ``limit`` (nv, inf: none), ``center``/``inv_halfwidth``
+    and ``vbound``/``inv_vbound`` of the divergence test. Grids: ``T``
+    (n_steps + 1), ``QD, VD, AD`` (n_steps + 1, nv), ``D`` the disturbance
+    at the half RK4 steps or None, ``NQ, NV`` the noise or None.
+    """
+
+    n_steps: int
+    substeps: int
+    h: float
+    T: np.ndarray
+    QD: np.ndarray
+    VD: np.ndarray
+    AD: np.ndarray
+    D: np.ndarray | None
+    NQ: np.ndarray | None
+    NV: np.ndarray | None
+    fv: np.ndarray
+    fc: np.ndarray
+    cscale: float
+    has_coulomb: bool
+    limit: np.ndarray
+    sat_on: bool
+    center: np.ndarray
+    inv_halfwidth: np.ndarray
+    vbound: np.ndarray
+    inv_vbound: np.ndarray
+    euclidean: bool
+
+    def friction(self, vel):
+        """H(q') of the plant (Robot._friction without the checks)."""
+        if not self.has_coulomb:
+            return self.fv * vel
+        if self.cscale > 0:
+            return self.fv * vel + self.fc * np.tanh(vel / self.cscale)
+        return self.fv * vel + self.fc * np.sign(vel)
+
+    def diverged(self, theta, v) -> bool:
+        """True if (theta, v) is outside the divergence bounds (NaN included)."""
+        return not (
+            (np.abs(v) * self.inv_vbound).max() <= 1.0
+            and (np.abs(theta - self.center) * self.inv_halfwidth).max() <= 1.0
+            and (self.euclidean or np.isfinite(theta).all())
+        )
+
+
+def _rk4(plant, li: LoopInputs, q, theta, v, tau, j):
+    """One held sample of ``substeps`` RK4 steps; returns (q, theta, v, next disturbance index)."""
+    model, data = plant.model, plant.data
+    aba, integrate, friction = pin.aba, pin.integrate, li.friction
+    h = li.h
+    h2, h6 = 0.5 * h, h / 6.0
+    D = li.D
+    for _ in range(li.substeps):
+        if D is None:
+            f0 = fm = f1 = tau
+        else:
+            f0, fm, f1 = tau - D[j], tau - D[j + 1], tau - D[j + 2]
+        j += 2
+        a1 = aba(model, data, q, v, f0 - friction(v))
+        v2 = v + h2 * a1
+        q2 = integrate(model, q, h2 * v)
+        a2 = aba(model, data, q2, v2, fm - friction(v2))
+        v3 = v + h2 * a2
+        q3 = integrate(model, q, h2 * v2)
+        a3 = aba(model, data, q3, v3, fm - friction(v3))
+        v4 = v + h * a3
+        q4 = integrate(model, q, h * v3)
+        a4 = aba(model, data, q4, v4, f1 - friction(v4))
+        dq = h6 * (v + 2.0 * (v2 + v3) + v4)
+        q = integrate(model, q, dq)
+        theta = q if li.euclidean else theta + dq
+        v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+    return q, theta, v, j
+
+
+def run_python_loop(plant, controller, li: LoopInputs, theta, v, Q, V, TAU, TAU_CMD):
+    """Run the loop, filling Q, V, TAU, TAU_CMD in place.
+
+    Returns
+    -------
+    k : int or None
+        None when the run completed, else the sample after which the state
+        diverged (``theta, v`` below hold that state).
+    theta, v : ndarray
+        The final (or diverged) state.
+    signals : list of (name, ndarray)
+        The controller's signals, (n_steps + 1, ...) each.
+    """
+    q = plant.configuration(theta)
+    neg_limit = -li.limit
+    sig_names = tuple(getattr(controller, "signal_names", ()))
+    sig_bufs = None
+    j = 0  # index into the half-step disturbance grid
+    for k in range(li.n_steps + 1):
+        if li.NQ is None:
+            qm, vm = theta, v
+        else:
+            qm, vm = theta + li.NQ[k], v + li.NV[k]
+        TAU_CMD[k] = controller(li.T[k], qm, vm, li.QD[k], li.VD[k], li.AD[k])
+        if li.sat_on:
+            tau = np.minimum(np.maximum(TAU_CMD[k], neg_limit), li.limit)
+        else:
+            tau = TAU_CMD[k].copy()
+        TAU[k] = tau
+        Q[k] = theta
+        V[k] = v
+        if sig_names:
+            sig = controller.signals
+            if sig_bufs is None:
+                shape = (li.n_steps + 1,)
+                sig_bufs = [(n, np.zeros(shape + np.shape(sig[n]))) for n in sig_names]
+            for name, buf in sig_bufs:
+                buf[k] = sig[name]
+        if k == li.n_steps:
+            break  # the last sample records the state and the next command only
+        q, theta, v, j = _rk4(plant, li, q, theta, v, tau, j)
+        if li.diverged(theta, v):
+            return k, theta, v, sig_bufs or []
+    return None, theta, v, sig_bufs or []
