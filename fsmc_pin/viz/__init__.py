@@ -1,4 +1,32 @@
-"""The viewer layer: meshcat scenes of a robot and of a Result, live or as static HTML."""
+"""The viewer layer: meshcat scenes of a robot and of a Result, live or as static HTML.
 
-from .meshcat_viewer import *  # noqa: F403
-from .meshcat_viewer import __all__  # noqa: F401
+Modules, in the manner of Pinocchio's ``pinocchio.visualize``:
+
+* :mod:`~fsmc_pin.viz.base`: :class:`~fsmc_pin.viz.base.BaseViewer`, what
+  every backend offers (load robots and results, show the scene, play it);
+* :mod:`~fsmc_pin.viz.live`: the live meshcat server backend;
+* :mod:`~fsmc_pin.viz.static`: the static, self-contained HTML backend;
+* :mod:`~fsmc_pin.viz.viewer`: :class:`Viewer`, live and exporting HTML;
+* :mod:`~fsmc_pin.viz.geometry`: what the arms look like (link geometry, meshes);
+* :mod:`~fsmc_pin.viz.scene`: layout, key frames and animation times;
+* :mod:`~fsmc_pin.viz.server`: the meshcat server process.
+"""
+
+from .base import robot_for_result
+from .geometry import end_effector_frame, link_geometry
+from .scene import DEFAULT_FPS, animation_times
+from .server import DEFAULT_HOST, start_server
+from .static import write_html
+from .viewer import Viewer
+
+__all__ = [
+    "Viewer",
+    "write_html",
+    "link_geometry",
+    "end_effector_frame",
+    "robot_for_result",
+    "animation_times",
+    "start_server",
+    "DEFAULT_FPS",
+    "DEFAULT_HOST",
+]

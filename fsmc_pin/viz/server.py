@@ -1,0 +1,161 @@
+"""The live meshcat server: a child process bound to one address, and a client connected to it.
+
+meshcat's own ``meshcat-server`` listens on every interface; the server
+started here binds its web and ZMQ sockets to ``host`` only (127.0.0.1 by
+default) and exits by itself when the Python process that started it ends.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import queue
+import re
+import subprocess
+import sys
+import threading
+
+from ..errors import InputError
+
+__all__ = ["DEFAULT_HOST", "start_server"]
+
+#: Address the live server listens on unless the user names another.
+DEFAULT_HOST = "127.0.0.1"
+
+# Runs meshcat's ZMQ/websocket bridge with its HTTP server bound to the given
+# host only: meshcat's own ``meshcat-server`` calls tornado's listen(port) with
+# no address, i.e. on every interface, and uses the host only in the URL.
+_SERVER_SCRIPT = r"""
+import os
+import sys
+
+import tornado.ioloop
+from meshcat.servers.zmqserver import ZMQWebSocketBridge
+
+host = sys.argv[1]
+port = int(sys.argv[2]) if sys.argv[2] else None
+parent = int(sys.argv[3])
+
+
+class Bridge(ZMQWebSocketBridge):
+    def make_app(self):
+        app = super().make_app()
+        listen = app.listen
+
+        def listen_on_host(port, **kwargs):
+            return listen(port, address=self.host, **kwargs)
+
+        app.listen = listen_on_host
+        return app
+
+
+def check_parent():
+    # Exit with the process that started us, however it ended.
+    if os.getppid() != parent:
+        os._exit(0)
+
+
+bridge = Bridge(host=host, port=port)
+print("zmq_url=" + bridge.zmq_url, flush=True)
+print("web_url=" + bridge.web_url, flush=True)
+tornado.ioloop.PeriodicCallback(check_parent, 1000).start()
+bridge.run()
+"""
+
+
+def start_server(host: str = DEFAULT_HOST, port: int | None = None, *, timeout: float = 20.0):
+    """Start a meshcat server whose web and ZMQ sockets listen on ``host`` only.
+
+    Parameters
+    ----------
+    host : str
+        Address to bind, 127.0.0.1 by default (only this machine can connect).
+        ``"0.0.0.0"`` exposes the viewer to the network.
+    port : int, optional
+        Web port; by default the first free one from 7000.
+    timeout : float
+        Seconds to wait for the server to report its URLs.
+
+    Returns
+    -------
+    (subprocess.Popen, str, str)
+        The server process, its ZMQ URL and its web URL. The server exits
+        by itself when this process ends.
+    """
+    if not isinstance(host, str) or not re.fullmatch(r"[A-Za-z0-9.\-]+", host):
+        raise InputError(f"--host {host!r}: not a host name or IPv4 address")
+    if port is not None and not (isinstance(port, int) and 0 < port < 65536):
+        raise InputError(f"--port {port!r}: must be an integer in 1..65535")
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-u",
+            "-c",
+            _SERVER_SCRIPT,
+            host,
+            "" if port is None else str(port),
+            str(os.getpid()),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        stdin=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        urls = _read_urls(proc, host, timeout)
+    except BaseException:
+        _stop(proc)
+        raise
+    return proc, urls["zmq_url"], urls["web_url"]
+
+
+def _read_urls(proc: subprocess.Popen, host: str, timeout: float) -> dict[str, str]:
+    """{"zmq_url": ..., "web_url": ...} as the server prints them, within ``timeout`` [s]."""
+    lines: queue.Queue = queue.Queue()
+
+    def drain():  # keep reading so that the server never blocks on a full pipe
+        for raw in proc.stdout:
+            lines.put(raw.decode("utf-8", "replace").strip())
+        lines.put(None)
+
+    threading.Thread(target=drain, daemon=True).start()
+    urls = {}
+    while len(urls) < 2:
+        try:
+            line = lines.get(timeout=timeout)
+        except queue.Empty:
+            raise InputError(f"meshcat server on {host}: no answer within {timeout:g} s") from None
+        if line is None:
+            raise InputError(
+                f"meshcat server on {host}: exited with status {proc.wait()} "
+                "(address not available, or port in use?)"
+            )
+        key, sep, value = line.partition("=")
+        if sep and key in ("zmq_url", "web_url"):
+            urls[key] = value
+    return urls
+
+
+def _stop(proc) -> None:
+    """Kill the server process ``proc`` (None or already ended: nothing to do)."""
+    if proc is not None and proc.poll() is None:
+        proc.kill()
+        proc.wait(timeout=10)
+
+
+def _connect(zmq_url: str):
+    """A meshcat Visualizer talking to the running server at ``zmq_url``."""
+    # Deferred: meshcat and zmq are only needed for a live scene.
+    import meshcat
+    import zmq
+
+    # meshcat prints the URLs of the server it connects to; the caller reports them.
+    with contextlib.redirect_stdout(io.StringIO()):
+        window = meshcat.visualizer.ViewerWindow(
+            zmq_url=zmq_url, start_server=False, server_args=[]
+        )
+    # Never block forever on a server that died.
+    window.zmq_socket.setsockopt(zmq.RCVTIMEO, 60000)
+    window.zmq_socket.setsockopt(zmq.LINGER, 0)
+    return meshcat.Visualizer(window=window)
