@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+from ..errors import InputError
+
 NAME = "reproduce"
 HELP = "reproduce the paper's experiments: Table 3, Figures 4-5, a verdict on every claim"
 ORDER = 5
@@ -40,7 +44,7 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    from ..errors import InputError
+    # Deferred: the CLI imports every command module at start-up; only this one needs the study.
     from ..studies.reproduce import reproduce
 
     if args.workers < 1:
@@ -53,8 +57,6 @@ def run(args) -> int:
         html=not args.no_html,
         duration=args.duration,
     )
-    from pathlib import Path
-
     out = Path(args.out)
     print((out / "table3.md").read_text())
     print((out / "claims.md").read_text())

@@ -8,16 +8,27 @@
   joint, with its bounds k/9 and 8k/9.
 * :func:`iae_bar_chart`: IAE per joint of every controller, both robots.
 
-Figures are drawn at :data:`DPI` to keep the PNG files small.
+Figures are drawn at :data:`DPI` to keep the PNG files small. Controllers
+get their colours from :data:`PALETTE` in the order they are drawn
+(:func:`controller_colors`), so any controller name works and the study's
+first controllers keep the first colours. The module knows nothing of the
+study's robots and controllers beyond what it is given (``summary`` and
+the arguments).
 """
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import numpy as np
 
+from ..io import write_atomic
+from ..sim.result import load_result
+
 __all__ = [
+    "PALETTE",
+    "controller_colors",
     "joint_figure",
     "kr_figure",
     "iae_bar_chart",
@@ -30,19 +41,30 @@ __all__ = [
 #: Resolution of the PNG files [dots per inch].
 DPI = 80
 
-# Same colours as the viewer (matplotlib tab10): FSMC blue, SMC orange.
-_COLORS = {
-    "fsmc": "#1f77b4",
-    "smc": "#ff7f0e",
-    "smc_bl": "#2ca02c",
-    "fuzzy_smc": "#d62728",
-    "pd": "#9467bd",
-    "pd_gravity": "#8c564b",
-    "ctc": "#e377c2",
-}
+#: Colours of the controllers, in the order they are drawn: matplotlib's tab10,
+#: the viewer's colours too (the study draws FSMC first, blue, then SMC, orange).
+PALETTE = (
+    "#1f77b4",
+    "#ff7f0e",
+    "#2ca02c",
+    "#d62728",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#7f7f7f",
+    "#bcbd22",
+    "#17becf",
+)
+
+
+def controller_colors(labels) -> dict:
+    """label -> colour of :data:`PALETTE`, in the order of ``labels`` (repeats after ten)."""
+    unique = list(dict.fromkeys(labels))
+    return {label: PALETTE[i % len(PALETTE)] for i, label in enumerate(unique)}
 
 
 def _pyplot():
+    # Deferred: matplotlib is slow to import and only the figure writers need it.
     import matplotlib
 
     matplotlib.use("Agg", force=True)
@@ -61,10 +83,6 @@ def _units(joint_type) -> tuple[str, str]:
 
 
 def _save(fig, path) -> Path:
-    import io
-
-    from ..io import write_atomic
-
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=DPI)
     _pyplot().close(fig)
@@ -78,7 +96,14 @@ def figure_names(key: str, n_joints: int) -> list[str]:
     return [f"fig_{key}_joint{j + 1}.png" for j in range(n_joints)]
 
 
-def joint_figure(results: dict, joint: int, title: str, path, labels: dict | None = None) -> Path:
+def joint_figure(
+    results: dict,
+    joint: int,
+    title: str,
+    path,
+    labels: dict | None = None,
+    colors: dict | None = None,
+) -> Path:
     """Position, error and torque of one joint, every result overlaid.
 
     Parameters
@@ -93,9 +118,12 @@ def joint_figure(results: dict, joint: int, title: str, path, labels: dict | Non
         PNG file, written atomically.
     labels : dict, optional
         label -> legend text.
+    colors : dict, optional
+        label -> colour; default :func:`controller_colors` in the order of ``results``.
     """
     plt = _pyplot()
     labels = labels or {}
+    colors = colors or controller_colors(results)
     first = next(iter(results.values()))
     jtype = (first.metadata.get("joint_types") or [None] * first.q.shape[1])[joint]
     pu, tu = _units(jtype)
@@ -113,7 +141,7 @@ def joint_figure(results: dict, joint: int, title: str, path, labels: dict | Non
     # Draw the last result first so the first (FSMC) stays on top.
     items = list(results.items())
     for label, r in items[::-1]:
-        c = _COLORS.get(label)
+        c = colors.get(label)
         name = labels.get(label, label)
         ax[0].plot(r.t, r.q[:, joint], color=c, lw=1.0, label=name)
         ax[1].plot(r.t, r.error[:, joint], color=c, lw=0.9, label=name)
@@ -142,8 +170,8 @@ def joint_figure(results: dict, joint: int, title: str, path, labels: dict | Non
     return _save(fig, path)
 
 
-def kr_figure(result, title: str, path) -> Path:
-    """kr(t) of the adaptive FSMC per joint, with the bounds k/9 and 8k/9 [N m]."""
+def kr_figure(result, title: str, path, color: str = PALETTE[0]) -> Path:
+    """kr(t) of the adaptive FSMC per joint (in ``color``), with the bounds k/9 and 8k/9 [N m]."""
     plt = _pyplot()
     kr = result.signals["kr"]
     n = kr.shape[1]
@@ -154,7 +182,7 @@ def kr_figure(result, title: str, path) -> Path:
     fig, ax = plt.subplots(n, 1, figsize=(7.5, 1.9 * n + 0.8), sharex=True, squeeze=False)
     for j in range(n):
         a = ax[j, 0]
-        a.plot(result.t, kr[:, j], color=_COLORS["fsmc"], lw=0.8, label="kr = k kf")
+        a.plot(result.t, kr[:, j], color=color, lw=0.8, label="kr = k kf")
         if np.isfinite(k[j]):
             a.axhline(k[j] / 9, color="0.4", ls=":", lw=1, label="k/9, 8k/9 (bounds)")
             a.axhline(8 * k[j] / 9, color="0.4", ls=":", lw=1)
@@ -169,20 +197,19 @@ def kr_figure(result, title: str, path) -> Path:
     return _save(fig, path)
 
 
-def robot_figures(key: str, title: str, files: dict, out) -> tuple:
+def robot_figures(key: str, title: str, files: dict, out, labels: dict | None = None) -> tuple:
     """All figures of one robot from its saved runs (label -> .npz); returns ("png", names).
 
-    Module-level so that a worker process can run it.
+    Module-level so that a worker process can run it. ``labels`` maps a
+    controller label to its legend text; colours follow the order of ``files``.
     """
-    from ..sim.result import load_result
-    from .reproduce import LABELS
-
     results = {label: load_result(path) for label, path in files.items()}
     first = next(iter(results.values()))
     n = first.q.shape[1]
     names = figure_names(key, n)
     out = Path(out)
     short = title.split(" (")[0]
+    colors = controller_colors(results)
     for j in range(n):
         fig_no = f"Figure {4 + j}: " if key == "two_link" else ""
         joint_figure(
@@ -190,41 +217,67 @@ def robot_figures(key: str, title: str, files: dict, out) -> tuple:
             j,
             f"{fig_no}{short}, {first.joint_names[j]}: FSMC vs SMC",
             out / names[j],
-            labels=LABELS,
+            labels=labels,
+            colors=colors,
         )
     written = list(names)
     if "fsmc" in results and "kr" in results["fsmc"].signals:
         name = f"fig_kr_{key}.png"
         kr_figure(
-            results["fsmc"], f"{short}: reaching gain kr(t) of the FSMC supervisor", out / name
+            results["fsmc"],
+            f"{short}: reaching gain kr(t) of the FSMC supervisor",
+            out / name,
+            color=colors["fsmc"],
         )
         written.append(name)
     return "png", written
 
 
-def iae_bar_chart(summary: dict, out) -> list[str]:
-    """Grouped bars of IAE per joint and controller, one panel per robot (log scale)."""
-    from .reproduce import CONTEXT_CONTROLLERS, LABELS, MAIN_CONTROLLERS, ROBOTS
+def iae_bar_chart(summary: dict, out, *, controllers=None, labels: dict | None = None) -> list[str]:
+    """Grouped bars of IAE per joint and controller, one panel per robot (log scale).
 
+    Parameters
+    ----------
+    summary : dict
+        ``summary["robots"][key]`` holds ``title``, ``joint_names``,
+        ``joint_types`` and ``controllers`` (label -> metrics with ``iae``
+        [rad s or m s]).
+    out : path
+        Folder of ``fig_iae.png``.
+    controllers : sequence of str, optional
+        The controllers drawn, in this order (which also assigns the colours);
+        default: every controller of the summary, in its order.
+    labels : dict, optional
+        label -> legend text.
+
+    Returns
+    -------
+    list of str
+        ``["fig_iae.png"]``.
+    """
     plt = _pyplot()
     robots = summary["robots"]
-    labels = MAIN_CONTROLLERS + CONTEXT_CONTROLLERS
+    if controllers is None:
+        controllers = [c for rob in robots.values() for c in rob["controllers"]]
+    controllers = list(dict.fromkeys(controllers))
+    colors = controller_colors(controllers)
+    legend = labels or {}
     fig, axes = plt.subplots(1, len(robots), figsize=(10, 4.2), squeeze=False)
     for a, (key, rob) in zip(axes[0], robots.items()):
         joints = rob["joint_names"] or []
         types = rob["joint_types"] or [None] * len(joints)
-        width = 0.8 / len(labels)
+        width = 0.8 / len(controllers)
         x = np.arange(len(joints))
-        for i, label in enumerate(labels):
-            iae = rob["controllers"][label].get("iae")
+        for i, label in enumerate(controllers):
+            iae = rob["controllers"].get(label, {}).get("iae")
             if iae is None:
                 continue
             a.bar(
-                x + (i - (len(labels) - 1) / 2) * width,
+                x + (i - (len(controllers) - 1) / 2) * width,
                 iae,
                 width,
-                label=LABELS[label],
-                color=_COLORS.get(label),
+                label=legend.get(label, label),
+                color=colors[label],
             )
         a.set_xticks(x)
         a.set_xticklabels(
@@ -232,7 +285,7 @@ def iae_bar_chart(summary: dict, out) -> list[str]:
         )
         a.set_yscale("log")
         a.set_ylabel("IAE (log scale)")
-        a.set_title(ROBOTS[key][1], fontsize=10)
+        a.set_title(rob.get("title", key), fontsize=10)
         a.grid(True, axis="y", which="both", lw=0.4, alpha=0.5)
     axes[0, -1].legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.suptitle("IAE per joint (eq. 32), perturbed plant with disturbance", fontsize=11)
@@ -243,12 +296,10 @@ def iae_bar_chart(summary: dict, out) -> list[str]:
 
 def figure_captions(summary: dict) -> list[tuple[str, str]]:
     """(file name, caption) of every PNG figure, in reading order."""
-    from .reproduce import ROBOTS
-
     out = []
     for key, rob in summary["robots"].items():
         joints = rob["joint_names"] or []
-        short = ROBOTS[key][1]
+        short = rob.get("title", key)
         for j, name in enumerate(figure_names(key, len(joints))):
             fig_no = f"Figure {4 + j} (rebuilt): " if key == "two_link" else ""
             out.append(
