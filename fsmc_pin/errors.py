@@ -40,7 +40,7 @@ class ScenarioError(FsmcError, ValueError):
     """A scenario file has an unknown key, a missing value or a wrong type."""
 
 
-class ControllerError(FsmcError, ValueError):
+class ControllerError(GainError):
     """A controller spec (name, ``module:Class``, ``file.py:Class``) cannot be resolved or loaded."""
 
 

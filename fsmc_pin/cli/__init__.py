@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -54,6 +55,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"fsmc-pin {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader (e.g. `| head`) went away: not an error
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - stop the flush at exit failing too
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -24,7 +24,9 @@ def add_arguments(parser) -> None:
         action="append",
         default=[],
         metavar="NAME",
-        help="a controller label of the scenario (repeatable; default: all of them)",
+        help="a controller label of the scenario, or any controller spec ('name', "
+        "'module:Class', 'file.py:Class') run with its default parameters "
+        "(repeatable; default: all of the scenario's)",
     )
     parser.add_argument(
         "--out",
@@ -45,17 +47,13 @@ def _fmt(values) -> str:
 
 
 def run(args) -> int:
-    from ..errors import InputError, ScenarioError
+    from ..errors import InputError
     from ..studies.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario)
-    labels = args.controller or list(scenario.controllers)
-    for label in labels:
-        if label not in scenario.controllers:
-            raise ScenarioError(
-                f"{scenario.source}: no controller '{label}' "
-                f"(has: {', '.join(scenario.controllers)})"
-            )
+    labels = [
+        c if c in scenario.controllers else scenario.add_controller(c) for c in args.controller
+    ] or list(scenario.controllers)
     if args.duration is not None and not args.duration > 0:
         raise InputError(f"--duration {args.duration}: must be > 0 [s]")
     out = Path(args.out)
@@ -74,6 +72,8 @@ def run(args) -> int:
         sat = result.metadata["saturation"]
         summary["controllers"][label] = {
             "controller": result.metadata["controller"]["name"],
+            "engine": result.metadata["simulate"]["engine"],
+            "engine_fallback": result.metadata["simulate"]["engine_fallback"],
             **m,
             "saturated": sat["hit"],
             "saturation_fraction": sat["fraction"],
@@ -100,6 +100,7 @@ def run(args) -> int:
                 _fmt(s["chattering_index"]),
                 _fmt(s["hf_power_share"]),
                 "yes" if s["saturated"] else "no",
+                s["engine"],
                 f"{s['wall_time_s']:.2f}",
             ]
         )
@@ -111,6 +112,7 @@ def run(args) -> int:
         "TV(tau)/s",
         f"share>{m['cutoff_hz']:g}Hz",
         "saturated",
+        "engine",
         "wall s",
     ]
     print(format_table(headers, rows))

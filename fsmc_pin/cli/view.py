@@ -31,8 +31,9 @@ def add_arguments(parser) -> None:
         action="append",
         default=[],
         metavar="NAME",
-        help="scenario controller label to simulate and show (repeatable; default: fsmc "
-        "and smc where the scenario has them, else its first controller)",
+        help="scenario controller label, or any controller spec ('name', 'module:Class', "
+        "'file.py:Class', default parameters), to simulate and show (repeatable; default: "
+        "fsmc and smc where the scenario has them, else its first controller)",
     )
     parser.add_argument(
         "--duration", type=float, default=None, metavar="T", help="simulated time [s] (override)"
@@ -65,7 +66,7 @@ def add_arguments(parser) -> None:
 
 def _results(args):
     """The results to show: loaded from .npz files, or simulated from a scenario."""
-    from ..errors import InputError, ScenarioError
+    from ..errors import InputError
     from ..sim.result import Result
     from ..studies.scenarios import load_scenario
 
@@ -80,16 +81,12 @@ def _results(args):
     if len(sources) > 1:
         raise InputError("give either result .npz files or one scenario, got: " + " ".join(sources))
     scenario = load_scenario(sources[0])
-    labels = args.controller
+    labels = [
+        c if c in scenario.controllers else scenario.add_controller(c) for c in args.controller
+    ]
     if not labels:
         labels = [c for c in ("fsmc", "smc") if c in scenario.controllers]
         labels = labels or list(scenario.controllers)[:1]
-    for label in labels:
-        if label not in scenario.controllers:
-            raise ScenarioError(
-                f"{scenario.source}: no controller '{label}' "
-                f"(has: {', '.join(scenario.controllers)})"
-            )
     if args.duration is not None and not args.duration > 0:
         raise InputError(f"--duration {args.duration}: must be > 0 [s]")
     results = []

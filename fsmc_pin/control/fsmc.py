@@ -305,11 +305,28 @@ class FuzzySMC(_FuzzySliding):
 
     Parameters
     ----------
-    robot, kp, kd, dt, s_scale, ds_scale, ds_cutoff_hz, ds_init
-        As for :class:`AdaptiveFSMC`, with ``kr`` in place of ``k`` in the
-        default normalizations; ``s_sup_scale`` is rejected (no supervisor).
+    robot : Robot
+        Read for the joint count and names only.
+    kp : float or array_like
+        Proportional gain [N m/rad or N/m], scalar or one per joint.
+    kd : float or array_like
+        Derivative gain [N m s/rad or N s/m]; ``C = kp / kd`` [1/s].
     kr : float or array_like
         Fixed reaching gain [N m or N].
+    dt : float
+        Sample time [s].
+    s_scale : float or array_like, optional
+        Normalization of ``s`` for the table [rad/s or m/s]; default
+        ``S_SCALE_PER_GAIN * kr / kd``.
+    ds_scale : float or array_like, optional
+        Normalization of ``s'`` [rad/s^2 or m/s^2]; default
+        ``DS_SCALE_PER_GAIN * kr kp / kd^2``.
+    ds_cutoff_hz : float or None
+        Cut-off [Hz] of the low-pass on the backward difference of ``s``.
+    ds_init : {"zero", "difference"}
+        Initial state of that filter (see the module docstring).
+
+    There is no ``s_sup_scale``: no supervisor (that is :class:`AdaptiveFSMC`).
     """
 
     name = "fuzzy_smc"

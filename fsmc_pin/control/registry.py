@@ -1,21 +1,45 @@
-"""Controllers: the paper's adaptive FSMC and the baselines it is judged against.
+"""The registry: every way to name a controller, and the only list of controller names.
 
-Use :func:`make_controller` to build one by its registry name. Every
-controller is built as ``cls(robot, **params)``: model-free ones (``fsmc``,
-``fuzzy_smc``, ``pd``) read only the joint count and names from ``robot``;
-model-based ones (``smc``, ``smc_bl``, ``pd_gravity``, ``ctc``) keep it as
-their *nominal* model, which must not be the plant's object.
+A controller *spec* is one of
+
+* a registry name: a built-in (:data:`CONTROLLERS`: ``fsmc``, ``smc``, ...),
+  one added with :func:`register_controller`, or one that an installed
+  package declares in the entry-point group ``fsmc_pin.controllers``
+  (``[project.entry-points."fsmc_pin.controllers"] my_ctrl = "pkg.mod:MyCtrl"``);
+* ``package.module:Class``, imported;
+* ``path/to/file.py:Class``: the file is loaded as a module (absolute, or
+  relative to ``base_dir``: the scenario file's folder when it comes from
+  a scenario, else the working directory).
+
+Every controller is built as ``cls(robot, dt=..., **params)``: model-free
+ones read only the joint count and names from ``robot``; model-based ones
+keep it as their *nominal* model, which must not be the plant's object.
 """
 
 from __future__ import annotations
 
+import hashlib
+import importlib
+import importlib.metadata
+import importlib.util
+import inspect
+import math
+import re
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..errors import ControllerError, FsmcError, GainError
 from .base import Controller, as_gain
 from .classic import PD, ComputedTorque, PDGravity
 from .fsmc import AdaptiveFSMC, FuzzySMC
+from .kernel import Kernel, kernel_status, kernel_step
 from .smc import BoundaryLayerSMC, SlidingModeController
 
 __all__ = [
     "Controller",
+    "Kernel",
+    "kernel_step",
     "as_gain",
     "AdaptiveFSMC",
     "FuzzySMC",
@@ -25,39 +49,316 @@ __all__ = [
     "PDGravity",
     "ComputedTorque",
     "CONTROLLERS",
+    "ENTRY_POINT_GROUP",
+    "ControllerInfo",
+    "register_controller",
+    "resolve_controller",
+    "available_controllers",
+    "controller_parameters",
     "make_controller",
 ]
 
-#: Registry name -> class; the robot passed to a model-based class is its nominal model.
+#: The entry-point group installed packages register controllers in.
+ENTRY_POINT_GROUP = "fsmc_pin.controllers"
+
+#: Registry name -> class: the built-ins, then any :func:`register_controller` adds.
 CONTROLLERS: dict[str, type[Controller]] = {
-    "fsmc": AdaptiveFSMC,
-    "fuzzy_smc": FuzzySMC,
-    "smc": SlidingModeController,
-    "smc_bl": BoundaryLayerSMC,
-    "pd": PD,
-    "pd_gravity": PDGravity,
-    "ctc": ComputedTorque,
+    cls.name: cls
+    for cls in (
+        AdaptiveFSMC,
+        FuzzySMC,
+        SlidingModeController,
+        BoundaryLayerSMC,
+        PD,
+        PDGravity,
+        ComputedTorque,
+    )
 }
+_BUILTIN = frozenset(CONTROLLERS)
 
 
-def make_controller(name: str, robot, **params) -> Controller:
-    """Build the controller registered as ``name`` for ``robot``.
+@dataclass(frozen=True)
+class ControllerInfo:
+    """A resolved controller spec.
+
+    Attributes
+    ----------
+    name : str
+        Its registry name, or the spec it was asked for by.
+    cls : type
+        The controller class.
+    origin : str
+        ``"built-in"``, ``"registered"``, ``"entry point"``, ``"module"`` or ``"path"``.
+    source : str
+        Where it comes from: the module, the file, or the entry point's
+        distribution.
+    """
+
+    name: str
+    cls: type = field(compare=False)
+    origin: str
+    source: str
+
+    def describe(self) -> dict:
+        """JSON-ready: name, origin, source, model_based, compiled, doc, parameters."""
+        compiled, why = kernel_status(self.cls)
+        doc = inspect.getdoc(self.cls) or ""
+        return {
+            "name": self.name,
+            "origin": self.origin,
+            "source": self.source,
+            "class": f"{self.cls.__module__}:{self.cls.__qualname__}",
+            "model_based": bool(getattr(self.cls, "model_based", False)),
+            "compiled": compiled,
+            "compiled_why_not": why,
+            "doc": doc.splitlines()[0] if doc else "",
+            "parameters": controller_parameters(self.cls),
+        }
+
+
+def register_controller(cls: type, name: str | None = None) -> type:
+    """Add ``cls`` to the registry under ``name`` (default ``cls.name``); returns ``cls``.
+
+    Usable as a class decorator. A built-in name cannot be taken over.
+    """
+    name = name or getattr(cls, "name", None)
+    if not isinstance(name, str) or not name or ":" in name:
+        raise ControllerError(f"register_controller: {name!r} is not a usable name")
+    if name in _BUILTIN and CONTROLLERS[name] is not cls:
+        raise ControllerError(f"register_controller: '{name}' is a built-in controller")
+    _check_class(cls, name)
+    CONTROLLERS[name] = cls
+    return cls
+
+
+def _check_class(cls, spec: str) -> None:
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        what = cls.__name__ if isinstance(cls, type) else type(cls).__name__
+        raise ControllerError(
+            f"controller '{spec}': {what} is not a subclass of fsmc_pin.control.Controller"
+        )
+
+
+def _entry_points() -> dict:
+    return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def _load_entry_point(ep) -> ControllerInfo:
+    dist = getattr(getattr(ep, "dist", None), "name", None) or "?"
+    try:
+        cls = ep.load()
+    except Exception as exc:
+        raise ControllerError(
+            f"controller '{ep.name}' (entry point {ep.value} of {dist}) cannot be loaded: "
+            f"{type(exc).__name__}: {exc}"
+        ) from None
+    _check_class(cls, ep.name)
+    return ControllerInfo(ep.name, cls, "entry point", f"{ep.value} ({dist})")
+
+
+_FILE_MODULES: dict[Path, tuple] = {}
+
+
+def _load_file(path: Path, spec: str):
+    """Import ``path`` as a module (re-executed if the file changed since)."""
+    try:
+        stat = path.stat()
+    except OSError:
+        raise ControllerError(f"controller '{spec}': file {path} does not exist") from None
+    stamp = (stat.st_mtime_ns, stat.st_size)
+    cached = _FILE_MODULES.get(path)
+    if cached and cached[0] == stamp:
+        return cached[1]
+    digest = hashlib.sha256(str(path).encode()).hexdigest()[:10]
+    stem = re.sub(r"\W", "_", path.stem)
+    mod_name = f"fsmc_pin_plugin_{stem}_{digest}"
+    mspec = importlib.util.spec_from_file_location(mod_name, path)
+    module = importlib.util.module_from_spec(mspec)
+    sys.modules[mod_name] = module  # before exec: dataclasses and pickle look it up
+    try:
+        mspec.loader.exec_module(module)
+    except Exception as exc:
+        sys.modules.pop(mod_name, None)
+        raise ControllerError(
+            f"controller '{spec}': {path} cannot be imported: {type(exc).__name__}: {exc}"
+        ) from None
+    _FILE_MODULES[path] = (stamp, module)
+    return module
+
+
+def _resolve_qualified(spec: str, base_dir) -> ControllerInfo:
+    where, _, attr = spec.rpartition(":")
+    if not where or not attr:
+        raise ControllerError(f"controller '{spec}': expected 'module:Class' or 'file.py:Class'")
+    if where.endswith(".py"):
+        path = Path(where).expanduser()
+        if not path.is_absolute():
+            path = Path(base_dir or Path.cwd()) / path
+        path = path.resolve()
+        module, origin, source = _load_file(path, spec), "path", str(path)
+    else:
+        try:
+            module = importlib.import_module(where)
+        except Exception as exc:
+            raise ControllerError(
+                f"controller '{spec}': module '{where}' cannot be imported: "
+                f"{type(exc).__name__}: {exc}"
+            ) from None
+        origin, source = "module", where
+    cls = getattr(module, attr, None)
+    if cls is None:
+        raise ControllerError(f"controller '{spec}': {source} has no attribute '{attr}'")
+    _check_class(cls, spec)
+    return ControllerInfo(spec, cls, origin, source)
+
+
+def resolve_controller(spec, *, base_dir=None) -> ControllerInfo:
+    """The :class:`ControllerInfo` of a spec (a name, ``module:Class`` or ``file.py:Class``).
+
+    A :class:`Controller` subclass itself is accepted too.
 
     Raises
     ------
-    GainError
-        If ``name`` is unknown (the message lists the known names) or a
-        parameter is rejected by the controller.
+    ControllerError
+        If the name is unknown (the message lists the known ones), the module
+        or file cannot be imported, or the object is not a Controller class.
     """
-    from ..errors import GainError
+    if isinstance(spec, type):
+        _check_class(spec, spec.__name__)
+        return ControllerInfo(getattr(spec, "name", spec.__name__), spec, "class", spec.__module__)
+    if not isinstance(spec, str) or not spec:
+        raise ControllerError(f"controller spec {spec!r} is not a non-empty string")
+    if ":" in spec:
+        return _resolve_qualified(spec, base_dir)
+    if spec in CONTROLLERS:
+        cls = CONTROLLERS[spec]
+        origin = "built-in" if spec in _BUILTIN else "registered"
+        return ControllerInfo(spec, cls, origin, cls.__module__)
+    eps = _entry_points()
+    if spec in eps:
+        return _load_entry_point(eps[spec])
+    known = sorted(set(CONTROLLERS) | set(eps))
+    raise ControllerError(
+        f"unknown controller '{spec}': known are {', '.join(known)} "
+        "(or give 'module:Class' or 'file.py:Class')"
+    )
 
+
+def available_controllers() -> list[ControllerInfo]:
+    """The built-in and registered controllers, then every entry point (loaded)."""
+    out = [resolve_controller(name) for name in CONTROLLERS]
+    for name, ep in sorted(_entry_points().items()):
+        if name not in CONTROLLERS:
+            out.append(_load_entry_point(ep))
+    return out
+
+
+_UNIT = re.compile(r"\[([^\]]+)\]")
+
+
+def _doc_units(cls) -> dict:
+    """Parameter -> unit: the first ``[...]`` of its numpydoc entry, along the MRO."""
+    units = {}
+    for klass in reversed(cls.__mro__):
+        doc = inspect.getdoc(klass) or ""
+        if "Parameters\n----------" not in doc:
+            continue
+        section = doc.split("Parameters\n----------", 1)[1]
+        section = re.split(r"\n\s*\n(?=[A-Z][a-z]+\n-{3,})", section, maxsplit=1)[0]
+        entries = re.split(r"\n(?=\S)", section.strip("\n"))
+        for entry in entries:
+            head, _, body = entry.partition("\n")
+            names = [n.strip() for n in head.split(":")[0].split(",")]
+            found = _UNIT.search(body)
+            for n in names:
+                if found and n:
+                    units[n] = found.group(1)
+        units.update(getattr(klass, "parameter_units", {}) or {})
+    return units
+
+
+def _json_default(value):
+    if value is inspect.Parameter.empty:
+        return None
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    return repr(value)
+
+
+def controller_parameters(cls) -> list[dict]:
+    """The constructor's parameters (robot excluded): name, required, default, unit."""
+    units = _doc_units(cls)
+    out = []
+    for p in inspect.signature(cls.__init__).parameters.values():
+        if p.name in ("self", "robot") or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+            continue
+        out.append(
+            {
+                "name": p.name,
+                "required": p.default is p.empty,
+                "default": _json_default(p.default),
+                "unit": "s" if p.name == "dt" else units.get(p.name),
+            }
+        )
+    return out
+
+
+def _check_params(info: ControllerInfo, label: str, params: dict) -> None:
+    sig = inspect.signature(info.cls.__init__)
+    if any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values()):
+        return
+    accepted = [p for p in sig.parameters if p not in ("self", "robot")]
+    for key in params:
+        if key not in accepted:
+            raise GainError(
+                f"controller '{label}': unknown parameter '{key}' "
+                f"({info.name} takes {', '.join(accepted)})"
+            )
+    for p in sig.parameters.values():
+        if p.name in ("self", "robot") or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+            continue
+        if p.default is p.empty and p.name not in params:
+            raise GainError(f"controller '{label}': missing parameter '{p.name}' ({info.name})")
+
+
+def make_controller(spec, robot, *, label: str | None = None, base_dir=None, **params):
+    """Build the controller ``spec`` (a registry name, ``module:Class`` or ``file.py:Class``).
+
+    Parameters
+    ----------
+    spec : str or type
+        See the module docstring; registry names are listed by
+        :func:`available_controllers` (``fsmc-pin controllers``).
+    robot : Robot
+        The joint count and names (model-free) or the nominal model (model-based).
+    label : str, optional
+        The name errors use (a scenario's ``[controllers.LABEL]``); default ``spec``.
+    base_dir : path, optional
+        Where a relative ``file.py`` resolves (default: the working directory).
+    **params
+        The constructor's parameters (``dt`` included).
+
+    Raises
+    ------
+    ControllerError
+        If the spec cannot be resolved.
+    GainError
+        If a parameter is unknown, missing or rejected, naming the label and parameter.
+    """
+    info = resolve_controller(spec, base_dir=base_dir)
+    label = label or info.name
+    _check_params(info, label, params)
     try:
-        cls = CONTROLLERS[name]
-    except KeyError:
-        raise GainError(
-            f"unknown controller '{name}': known are " + ", ".join(sorted(CONTROLLERS))
-        ) from None
-    try:
-        return cls(robot, **params)
+        return info.cls(robot, **params)
+    except FsmcError as exc:
+        if str(exc).startswith(f"controller '{label}'"):
+            raise
+        raise type(exc)(f"controller '{label}': {exc}") from None
     except TypeError as exc:
-        raise GainError(f"controller '{name}': {exc}") from None
+        raise GainError(f"controller '{label}': {exc}") from None
+
+
+# The built-ins' names, for `help(make_controller)`.
+make_controller.__doc__ += "\n    Built-in controllers: " + ", ".join(sorted(_BUILTIN)) + ".\n"

@@ -140,7 +140,19 @@ class SlidingModeController(Controller):
 
 
 class BoundaryLayerSMC(SlidingModeController):
-    """:class:`SlidingModeController` with ``sat(s / phi)``; ``phi`` [rad/s or m/s] is required."""
+    """Boundary-layer SMC: the SMC with ``sat(s / phi)`` instead of ``sgn(s)``.
+
+    Parameters
+    ----------
+    robot : Robot
+        The controller's nominal model.
+    kp, kd, k
+        As for :class:`SlidingModeController`.
+    phi : float or array_like
+        Boundary-layer width [rad/s or m/s] (required).
+    dt : float
+        Sample time [s].
+    """
 
     name = "smc_bl"
 

@@ -19,8 +19,11 @@ the paper does not print are marked ASSUMED there)::
     [simulation]   dt, substeps, saturate, noise_q, noise_v, noise_seed
     [controllers.<label>]  controller?, then the controller's parameters
 
-Keys marked ``?`` are optional. ``controller`` defaults to the label (a
-registry name of :mod:`fsmc_pin.controllers`). ``dt`` is never a controller
+Keys marked ``?`` are optional. ``controller`` defaults to the label; it is
+any spec of :mod:`fsmc_pin.control.registry`: a registry name, an entry
+point's name, ``package.module:Class`` or ``path/to/file.py:Class`` (a
+relative path is relative to the scenario file's folder). The other keys of
+the table are the constructor's parameters. ``dt`` is never a controller
 key: every controller runs at ``simulation.dt``.
 """
 
@@ -33,17 +36,15 @@ import os
 import sys
 from pathlib import Path
 
-from ...errors import FsmcError, ScenarioError
+from ...control.registry import make_controller, resolve_controller
+from ...errors import ControllerError, FsmcError, ScenarioError
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["Scenario", "load_scenario", "bundled_scenarios", "CONTROLLER_NAMES"]
-
-#: Registry names fixed project-wide (some may be provided by later modules).
-CONTROLLER_NAMES = ("fsmc", "fuzzy_smc", "smc", "smc_bl", "pd", "pd_gravity", "ctc")
+__all__ = ["Scenario", "load_scenario", "bundled_scenarios"]
 
 # -- the schema -------------------------------------------------------------
 # Each entry: key -> (type, required). Types: "float" (int accepted), "int",
@@ -181,13 +182,15 @@ def _check_table(table, schema: dict, prefix: str, where: str, skip=()) -> dict:
     return out
 
 
-def _controller_class(name: str):
-    from ...control import CONTROLLERS
+def _resolved(spec: str, base_dir, where: str, key: str | None = None):
+    try:
+        return resolve_controller(spec, base_dir=base_dir)
+    except ControllerError as exc:
+        at = f"'{key}': " if key else ""
+        raise ScenarioError(f"{where}: {at}{exc}") from None
 
-    return CONTROLLERS.get(name)
 
-
-def _check_controller(label: str, table, where: str) -> dict:
+def _check_controller(label: str, table, where: str, base_dir) -> dict:
     prefix = f"controllers.{label}."
     if not isinstance(table, dict):
         raise ScenarioError(f"{where}: 'controllers.{label}' must be a table")
@@ -195,14 +198,9 @@ def _check_controller(label: str, table, where: str) -> dict:
     name = table.pop("controller", label)
     if not isinstance(name, str):
         raise ScenarioError(f"{where}: key '{prefix}controller' must be a string")
-    from ...control import CONTROLLERS
-
-    known = sorted(set(CONTROLLER_NAMES) | set(CONTROLLERS))
-    if name not in known:
-        key = f"{prefix}controller" if "controller" in table else f"controllers.{label}"
-        raise ScenarioError(
-            f"{where}: '{key}': unknown controller '{name}' (known: {', '.join(known)})"
-        )
+    key = f"{prefix}controller" if "controller" in table else f"controllers.{label}"
+    # Resolved now, so that a bad spec or plugin fails before any work starts.
+    info = _resolved(name, base_dir, where, key)
     if "dt" in table:
         raise ScenarioError(
             f"{where}: key '{prefix}dt' is not allowed: controllers run at simulation.dt"
@@ -218,7 +216,7 @@ def _check_controller(label: str, table, where: str) -> dict:
                 f"{where}: key '{prefix}{key}' must be a number, a list of numbers, "
                 f"a string or a boolean, got {value!r}"
             )
-    cls = _controller_class(name)
+    cls = info.cls
     if cls is not None:
         sig = inspect.signature(cls.__init__)
         takes_kwargs = any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
@@ -245,7 +243,7 @@ class Scenario:
         The validated tables ("seed" / "joints" values already mapped to
         None for "none" / "all").
     controllers : dict
-        label -> {"controller": registry name, "params": {...}}.
+        label -> {"controller": the spec (name, module:Class or file.py:Class), "params": {...}}.
     source : str
         The file it was read from (or the bundled name).
     """
@@ -289,7 +287,9 @@ class Scenario:
         ctrls = data["controllers"]
         if not isinstance(ctrls, dict) or not ctrls:
             raise ScenarioError(f"{where}: '[controllers]' must hold at least one controller table")
-        self.controllers = {label: _check_controller(label, t, where) for label, t in ctrls.items()}
+        self.controllers = {
+            label: _check_controller(label, t, where, base_dir) for label, t in ctrls.items()
+        }
 
     @staticmethod
     def _kinded(table, kinds: dict, section: str, where: str) -> dict:
@@ -367,10 +367,36 @@ class Scenario:
             return None
         return SineDisturbance(d["amplitude"], d["omega"], d["phase"], d["joints"])
 
+    def add_controller(self, spec: str, *, label: str | None = None, params=None, base_dir=None):
+        """Add the controller ``spec`` (any registry spec) with ``params``; returns its label.
+
+        The label defaults to the controller class's ``name``. A relative
+        ``file.py`` resolves against ``base_dir`` (default: the working
+        directory, as on the command line).
+
+        Raises
+        ------
+        ScenarioError
+            If the spec cannot be resolved, a parameter is unknown, or the
+            label is taken.
+        """
+        table = {"controller": spec, **(params or {})}
+        base = Path(base_dir) if base_dir is not None else Path.cwd()
+        where = f"{self.source} (+ controller {spec})"
+        if label is None:
+            info = _resolved(spec, base, where)
+            label = getattr(info.cls, "name", None) or info.cls.__name__.lower()
+            if label == "controller":  # the base class's placeholder name
+                label = info.cls.__name__.lower()
+        if label in self.controllers:
+            raise ScenarioError(f"{where}: the scenario already has a controller '{label}'")
+        entry = _check_controller(label, table, where, base)
+        entry["base_dir"] = base
+        self.controllers[label] = entry
+        return label
+
     def make_controller(self, label: str, nominal=None):
         """Build the controller ``label`` on its own nominal Robot, at simulation.dt."""
-        from ...control import make_controller
-
         if label not in self.controllers:
             raise ScenarioError(
                 f"{self.source}: no controller '{label}' (has: {', '.join(self.controllers)})"
@@ -379,7 +405,12 @@ class Scenario:
         nominal = nominal if nominal is not None else self.nominal_robot()
         try:
             return make_controller(
-                entry["controller"], nominal, dt=self.simulation["dt"], **entry["params"]
+                entry["controller"],
+                nominal,
+                label=label,
+                base_dir=entry.get("base_dir", self.base_dir),
+                dt=self.simulation["dt"],
+                **entry["params"],
             )
         except FsmcError as exc:
             raise ScenarioError(f"{self.source}: controllers.{label}: {exc}") from None
