@@ -12,6 +12,7 @@ from fsmc_pin import load_robot
 from fsmc_pin.analysis.properties import (
     KF_MIN,
     ClosedFormModel,
+    _RobotDynamics,
     check_properties,
     format_report,
     reaching_gain_margin,
@@ -427,8 +428,6 @@ def test_continuous_joints_sample_the_whole_circle():
     rep = check_properties(robot, samples=200, seed=0, refine=False)
     assert rep.passed
     # Continuous joints map to [-pi, pi]; limited ones to their URDF range.
-    from fsmc_pin.analysis.properties import _RobotDynamics
-
     dyn = _RobotDynamics(robot)
     types = robot.joint_types
     lo, hi = robot.position_limits

@@ -1,5 +1,6 @@
 """load_robot and Robot: every fixed-base arm, perturbation, friction, bad input."""
 
+import json
 import os
 import subprocess
 import sys
@@ -218,8 +219,6 @@ def test_cli_info_prints_a_table(name):
 
 
 def test_cli_info_json_and_lock():
-    import json
-
     res = _cli(
         "info", "panda", "--lock", "panda_finger_joint1", "--lock", "panda_finger_joint2", "--json"
     )

@@ -8,10 +8,16 @@ fails, 2 on bad input.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from ..analysis.properties import check_properties, format_report
 from ..errors import InputError
+from ..studies.scenarios import load_scenario
 from ._common import add_robot_arguments, robot_from_args, write_json
+
+__all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run"]
 
 NAME = "check"
 HELP = "check Properties 1-6 and the linear parameterization (eq. 18) on an arm"
@@ -93,10 +99,6 @@ def _parse_list(text, option):
 
 def _from_scenario(spec, nv):
     """(D+, k or None) of a scenario: the peak norm of its disturbance, its FSMC gain."""
-    import math
-
-    from ..studies.scenarios import load_scenario
-
     scenario = load_scenario(spec)
     d = scenario.make_disturbance()
     if d is None:
@@ -114,8 +116,6 @@ def _from_scenario(spec, nv):
 
 
 def run(args) -> int:
-    from ..analysis.properties import check_properties, format_report
-
     if args.slotine_li_samples < 1:
         raise InputError(f"--slotine-li-samples {args.slotine_li_samples}: must be >= 1")
     gain = _parse_list(args.reaching_gain, "--reaching-gain")

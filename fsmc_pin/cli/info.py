@@ -8,6 +8,8 @@ import numpy as np
 
 from ._common import add_robot_arguments, format_table, robot_from_args
 
+__all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run"]
+
 NAME = "info"
 HELP = "describe a robot: joints, limits, friction, masses, M(q) at the neutral pose"
 ORDER = 10

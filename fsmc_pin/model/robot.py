@@ -13,15 +13,17 @@ A robot is named by a *spec*: a bundled name (``"two_link_payload"``,
 ``"scara3"``), the name of a fixed-base arm shipped by example-robot-data
 (spelled as that project's loader table spells it, e.g. ``"ur5"``,
 ``"panda"``), or a path to a ``.urdf`` file.
+
+This module holds :class:`Robot` and :func:`load_robot`; the spec lookup is in
+:mod:`.sources` and :mod:`.example_robot_data`, the URDF checks and model
+building in :mod:`.urdf`, the perturbation arithmetic in :mod:`.perturbation`.
+The names they export publicly are re-exported here.
 """
 
 from __future__ import annotations
 
-import importlib.metadata
 import math
 import os
-import sys
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -29,6 +31,18 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError, RobotModelError
+from .example_robot_data import example_robot_data_dir, example_robot_data_names
+from .perturbation import add_point_mass, joint_factors, link_to_joint, scaled_bodies
+from .sources import bundled_robot_names, known_robot_names, resolve_spec, search_dirs
+from .urdf import (
+    build_model,
+    joint_friction,
+    lock_configuration,
+    locked_joint_map,
+    reduced_model,
+    urdf_joint_dynamics,
+    validate_urdf,
+)
 
 __all__ = [
     "Robot",
@@ -39,261 +53,7 @@ __all__ = [
     "known_robot_names",
 ]
 
-# ---------------------------------------------------------------------------
-# Where robots come from
-# ---------------------------------------------------------------------------
-
-_BUNDLED = {
-    "two_link_payload": "two_link_payload.urdf",
-    "scara3": "scara3.urdf",
-}
-
-# Fixed-base robots of example-robot-data, keyed by the names of that
-# project's own loader table (python/example_robot_data/robots_loader.py),
-# with the URDF path relative to its robots/ folder. Floating-base robots
-# (quadrupeds, humanoids, drones) are left out: the controllers assume a
-# fixed base.
-_ERD_ROBOTS = {
-    "asr_twodof": "asr_twodof_description/urdf/TwoDofs.urdf",
-    "baxter": "baxter_description/urdf/baxter.urdf",
-    "double_pendulum": "double_pendulum_description/urdf/double_pendulum.urdf",
-    "double_pendulum_continuous": (
-        "double_pendulum_description/urdf/double_pendulum_continuous.urdf"
-    ),
-    "double_pendulum_simple": "double_pendulum_description/urdf/double_pendulum_simple.urdf",
-    "finger_edu": "finger_edu_description/robots/finger_edu.urdf",
-    "kinova": "kinova_description/robots/kinova.urdf",
-    "panda": "panda_description/urdf/panda.urdf",
-    "panda_collision": "panda_description/urdf/panda_collision.urdf",
-    "allegro_right_hand": "allegro_hand_description/urdf/allegro_right_hand.urdf",
-    "allegro_left_hand": "allegro_hand_description/urdf/allegro_left_hand.urdf",
-    "so100": "so_arm_description/urdf/so100.urdf",
-    "so101": "so_arm_description/urdf/so101.urdf",
-    "talos_arm": "talos_data/robots/talos_left_arm.urdf",
-    "ur3": "ur_description/urdf/ur3_robot.urdf",
-    "ur3_gripper": "ur_description/urdf/ur3_gripper.urdf",
-    "ur3_limited": "ur_description/urdf/ur3_joint_limited_robot.urdf",
-    "ur5": "ur_description/urdf/ur5_robot.urdf",
-    "ur5_gripper": "ur_description/urdf/ur5_gripper.urdf",
-    "ur5_limited": "ur_description/urdf/ur5_joint_limited_robot.urdf",
-    "ur10": "ur_description/urdf/ur10_robot.urdf",
-    "ur10_limited": "ur_description/urdf/ur10_joint_limited_robot.urdf",
-    "xarm7": "xarm_description/urdf/xarm7.urdf",
-    "z1": "z1_description/urdf/z1.urdf",
-}
-
-_ERD_ENV = "EXAMPLE_ROBOT_DATA_MODEL_DIR"
-_ERD_SUFFIX = ("share", "example-robot-data", "robots")
-
-
-def bundled_robot_names() -> list[str]:
-    """Names of the paper's arms shipped with fsmc_pin."""
-    return sorted(_BUNDLED)
-
-
-def example_robot_data_names() -> list[str]:
-    """Names of the fixed-base robots of example-robot-data that load here."""
-    return sorted(_ERD_ROBOTS)
-
-
-def known_robot_names() -> list[str]:
-    """Every name :func:`load_robot` accepts (besides a path)."""
-    return bundled_robot_names() + example_robot_data_names()
-
-
-def _bundled_dir() -> Path:
-    package = Path(__file__).resolve().parents[1]  # .../fsmc_pin
-    # A regular install (wheel) puts the repository's urdf/ folder at fsmc_pin/urdf;
-    # a source checkout or editable install has it beside the package.
-    for candidate in (package / "urdf", package.parent / "urdf"):
-        if (candidate / "two_link_payload.urdf").is_file():
-            return candidate
-    raise RobotModelError(
-        f"the bundled URDF folder is missing (looked in {package / 'urdf'} and "
-        f"{package.parent / 'urdf'}): reinstall fsmc-pin"
-    )
-
-
-def example_robot_data_dir() -> Path:
-    """Locate the ``robots/`` folder of the installed example-robot-data.
-
-    The PyPI wheel of example-robot-data holds data only (no Python module):
-    its files sit under ``<site-packages>/cmeel.prefix/share/example-robot-
-    data/robots``. The folder is found, in order, from the environment
-    variable ``EXAMPLE_ROBOT_DATA_MODEL_DIR``, from the installed
-    distribution's file list, and from the usual prefixes (every
-    ``sys.path`` entry's ``cmeel.prefix``, ``sys.prefix``, /opt/openrobots,
-    /usr).
-
-    Raises
-    ------
-    RobotModelError
-        If no such folder exists.
-    """
-    env = os.environ.get(_ERD_ENV)
-    if env:
-        path = Path(env)
-        if path.is_dir():
-            return path
-        raise RobotModelError(f"{_ERD_ENV}={env}: no such folder")
-    candidates: list[Path] = []
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-        for f in dist.files or ():
-            parts = Path(str(f)).parts
-            for i in range(len(parts) - 2):
-                if parts[i : i + 3] == _ERD_SUFFIX:
-                    candidates.append(Path(str(dist.locate_file(Path(*parts[: i + 3])))))
-                    break
-            if candidates:
-                break
-    except importlib.metadata.PackageNotFoundError:
-        pass
-    for entry in sys.path:
-        if entry:
-            candidates.append(Path(entry, "cmeel.prefix", *_ERD_SUFFIX))
-    for prefix in (sys.prefix, "/opt/openrobots", "/usr/local", "/usr"):
-        candidates.append(Path(prefix, *_ERD_SUFFIX))
-    for c in candidates:
-        if c.is_dir():
-            return c
-    raise RobotModelError(
-        "example-robot-data: its robots/ folder was not found "
-        f"(pip install example-robot-data, or set {_ERD_ENV})"
-    )
-
-
-def _resolve_spec(spec: str | os.PathLike) -> tuple[str, Path, list[str]]:
-    """Return (name, urdf path, package dirs) for a robot spec."""
-    text = os.fspath(spec)
-    if text in _BUNDLED:
-        path = _bundled_dir() / _BUNDLED[text]
-        return text, path, [str(path.parent)]
-    if text in _ERD_ROBOTS:
-        robots = example_robot_data_dir()
-        path = robots / _ERD_ROBOTS[text]
-        if not path.is_file():
-            raise RobotModelError(
-                f"robot '{text}': {path.name} is missing from example-robot-data at {robots}"
-            )
-        # package://example-robot-data/robots/... resolves against share/.
-        return text, path, [str(robots.parent.parent)]
-    looks_like_path = (
-        text.endswith((".urdf", ".xml")) or os.sep in text or "/" in text or Path(text).exists()
-    )
-    if not looks_like_path:
-        raise RobotModelError(
-            f"unknown robot '{text}': give a path to a .urdf file or one of "
-            + ", ".join(known_robot_names())
-        )
-    path = Path(text).expanduser()
-    if not path.is_file():
-        raise RobotModelError(f"{path}: no such file")
-    path = path.resolve()
-    dirs = [str(p) for p in (path.parent, path.parent.parent, path.parent.parent.parent)]
-    return path.stem, path, dirs
-
-
-# ---------------------------------------------------------------------------
-# URDF validation (before Pinocchio sees the file, for one-line messages)
-# ---------------------------------------------------------------------------
-
-
-def _validate_urdf(path: Path) -> ET.Element:
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise RobotModelError(f"{path}: malformed XML ({exc})") from None
-    except OSError as exc:
-        raise RobotModelError(f"{path}: cannot be read ({exc.strerror})") from None
-    if root.tag != "robot":
-        raise RobotModelError(f"{path}: the root element is <{root.tag}>, not <robot>")
-    for joint in root.iter("joint"):
-        if joint.get("type") in ("floating", "planar"):
-            raise RobotModelError(
-                f"{path}: joint '{joint.get('name')}' is {joint.get('type')}: "
-                "fsmc_pin controls fixed-base arms only"
-            )
-    for link in root.findall("link"):
-        name = link.get("name")
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        mass_el = inertial.find("mass")
-        if mass_el is not None:
-            try:
-                mass = float(mass_el.get("value", "nan"))
-            except ValueError:
-                mass = math.nan
-            if not math.isfinite(mass) or mass < 0:
-                raise RobotModelError(
-                    f"{path}: link '{name}' has mass {mass_el.get('value')}, "
-                    "which is not a finite number >= 0"
-                )
-        inertia_el = inertial.find("inertia")
-        if inertia_el is not None:
-            keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-            try:
-                v = {k: float(inertia_el.get(k, "0")) for k in keys}
-            except ValueError:
-                raise RobotModelError(
-                    f"{path}: link '{name}' has a non-numeric <inertia> entry"
-                ) from None
-            mat = np.array(
-                [
-                    [v["ixx"], v["ixy"], v["ixz"]],
-                    [v["ixy"], v["iyy"], v["iyz"]],
-                    [v["ixz"], v["iyz"], v["izz"]],
-                ]
-            )
-            if not np.all(np.isfinite(mat)):
-                raise RobotModelError(f"{path}: link '{name}' has a non-finite inertia")
-            eig = np.linalg.eigvalsh(mat)
-            if eig[0] < -1e-9 * max(1.0, abs(eig[-1])):
-                raise RobotModelError(
-                    f"{path}: link '{name}' has an inertia that is not positive "
-                    f"semi-definite (smallest eigenvalue {eig[0]:.3g} kg m^2)"
-                )
-    return root
-
-
-def _urdf_joint_dynamics(path: Path) -> dict[str, tuple[float, float]]:
-    """(damping, friction) of every joint, read with yourdfpy."""
-    import logging
-
-    import yourdfpy
-
-    # yourdfpy logs a warning for every mesh it cannot find; meshes are
-    # irrelevant here.
-    logging.getLogger("yourdfpy").setLevel(logging.ERROR)
-    try:
-        urdf = yourdfpy.URDF.load(
-            str(path),
-            build_scene_graph=False,
-            load_meshes=False,
-            build_collision_scene_graph=False,
-            load_collision_meshes=False,
-        )
-    except Exception as exc:  # yourdfpy raises many kinds; report one line
-        raise RobotModelError(f"{path}: not a valid URDF ({exc})") from None
-    out = {}
-    for name, joint in urdf.joint_map.items():
-        dyn = joint.dynamics
-        damping = float(dyn.damping) if dyn is not None and dyn.damping is not None else 0.0
-        friction = float(dyn.friction) if dyn is not None and dyn.friction is not None else 0.0
-        if damping < 0 or friction < 0 or not (math.isfinite(damping) and math.isfinite(friction)):
-            raise RobotModelError(
-                f"{path}: joint '{name}' has <dynamics damping={damping} friction={friction}>: "
-                "both must be finite and >= 0"
-            )
-        out[name] = (damping, friction)
-    return out
-
-
-# ---------------------------------------------------------------------------
-# Robot
-# ---------------------------------------------------------------------------
-
+# Pinocchio joint model -> the URDF joint type it comes from.
 _KIND = {
     "JointModelRX": "revolute",
     "JointModelRY": "revolute",
@@ -558,36 +318,20 @@ class Robot:
         return pin.rnea(self.model, self.data, q, v, a) + self._friction(v)
 
     # -- model error ---------------------------------------------------------
-    def _factors(self, spec, what: str, rng, names: list[str]) -> np.ndarray:
-        """Per-joint factors 1 + p (seed None) or U(1-|p|, 1+|p|) (seeded)."""
-        n = len(names)
-        if spec is None:
-            return np.ones(n)
-        if isinstance(spec, Mapping):
-            p = np.zeros(n)
-            link_to_joint = self._link_to_joint()
-            for key, val in spec.items():
-                jname = key if key in names else link_to_joint.get(key)
-                if jname is None:
-                    raise InputError(
-                        f"{what}: '{key}' is neither a joint nor a link of '{self.name}' "
-                        f"(joints: {', '.join(names)})"
-                    )
-                p[names.index(jname)] = float(val)
-        else:
-            p = np.broadcast_to(np.asarray(spec, dtype=float), (n,)).copy()
-        if not np.all(np.isfinite(p)) or np.any(p <= -1):
-            raise InputError(f"{what}: fractions must be finite and > -1, got {p.tolist()}")
-        if rng is None:
-            return 1.0 + p
-        return 1.0 + rng.uniform(-np.abs(p), np.abs(p))
-
-    def _link_to_joint(self) -> dict[str, str]:
-        out = {}
-        for frame in self.model.frames:
-            if frame.type == pin.FrameType.BODY and frame.parentJoint > 0:
-                out[frame.name] = self.model.names[frame.parentJoint]
-        return out
+    def _derived(self, model: pin.Model, **changes) -> Robot:
+        """A Robot on ``model`` with this one's attributes, except ``changes``."""
+        kwargs = {
+            "name": self.name,
+            "urdf_path": self.urdf_path,
+            "package_dirs": self.package_dirs,
+            "viscous": self.viscous,
+            "coulomb": self.coulomb,
+            "locked_joints": self.locked_joints,
+            "coulomb_velocity_scale": self.coulomb_velocity_scale,
+            "perturbation": self.perturbation,
+        }
+        kwargs.update(changes)
+        return Robot(model, **kwargs)
 
     def perturbed(
         self,
@@ -617,13 +361,14 @@ class Robot:
         """
         rng = None if seed is None else np.random.default_rng(seed)
         names = self.joint_names
-        fm = self._factors(mass, "mass", rng, names)
-        fi = fm if inertia is None else self._factors(inertia, "inertia", rng, names)
-        ff = self._factors(friction, "friction", rng, names)
-        model = self.model.copy()
-        for k, jid in enumerate(range(1, model.njoints)):
-            Y = model.inertias[jid]
-            model.inertias[jid] = pin.Inertia(Y.mass * fm[k], Y.lever.copy(), Y.inertia * fi[k])
+        fm = joint_factors(mass, "mass", rng, names, self.model, self.name)
+        fi = (
+            fm
+            if inertia is None
+            else joint_factors(inertia, "inertia", rng, names, self.model, self.name)
+        )
+        ff = joint_factors(friction, "friction", rng, names, self.model, self.name)
+        model = scaled_bodies(self.model, fm, fi)
         fv = np.empty(self.nv)
         for k, (_, _, _, iv, _, nv) in enumerate(self._joints):
             fv[iv : iv + nv] = ff[k]
@@ -634,16 +379,8 @@ class Robot:
             "seed": seed,
             "base": self.perturbation,
         }
-        return Robot(
-            model,
-            name=self.name,
-            urdf_path=self.urdf_path,
-            package_dirs=self.package_dirs,
-            viscous=self.viscous * fv,
-            coulomb=self.coulomb * fv,
-            locked_joints=self.locked_joints,
-            coulomb_velocity_scale=self.coulomb_velocity_scale,
-            perturbation=record,
+        return self._derived(
+            model, viscous=self.viscous * fv, coulomb=self.coulomb * fv, perturbation=record
         )
 
     def with_point_mass(self, body: str, mass: float, position) -> Robot:
@@ -666,56 +403,24 @@ class Robot:
             Where, in the frame of the body's joint [m].
         """
         names = self.joint_names
-        jname = body if body in names else self._link_to_joint().get(body)
+        jname = body if body in names else link_to_joint(self.model).get(body)
         if jname is None:
             raise InputError(
                 f"body '{body}' is neither a joint nor a link of '{self.name}' "
                 f"(joints: {', '.join(names)})"
             )
-        mass = float(mass)
-        pos = np.asarray(position, dtype=float)
-        if pos.shape != (3,) or not np.all(np.isfinite(pos)) or not math.isfinite(mass):
-            raise InputError(f"point mass: mass {mass} at {position} is not finite 3-D data")
-        jid = self.model.getJointId(jname)
-        model = self.model.copy()
-        point = pin.Inertia(abs(mass), pos, np.zeros((3, 3))).toDynamicParameters()
-        phi = model.inertias[jid].toDynamicParameters() + math.copysign(1.0, mass) * point
-        if phi[0] <= 0:
-            raise InputError(
-                f"point mass: body of '{jname}' would have mass {phi[0]:.4g} kg (must stay > 0)"
-            )
-        model.inertias[jid] = pin.Inertia.FromDynamicParameters(phi)
-        return Robot(
-            model,
-            name=self.name,
-            urdf_path=self.urdf_path,
-            package_dirs=self.package_dirs,
-            viscous=self.viscous,
-            coulomb=self.coulomb,
-            locked_joints=self.locked_joints,
-            coulomb_velocity_scale=self.coulomb_velocity_scale,
-            perturbation=self.perturbation,
-        )
+        return self._derived(add_point_mass(self.model, jname, mass, position))
 
     def with_friction(self, viscous=None, coulomb=None, coulomb_velocity_scale=None) -> Robot:
         """A copy with other friction coefficients (None keeps the current ones)."""
-        return Robot(
-            self.model.copy(),
-            name=self.name,
-            urdf_path=self.urdf_path,
-            package_dirs=self.package_dirs,
-            viscous=self.viscous
-            if viscous is None
-            else np.broadcast_to(np.asarray(viscous, float), (self.nv,)),
-            coulomb=self.coulomb
-            if coulomb is None
-            else np.broadcast_to(np.asarray(coulomb, float), (self.nv,)),
-            locked_joints=self.locked_joints,
-            coulomb_velocity_scale=self.coulomb_velocity_scale
-            if coulomb_velocity_scale is None
-            else coulomb_velocity_scale,
-            perturbation=self.perturbation,
-        )
+        changes = {}
+        if viscous is not None:
+            changes["viscous"] = np.broadcast_to(np.asarray(viscous, float), (self.nv,))
+        if coulomb is not None:
+            changes["coulomb"] = np.broadcast_to(np.asarray(coulomb, float), (self.nv,))
+        if coulomb_velocity_scale is not None:
+            changes["coulomb_velocity_scale"] = coulomb_velocity_scale
+        return self._derived(self.model.copy(), **changes)
 
     # -- geometry (for visualisation) --------------------------------------
     def geometry_models(self):
@@ -733,7 +438,7 @@ class Robot:
         )
         if self.locked_joints:
             ids = [full.getJointId(n) for n in self.locked_joints]
-            q_ref = _lock_configuration(full, self.locked_joints)
+            q_ref = lock_configuration(full, self.locked_joints)
             _, (visual, collision) = pin.buildReducedModel(full, [visual, collision], ids, q_ref)
         return visual, collision
 
@@ -769,15 +474,6 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot(name={self.name!r}, nq={self.nq}, nv={self.nv})"
-
-
-def _lock_configuration(full: pin.Model, locked: Mapping[str, float]) -> np.ndarray:
-    q = pin.neutral(full)
-    for name, value in locked.items():
-        jm = full.joints[full.getJointId(name)]
-        if value is not None and jm.nq == 1:
-            q[jm.idx_q] = float(value)
-    return q
 
 
 def _check_mass_matrix(robot: Robot, path: Path) -> None:
@@ -831,51 +527,14 @@ def load_robot(
     RobotModelError
         With one line naming the file and the fault.
     """
-    name, path, dirs = _resolve_spec(spec)
-    if package_dirs:
-        dirs = [os.fspath(p) for p in package_dirs] + dirs
-    try:
-        erd_share = str(example_robot_data_dir().parent.parent)
-        if erd_share not in dirs:
-            dirs.append(erd_share)
-    except RobotModelError:
-        pass
-    _validate_urdf(path)
-    dynamics = _urdf_joint_dynamics(path)
-    try:
-        full = pin.buildModelFromUrdf(str(path))
-    except Exception as exc:  # Pinocchio raises ValueError/RuntimeError/std::exception
-        raise RobotModelError(f"{path}: Pinocchio cannot build a model ({exc})") from None
-
-    if isinstance(locked_joints, Mapping):
-        locked = {str(k): (None if v is None else float(v)) for k, v in locked_joints.items()}
-    else:
-        if isinstance(locked_joints, str):
-            locked_joints = [locked_joints]
-        locked = {str(k): None for k in locked_joints}
-    moving = [full.names[j] for j in range(1, full.njoints)]
-    for jname in locked:
-        if jname not in moving:
-            raise RobotModelError(
-                f"{path}: locked joint '{jname}' does not exist (moving joints: "
-                + ", ".join(moving)
-                + ")"
-            )
-    model = full
-    if locked:
-        ids = [full.getJointId(n) for n in locked]
-        model = pin.buildReducedModel(full, ids, _lock_configuration(full, locked))
-    if model.nv == 0:
-        raise RobotModelError(f"{path}: no movable joint")
-
-    viscous = np.zeros(model.nv)
-    coulomb = np.zeros(model.nv)
-    for jid in range(1, model.njoints):
-        jname = model.names[jid]
-        jm = model.joints[jid]
-        damping, friction = dynamics.get(jname, (0.0, 0.0))
-        viscous[jm.idx_v : jm.idx_v + jm.nv] = damping
-        coulomb[jm.idx_v : jm.idx_v + jm.nv] = friction
+    name, path, dirs = resolve_spec(spec)
+    dirs = search_dirs(dirs, package_dirs)
+    validate_urdf(path)
+    dynamics = urdf_joint_dynamics(path)
+    full = build_model(path)
+    locked = locked_joint_map(locked_joints)
+    model = reduced_model(full, locked, path)
+    viscous, coulomb = joint_friction(model, dynamics)
     robot = Robot(
         model,
         name=name,

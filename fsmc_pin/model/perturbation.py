@@ -1,0 +1,113 @@
+"""Model error: the per-body factors and inertia edits behind :meth:`Robot.perturbed`.
+
+These work on a Pinocchio model and return a modified copy; the
+:class:`~fsmc_pin.model.robot.Robot` methods wrap them (this module does not
+import the Robot class, so that robot.py may import it without a cycle).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InputError
+
+__all__ = ["add_point_mass", "joint_factors", "link_to_joint", "scaled_bodies"]
+
+
+def link_to_joint(model: pin.Model) -> dict[str, str]:
+    """``{link name: name of the moving joint whose body it belongs to}``."""
+    out = {}
+    for frame in model.frames:
+        if frame.type == pin.FrameType.BODY and frame.parentJoint > 0:
+            out[frame.name] = model.names[frame.parentJoint]
+    return out
+
+
+def joint_factors(
+    spec, what: str, rng, names: list[str], model: pin.Model, robot_name: str
+) -> np.ndarray:
+    """Per-joint factors 1 + p (rng None) or U(1-|p|, 1+|p|) (seeded).
+
+    Parameters
+    ----------
+    spec : None, float, sequence or mapping
+        Relative changes p (dimensionless): one for all, one per joint, or
+        ``{joint_or_link_name: p}`` (others 0).
+    what : str
+        What is scaled, for error messages.
+    rng : numpy.random.Generator or None
+        Draws the factors when given.
+    names : list of str
+        The moving joints, in body order.
+    model : pinocchio.Model
+        Where link names are looked up.
+    robot_name : str
+        For error messages.
+    """
+    n = len(names)
+    if spec is None:
+        return np.ones(n)
+    if isinstance(spec, Mapping):
+        p = np.zeros(n)
+        links = link_to_joint(model)
+        for key, val in spec.items():
+            jname = key if key in names else links.get(key)
+            if jname is None:
+                raise InputError(
+                    f"{what}: '{key}' is neither a joint nor a link of '{robot_name}' "
+                    f"(joints: {', '.join(names)})"
+                )
+            p[names.index(jname)] = float(val)
+    else:
+        p = np.broadcast_to(np.asarray(spec, dtype=float), (n,)).copy()
+    if not np.all(np.isfinite(p)) or np.any(p <= -1):
+        raise InputError(f"{what}: fractions must be finite and > -1, got {p.tolist()}")
+    if rng is None:
+        return 1.0 + p
+    return 1.0 + rng.uniform(-np.abs(p), np.abs(p))
+
+
+def scaled_bodies(model: pin.Model, mass_factors, inertia_factors) -> pin.Model:
+    """A copy with each body's mass [kg] and rotational inertia [kg m^2] scaled.
+
+    The centre of mass stays where it is; factor k applies to the body of
+    moving joint k.
+    """
+    model = model.copy()
+    for k, jid in enumerate(range(1, model.njoints)):
+        Y = model.inertias[jid]
+        model.inertias[jid] = pin.Inertia(
+            Y.mass * mass_factors[k], Y.lever.copy(), Y.inertia * inertia_factors[k]
+        )
+    return model
+
+
+def add_point_mass(model: pin.Model, jname: str, mass: float, position) -> pin.Model:
+    """A copy with a point mass [kg] at ``position`` [m] (frame of ``jname``) added.
+
+    A negative mass removes one. The change is made on the body's dynamic
+    parameters, which are linear in the masses.
+
+    Raises
+    ------
+    InputError
+        On non-finite data, or if the body's mass would not stay > 0.
+    """
+    mass = float(mass)
+    pos = np.asarray(position, dtype=float)
+    if pos.shape != (3,) or not np.all(np.isfinite(pos)) or not math.isfinite(mass):
+        raise InputError(f"point mass: mass {mass} at {position} is not finite 3-D data")
+    jid = model.getJointId(jname)
+    model = model.copy()
+    point = pin.Inertia(abs(mass), pos, np.zeros((3, 3))).toDynamicParameters()
+    phi = model.inertias[jid].toDynamicParameters() + math.copysign(1.0, mass) * point
+    if phi[0] <= 0:
+        raise InputError(
+            f"point mass: body of '{jname}' would have mass {phi[0]:.4g} kg (must stay > 0)"
+        )
+    model.inertias[jid] = pin.Inertia.FromDynamicParameters(phi)
+    return model
