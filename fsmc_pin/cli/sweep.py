@@ -7,11 +7,13 @@ summary table.
 
 from __future__ import annotations
 
+import json
 import sys
 import time
 from pathlib import Path
 
 from ..errors import InputError
+from ._common import format_table
 
 NAME = "sweep"
 HELP = (
@@ -91,8 +93,6 @@ def parse_perturb(items) -> dict | None:
 
 
 def _table(summary) -> str:
-    from ._common import format_table
-
     rows = []
     for name, c in summary["controllers"].items():
         for key, s in c["metrics"].items():
@@ -115,8 +115,7 @@ def _table(summary) -> str:
 
 
 def run(args) -> int:
-    import json
-
+    # Every command module is imported to build the parser: the sweep's modules only when run.
     from ..studies.sweep import params_hash, resolve_params, run_sweep
 
     params = resolve_params(

@@ -1,0 +1,193 @@
+"""The parameters of a sweep: canonical form, hash, per-sample seeds.
+
+:func:`sweep_params` checks and normalizes what a sweep is asked to do into
+the JSON-ready dict the manifest holds; :func:`resolve_params` completes it
+from the scenario file. :func:`params_hash` identifies a sweep by it and
+:func:`sample_seed` derives sample ``i``'s plant seed from ``(seed, i)`` only.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from .scenarios import _bundled_dir, bundled_scenarios, load_scenario
+
+__all__ = [
+    "FORMAT",
+    "DEFAULT_PERTURB",
+    "PERTURB_KEYS",
+    "params_hash",
+    "sweep_params",
+    "resolve_params",
+    "sample_seed",
+]
+
+#: Version tag of the folder layout, kept in the manifest.
+FORMAT = "fsmc-pin-sweep/1"
+#: Perturbation used when neither the command nor the scenario gives one:
+#: the paper's "masses and friction changed by 15 %".
+DEFAULT_PERTURB = {"mass": 0.15, "friction": 0.15}
+#: The keywords of :meth:`fsmc_pin.robot.Robot.perturbed`.
+PERTURB_KEYS = ("mass", "friction", "inertia")
+
+
+def _canonical_json(obj) -> str:
+    """The one JSON text of ``obj`` (sorted keys, no spaces, no NaN) that is hashed."""
+    return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def params_hash(params: Mapping) -> str:
+    """SHA-256 (hex) of the canonical JSON of ``params``."""
+    return hashlib.sha256(_canonical_json(params).encode()).hexdigest()
+
+
+def _check_perturb(perturb: Mapping) -> dict:
+    """``perturb`` checked (known keys, fractions in [0, 1)) as sorted JSON-ready floats."""
+    out = {}
+    for key, value in perturb.items():
+        if key not in PERTURB_KEYS:
+            raise InputError(
+                f"--perturb {key}=...: unknown quantity '{key}' (known: {', '.join(PERTURB_KEYS)})"
+            )
+        try:
+            p = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"--perturb {key}={value!r}: not a number") from None
+        if p.ndim > 1 or not (np.all(np.isfinite(p)) and np.all(p >= 0) and np.all(p < 1)):
+            raise InputError(
+                f"--perturb {key}={value!r}: must be a fraction in [0, 1) (or one per joint)"
+            )
+        out[key] = float(p) if p.ndim == 0 else p.tolist()
+    return dict(sorted(out.items()))
+
+
+def sweep_params(
+    scenario: str,
+    *,
+    samples: int,
+    perturb: Mapping[str, float] | None = None,
+    controllers: Sequence[str] | None = None,
+    seed: int = 0,
+    duration: float | None = None,
+    scenario_digest: str | None = None,
+) -> dict:
+    """The canonical, JSON-ready parameters of a sweep (what the manifest holds).
+
+    Parameters
+    ----------
+    scenario : str
+        Bundled scenario name or path to a scenario TOML file.
+    samples : int
+        Number of perturbed plants N (> 0).
+    perturb : mapping, optional
+        Fraction p per quantity (``mass``, ``friction``, ``inertia``); each
+        body's / joint's factor is drawn uniformly in ``[1 - p, 1 + p]``.
+        Default :data:`DEFAULT_PERTURB`.
+    controllers : sequence of str, optional
+        Controller names of the scenario to run on every plant (default:
+        all of the scenario's controllers, resolved by the caller).
+    seed : int
+        Master seed (>= 0); sample ``i`` uses :func:`sample_seed(seed, i)`.
+    duration : float, optional
+        Simulated time per run [s]; None keeps the scenario's.
+    scenario_digest : str, optional
+        A hash of the scenario's content, so that an edited scenario file is
+        seen as a changed command.
+    """
+    if isinstance(samples, bool) or int(samples) != samples or samples <= 0:
+        raise InputError(f"--samples {samples}: must be a positive integer")
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+        raise InputError(f"--seed {seed}: must be an integer >= 0")
+    if duration is not None:
+        duration = float(duration)
+        if not (math.isfinite(duration) and duration > 0):
+            raise InputError(f"--duration {duration}: must be a positive time [s]")
+    ctrls = list(controllers or [])
+    if len(set(ctrls)) != len(ctrls):
+        raise InputError(f"--controller: {ctrls} names a controller twice")
+    return {
+        "format": FORMAT,
+        "scenario": str(scenario),
+        "scenario_digest": scenario_digest,
+        "samples": int(samples),
+        "perturb": _check_perturb(DEFAULT_PERTURB if perturb is None else perturb),
+        "controllers": ctrls,
+        "seed": int(seed),
+        "duration": duration,
+    }
+
+
+def sample_seed(seed: int, index: int) -> int:
+    """The plant seed of sample ``index``: a function of ``(seed, index)`` only.
+
+    ``numpy.random.SeedSequence([seed, index])`` mixes both into well-spread
+    entropy, so neighbouring indices give unrelated streams and any one
+    sample can be recomputed without the others.
+    """
+    return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1, np.uint64)[0])
+
+
+def _scenario_text(spec: str) -> str:
+    """The TOML text of a scenario (bundled name or path), for its digest."""
+    if spec in bundled_scenarios():
+        return (_bundled_dir() / f"{spec}.toml").read_text(encoding="utf-8")
+    try:
+        return Path(spec).expanduser().read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return ""  # load_scenario reports the error with its own message
+
+
+def resolve_params(
+    scenario: str,
+    *,
+    samples: int,
+    perturb: Mapping | None = None,
+    controllers: Sequence[str] | None = None,
+    seed: int = 0,
+    duration: float | None = None,
+) -> dict:
+    """:func:`sweep_params` completed from the scenario file itself.
+
+    The scenario is loaded once here, so that a bad file, an unknown
+    controller label or a bad duration is reported before anything runs.
+    Defaults taken from the scenario: the controllers (all its labels) and
+    the perturbation fractions (its ``[perturbation]`` table; an ``inertia``
+    equal to ``mass`` is dropped so that each body is scaled as a whole, as
+    the scenario's own unseeded 1 + p does).
+    """
+    sc = load_scenario(scenario)
+    labels = list(controllers) if controllers else list(sc.controllers)
+    for label in labels:
+        if label not in sc.controllers:
+            raise InputError(
+                f"--controller {label}: scenario '{scenario}' has no controller '{label}' "
+                f"(it has: {', '.join(sc.controllers)})"
+            )
+    if perturb is None:
+        p = sc.perturbation
+        perturb = {"mass": p["mass"], "friction": p["friction"]}
+        if p["inertia"] != p["mass"]:
+            perturb["inertia"] = p["inertia"]
+    dt = sc.simulation["dt"]
+    if duration is not None:
+        steps = round(float(duration) / dt)
+        if steps < 1 or abs(steps * dt - float(duration)) > 1e-9 * max(1.0, float(duration)):
+            raise InputError(f"--duration {duration}: not a whole number of samples dt={dt} s")
+    digest = hashlib.sha256(_scenario_text(str(scenario)).encode()).hexdigest()
+    params = sweep_params(
+        str(scenario),
+        samples=samples,
+        perturb=perturb,
+        controllers=labels,
+        seed=seed,
+        duration=duration,
+        scenario_digest=digest,
+    )
+    return params

@@ -1,0 +1,180 @@
+"""Where the samples of a sweep run: this process, a local process pool, or Dask.
+
+Each runner yields the records of the given sample indices as they finish
+(in completion order, not index order); :func:`fsmc_pin.studies.sweep.run_sweep`
+appends them to the store. :class:`_Progress` is the progress bar it draws.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections.abc import Iterable
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+
+from ..errors import InputError
+from .sweep_params import params_hash
+from .sweep_worker import _context, run_sample
+
+__all__ = ["_Progress", "_pool_context", "_init_worker", "_run_local", "_run_dask"]
+
+
+class _Progress:
+    """A one-line text progress bar on stderr: done/total, rate, time left."""
+
+    def __init__(self, total: int, done: int, stream=None, enabled: bool = True):
+        self.total = total
+        self.start_done = done
+        self.done = done
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled
+        self.t0 = time.monotonic()
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self._last = 0.0
+        self.draw(force=True)
+
+    def _line(self) -> str:
+        elapsed = time.monotonic() - self.t0
+        new = self.done - self.start_done
+        rate = new / elapsed if elapsed > 0 else 0.0
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        width = 30
+        fill = int(width * self.done / self.total) if self.total else width
+        eta = "--:--" if not math.isfinite(left) else _hms(left)
+        return (
+            f"[{'#' * fill}{'.' * (width - fill)}] {self.done}/{self.total} samples  "
+            f"{rate:.2f}/s  elapsed {_hms(elapsed)}  left {eta}"
+        )
+
+    def draw(self, force: bool = False) -> None:
+        """Redraw the bar, at most every 0.1 s on a terminal and 2 s in a log (unless ``force``)."""
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        # A terminal is redrawn in place at most 10 times a second; a log
+        # file gets a line every 2 s so that it stays readable.
+        if not force and now - self._last < (0.1 if self.tty else 2.0):
+            return
+        self._last = now
+        end = "\r" if self.tty else "\n"
+        self.stream.write(self._line() + end)
+        self.stream.flush()
+
+    def step(self) -> None:
+        """Count one finished sample."""
+        self.done += 1
+        self.draw(force=self.done == self.total)
+
+    def close(self) -> None:
+        """End the bar's line on a terminal."""
+        if self.enabled and self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _hms(seconds: float) -> str:
+    """``seconds`` [s] as ``MM:SS`` or ``H:MM:SS``."""
+    s = int(round(seconds))
+    h, rem = divmod(s, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
+
+
+def _pool_context(runner, params):
+    """The multiprocessing context of the local pool, and the worker initializer.
+
+    A single-threaded caller (the command line) forks its workers after
+    loading the scenario and the simulator's compiled loop itself: every
+    worker starts with both in memory, in milliseconds. Forking a process
+    that runs threads (a Dask client, an application) can deadlock, so then
+    the workers come from a forkserver, a clean single-threaded process that
+    imports the heavy modules once; each worker loads the compiled loop from
+    numba's disk cache in its initializer.
+    """
+    import multiprocessing as mp
+    import threading
+
+    methods = mp.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        if runner is run_sample:
+            _context(params)
+        _init_worker()
+        return mp.get_context("fork"), None
+    if "forkserver" not in methods:
+        return mp.get_context("spawn"), _init_worker
+    ctx = mp.get_context("forkserver")
+    ctx.set_forkserver_preload(
+        ["fsmc_pin.simulate", "fsmc_pin.scenarios", "fsmc_pin.metrics", "fsmc_pin._compiled"]
+    )
+    return ctx, _init_worker
+
+
+def _init_worker() -> None:
+    """Load the simulator's compiled loop (numba, cached on disk) before the first sample."""
+    try:
+        from ..sim import _compiled
+    except ImportError:  # no compiled engine: simulate runs its Python loop
+        return
+    _compiled.warm_up()
+
+
+def _run_local(runner, params, indices, workers) -> Iterable[dict]:
+    """Records of ``indices`` from ``workers`` local processes (1: in this process)."""
+    if workers == 1:
+        for i in indices:
+            yield runner(params, i)
+        return
+    mp_context, initializer = _pool_context(runner, params)
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=mp_context, initializer=initializer
+    ) as pool:
+        # Keep a bounded number of tasks in flight so that an interrupt does
+        # not leave thousands of pickled tasks behind, and results stream back.
+        pending = set()
+        it = iter(indices)
+        try:
+            for i in it:
+                pending.add(pool.submit(runner, params, i))
+                if len(pending) >= 4 * workers:
+                    break
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    yield fut.result()
+                    nxt = next(it, None)
+                    if nxt is not None:
+                        pending.add(pool.submit(runner, params, nxt))
+        finally:
+            for fut in pending:
+                fut.cancel()
+
+
+def _run_dask(runner, params, indices, scheduler) -> Iterable[dict]:
+    """Records of ``indices`` from a Dask cluster (address or Client), as they finish."""
+    try:
+        # dask is optional (the [dask] extra) and slow to import: only for --scheduler.
+        from dask.distributed import Client, as_completed
+    except ImportError:  # pragma: no cover - dask is an optional dependency
+        raise InputError(
+            "--scheduler needs dask.distributed: pip install 'fsmc-pin[dask]'"
+        ) from None
+    own = isinstance(scheduler, str)
+    try:
+        client = Client(scheduler, timeout="10s") if own else scheduler
+    except (OSError, TimeoutError) as exc:
+        raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    tag = params_hash(params)[:12]
+    try:
+        futures = [
+            client.submit(runner, dict(params), i, key=f"fsmc-sweep-{tag}-{i}", pure=False)
+            for i in indices
+        ]
+        try:
+            for fut in as_completed(futures):
+                yield fut.result()
+        finally:
+            client.cancel(futures)
+    finally:
+        if own:
+            client.close()

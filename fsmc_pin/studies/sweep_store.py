@@ -1,0 +1,179 @@
+"""The durable store of a sweep: manifest, append-only samples.jsonl, exclusive lock.
+
+One folder per sweep. ``manifest.json`` holds the parameters and their hash
+(written atomically before the first sample); ``samples.jsonl`` one fsync'd
+line per finished sample, appended only by the process holding the
+``flock`` on ``.lock``. A torn last line (a killed writer) counts as not done.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from pathlib import Path
+
+from ..errors import InputError
+from ..io import write_atomic
+from .sweep_params import params_hash
+
+__all__ = ["MANIFEST", "SAMPLES", "LOCK", "SweepStore", "open_store", "load_records"]
+
+#: The files of a sweep folder (see the module docstring).
+MANIFEST = "manifest.json"
+SAMPLES = "samples.jsonl"
+LOCK = ".lock"
+
+
+def _diff(old: Mapping, new: Mapping) -> list[str]:
+    """What differs between two parameter dicts, one phrase per key, for the refusal message."""
+    out = []
+    for key in sorted(set(old) | set(new)):
+        a, b = old.get(key, "<absent>"), new.get(key, "<absent>")
+        if a != b:
+            if key == "scenario_digest":
+                out.append("the scenario file's content changed")
+            else:
+                out.append(f"{key}: {json.dumps(a)} in DIR, {json.dumps(b)} now")
+    return out
+
+
+class SweepStore:
+    """The folder of one sweep: its manifest and its append-only sample log.
+
+    Build it with :func:`open_store`; use it as a context manager so that the
+    exclusive lock is released.
+    """
+
+    def __init__(self, path: Path, params: Mapping, lock_fd: int):
+        self.path = Path(path)
+        self.params = dict(params)
+        self._lock_fd = lock_fd
+        self._fh = None
+
+    @property
+    def samples_path(self) -> Path:
+        """The append-only log ``samples.jsonl``."""
+        return self.path / SAMPLES
+
+    def records(self, *, repair: bool = True) -> dict[int, dict]:
+        """Finished samples by index, from the log (first occurrence wins).
+
+        A last line without its newline is a write the kill interrupted: that
+        sample counts as not done, and with ``repair`` (only for the owner of
+        the lock) it is cut off the file so that the next append starts on a
+        fresh line.
+        """
+        path = self.samples_path
+        if not path.exists():
+            return {}
+        data = path.read_bytes()
+        end = data.rfind(b"\n") + 1
+        if end < len(data) and repair:
+            with open(path, "r+b") as fh:
+                fh.truncate(end)
+                fh.flush()
+                os.fsync(fh.fileno())
+        data = data[:end]
+        out: dict[int, dict] = {}
+        n = self.params["samples"]
+        for lineno, line in enumerate(data.splitlines(), 1):
+            if not line.strip():
+                continue
+            try:
+                rec = json.loads(line)
+                idx = int(rec["index"])
+            except (ValueError, KeyError, TypeError):
+                raise InputError(
+                    f"{path}: line {lineno} is not a sample record; the store is damaged "
+                    "(remove the line or the folder)"
+                ) from None
+            if not 0 <= idx < n:
+                raise InputError(f"{path}: line {lineno} has index {idx}, outside 0..{n - 1}")
+            out.setdefault(idx, rec)
+        return out
+
+    def append(self, record: Mapping) -> None:
+        """Append one record as one line and fsync it before returning."""
+        if self._fh is None:
+            self._fh = open(self.samples_path, "ab")
+        self._fh.write((json.dumps(record, sort_keys=True, allow_nan=False) + "\n").encode())
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        """Close the log and release the lock (idempotent)."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)  # releases the flock
+            self._lock_fd = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def open_store(path, params: Mapping) -> SweepStore:
+    """Open (or create) the sweep folder ``path`` for ``params``.
+
+    Raises
+    ------
+    InputError
+        If the folder holds a sweep with other parameters (naming each
+        difference), is not a sweep folder, or another process is writing to
+        it.
+    """
+    import fcntl  # POSIX only: deferred so that reading a sweep imports on any platform
+
+    path = Path(path)
+    manifest = path / MANIFEST
+    if path.exists() and not path.is_dir():
+        raise InputError(f"--out {path}: exists and is not a folder")
+    path.mkdir(parents=True, exist_ok=True)
+    lock_fd = os.open(path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(lock_fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        os.close(lock_fd)
+        raise InputError(f"--out {path}: another sweep is writing to this folder") from None
+    try:
+        if manifest.exists():
+            try:
+                old = json.loads(manifest.read_text())
+                old_params = old["params"]
+            except (ValueError, KeyError, TypeError):
+                raise InputError(f"{manifest}: not a sweep manifest") from None
+            if old_params != dict(params):
+                diffs = _diff(old_params, params)
+                raise InputError(
+                    f"--out {path} holds a different sweep ({'; '.join(diffs)}): "
+                    "use another --out folder, or repeat the original command to resume"
+                )
+        else:
+            if (path / SAMPLES).exists():
+                raise InputError(f"--out {path}: has {SAMPLES} but no {MANIFEST}")
+            doc = {"params": dict(params), "hash": params_hash(params)}
+            write_atomic(manifest, json.dumps(doc, indent=2, sort_keys=True) + "\n")
+    except BaseException:
+        os.close(lock_fd)
+        raise
+    return SweepStore(path, params, lock_fd)
+
+
+def load_records(path) -> tuple[dict, list[dict]]:
+    """(params, records sorted by index) of a sweep folder, read-only.
+
+    Safe while a sweep is writing to the folder: a line being written is
+    skipped, never cut.
+    """
+    path = Path(path)
+    try:
+        params = json.loads((path / MANIFEST).read_text())["params"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise InputError(f"{path}: not a sweep folder ({exc})") from None
+    store = SweepStore(path, params, None)
+    return params, [r for _, r in sorted(store.records(repair=False).items())]
