@@ -10,24 +10,40 @@ Times (best of --repeat; the machine is shared, so single runs are noisy):
   (b) a plain reference loop written here: numpy + pin.aba, RK4, a PD law,
       the same step and duration;
 plus, to show where the Python engine's time goes, simulate() with PD and
-the FSMC controller called alone on the same inputs. Prints real-time
+the FSMC controller called alone on the same inputs; and (c) controllers
+that are not built in, compiled through the same kernel protocol: the
+example plugin TerminalSMC (examples/own_controller/terminal_smc.py, loaded
+by path) and a subclass of the built-in FSMC defined here, each as a ratio
+to the built-in FSMC's compiled wall time in the same run. Prints real-time
 factors (simulated seconds per wall second) and the ratios to the plain
-loop. The one-off compile (or on-disk cache load) of the compiled engine is
-done and printed first, outside every timed run.
+loop. The one-off compile (or on-disk cache load) of the compiled engine and
+of each kernel is done first, outside every timed run.
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from fsmc_pin.control import CONTROLLERS, make_controller
-from fsmc_pin.sim import _compiled
+from fsmc_pin.control import CONTROLLERS, AdaptiveFSMC, make_controller
+from fsmc_pin.sim import compiled
 from fsmc_pin.sim.simulate import simulate
 from fsmc_pin.studies.scenarios import load_scenario
+
+PLUGIN = str(Path(__file__).resolve().parents[1] / "examples/own_controller/terminal_smc.py")
+
+
+class PaperFSMC(AdaptiveFSMC):
+    """A user's subclass of a built-in: the FSMC with the paper's two-link gains as defaults."""
+
+    name = "paper_fsmc"
+
+    def __init__(self, robot, kp=55.0, kd=22.0, k=50.0, dt=1e-3, **options):
+        super().__init__(robot, kp, kd, k, dt, **options)
 
 
 def plain_loop(robot, qd_fn, duration, dt, kp, kd, q0):
@@ -102,6 +118,33 @@ def bench_case(ctrl_name, plant, nominal, ref, dist, gains, q0, T, dt, rep):
     return t_comp, t_sim, t_pd, t_ctrl, t_plain, dev
 
 
+def bench_plugins(plant, nominal, ref, dist, gains, q0, T, dt, rep):
+    """Compiled wall times of the built-in FSMC, the TerminalSMC plugin and a FSMC subclass."""
+    g = {k: gains[k] for k in ("kp", "kd", "k")}
+    makers = {
+        "fsmc (built-in)": lambda: make_controller("fsmc", nominal, dt=dt, **gains),
+        "TerminalSMC (plugin file)": lambda: make_controller(
+            f"{PLUGIN}:TerminalSMC", nominal, dt=dt, **g
+        ),
+        "PaperFSMC (subclass)": lambda: make_controller(PaperFSMC, nominal, dt=dt, **gains),
+    }
+
+    def run(make):
+        res = simulate(plant, make(), ref, T, dt=dt, disturbance=dist, q0=q0, engine="compiled")
+        assert res.metadata["simulate"]["engine"] == "compiled"
+
+    for make in makers.values():  # compile (or load) each kernel outside the timing
+        simulate(plant, make(), ref, 10 * dt, dt=dt, disturbance=dist, q0=q0, engine="compiled")
+    # Interleaved repeats, so that a busy moment of the machine hits all of them alike.
+    times = {name: [] for name in makers}
+    for _ in range(rep):
+        for name, make in makers.items():
+            t0 = time.perf_counter()
+            run(make)
+            times[name].append(time.perf_counter() - t0)
+    return {name: min(ts) for name, ts in times.items()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=20.0)
@@ -131,9 +174,10 @@ def main() -> None:
         ("6 DOF ur5 (scenario ur5)", *scenario_case("ur5")),
     )
     t0 = time.perf_counter()
-    _compiled.warm_up()
+    compiled.warm_up()
     t_jit = time.perf_counter() - t0
     rows = [(case[0], *bench_case(ctrl_name, *case[1:], T, dt, rep)) for case in cases]
+    plugin_rows = [(case[0], bench_plugins(*case[1:], T, dt, rep)) for case in cases]
 
     print(
         f"compiled engine: first call (compile, or load of numba's on-disk cache) {t_jit:.2f} s, "
@@ -156,6 +200,14 @@ def main() -> None:
             f"  per sample: compiled {t_comp * per:.2f} us; python {t_sim * per:.1f} us = "
             f"controller {t_ctrl * per:.1f} us + loop/integrator {(t_sim - t_ctrl) * per:.1f} us"
         )
+    print()
+    print("controllers outside the library, compiled through the kernel protocol")
+    print(f"{'':30s} {'wall s':>8s} {'x real time':>12s} {'vs fsmc':>9s}")
+    for label, times in plugin_rows:
+        print(label)
+        base = times["fsmc (built-in)"]
+        for name, t in times.items():
+            print(f"  {name:28s} {t:8.3f} {T / t:12.1f} {t / base:8.2f}x")
 
 
 if __name__ == "__main__":
