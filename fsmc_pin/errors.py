@@ -41,7 +41,7 @@ class ScenarioError(FsmcError, ValueError):
 
 
 class ControllerError(GainError):
-    """A controller spec (name, ``module:Class``, ``file.py:Class``) cannot be resolved or loaded."""
+    """A controller spec (a name, ``module:Class``, ``file.py:Class``) cannot be resolved."""
 
 
 class KernelError(FsmcError, RuntimeError):

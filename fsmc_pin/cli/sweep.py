@@ -43,7 +43,9 @@ def add_arguments(parser) -> None:
         action="append",
         default=None,
         metavar="NAME",
-        help="controller of the scenario to run (repeatable; default: all of the scenario's)",
+        help="controller label of the scenario, or any controller spec ('name', "
+        "'module:Class', 'file.py:Class') with its default parameters, to run "
+        "(repeatable; default: all of the scenario's)",
     )
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="master seed (default 0)")
     parser.add_argument(

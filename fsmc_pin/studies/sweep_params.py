@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..control.registry import resolve_controller
 from ..errors import InputError
 from .scenarios import _bundled_dir, bundled_scenarios, load_scenario
 
@@ -77,6 +78,7 @@ def sweep_params(
     seed: int = 0,
     duration: float | None = None,
     scenario_digest: str | None = None,
+    extra_controllers: Mapping[str, str] | None = None,
 ) -> dict:
     """The canonical, JSON-ready parameters of a sweep (what the manifest holds).
 
@@ -98,8 +100,11 @@ def sweep_params(
     duration : float, optional
         Simulated time per run [s]; None keeps the scenario's.
     scenario_digest : str, optional
-        A hash of the scenario's content, so that an edited scenario file is
-        seen as a changed command.
+        A hash of the scenario's content (and of the files of the controllers
+        it loads by path), so that an edited file is seen as a changed command.
+    extra_controllers : mapping, optional
+        Label -> controller spec of controllers that are not in the scenario
+        (``--controller file.py:Class``), run with their default parameters.
     """
     if isinstance(samples, bool) or int(samples) != samples or samples <= 0:
         raise InputError(f"--samples {samples}: must be a positive integer")
@@ -112,7 +117,7 @@ def sweep_params(
     ctrls = list(controllers or [])
     if len(set(ctrls)) != len(ctrls):
         raise InputError(f"--controller: {ctrls} names a controller twice")
-    return {
+    params = {
         "format": FORMAT,
         "scenario": str(scenario),
         "scenario_digest": scenario_digest,
@@ -122,6 +127,9 @@ def sweep_params(
         "seed": int(seed),
         "duration": duration,
     }
+    if extra_controllers:  # only then, so that the hash of older sweeps is unchanged
+        params["extra_controllers"] = dict(extra_controllers)
+    return params
 
 
 def sample_seed(seed: int, index: int) -> int:
@@ -163,13 +171,16 @@ def resolve_params(
     the scenario's own unseeded 1 + p does).
     """
     sc = load_scenario(scenario)
-    labels = list(controllers) if controllers else list(sc.controllers)
-    for label in labels:
-        if label not in sc.controllers:
-            raise InputError(
-                f"--controller {label}: scenario '{scenario}' has no controller '{label}' "
-                f"(it has: {', '.join(sc.controllers)})"
-            )
+    labels, extra = [], {}
+    for name in controllers or list(sc.controllers):
+        if name in sc.controllers:
+            labels.append(name)
+            continue
+        # Not a label of the scenario: a controller spec, run with its defaults.
+        spec = _absolute_spec(name)
+        label = sc.add_controller(spec)
+        labels.append(label)
+        extra[label] = spec
     if perturb is None:
         p = sc.perturbation
         perturb = {"mass": p["mass"], "friction": p["friction"]}
@@ -180,7 +191,13 @@ def resolve_params(
         steps = round(float(duration) / dt)
         if steps < 1 or abs(steps * dt - float(duration)) > 1e-9 * max(1.0, float(duration)):
             raise InputError(f"--duration {duration}: not a whole number of samples dt={dt} s")
-    digest = hashlib.sha256(_scenario_text(str(scenario)).encode()).hexdigest()
+    digest = hashlib.sha256(_scenario_text(str(scenario)).encode())
+    for label in labels:  # a controller loaded from a file is an input too
+        entry = sc.controllers[label]
+        info = resolve_controller(entry["controller"], base_dir=entry.get("base_dir", sc.base_dir))
+        if info.origin == "path":
+            digest.update(Path(info.source).read_bytes())
+    digest = digest.hexdigest()
     params = sweep_params(
         str(scenario),
         samples=samples,
@@ -189,5 +206,14 @@ def resolve_params(
         seed=seed,
         duration=duration,
         scenario_digest=digest,
+        extra_controllers=extra,
     )
     return params
+
+
+def _absolute_spec(spec: str) -> str:
+    """``file.py:Class`` with the file made absolute (workers may run elsewhere)."""
+    where, sep, attr = spec.rpartition(":")
+    if sep and where.endswith(".py"):
+        return f"{Path(where).expanduser().resolve()}:{attr}"
+    return spec

@@ -15,7 +15,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from ..errors import InputError
 from .sweep_params import params_hash
-from .sweep_worker import _context, run_sample
+from .sweep_worker import run_sample, warm_kernels
 
 __all__ = ["_Progress", "_pool_context", "_init_worker", "_run_local", "_run_dask"]
 
@@ -97,15 +97,20 @@ def _pool_context(runner, params):
 
     methods = mp.get_all_start_methods()
     if "fork" in methods and threading.active_count() == 1:
-        if runner is run_sample:
-            _context(params)
         _init_worker()
+        if runner is run_sample:
+            warm_kernels(params)
         return mp.get_context("fork"), None
     if "forkserver" not in methods:
         return mp.get_context("spawn"), _init_worker
     ctx = mp.get_context("forkserver")
     ctx.set_forkserver_preload(
-        ["fsmc_pin.simulate", "fsmc_pin.scenarios", "fsmc_pin.metrics", "fsmc_pin._compiled"]
+        [
+            "fsmc_pin.sim.simulate",
+            "fsmc_pin.studies.scenarios",
+            "fsmc_pin.sim.metrics",
+            "fsmc_pin.sim.compiled",
+        ]
     )
     return ctx, _init_worker
 
@@ -113,10 +118,10 @@ def _pool_context(runner, params):
 def _init_worker() -> None:
     """Load the simulator's compiled loop (numba, cached on disk) before the first sample."""
     try:
-        from ..sim import _compiled
-    except ImportError:  # no compiled engine: simulate runs its Python loop
+        from ..sim import compiled  # deferred on purpose: it imports numba (~0.4 s)
+    except ImportError:  # pragma: no cover - numba is a dependency
         return
-    _compiled.warm_up()
+    compiled.warm_up()
 
 
 def _run_local(runner, params, indices, workers) -> Iterable[dict]:

@@ -13,9 +13,14 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..errors import SimulationDiverged
+from ..sim.metrics import summary
+from ..sim.simulate import simulate
+from ..sim.trajectories import check_limits
+from .scenarios import load_scenario
 from .sweep_params import params_hash, sample_seed
 
-__all__ = ["run_sample"]
+__all__ = ["run_sample", "warm_kernels"]
 
 # Per-process cache: loading a scenario parses TOML and builds Pinocchio
 # models, which costs more than a short run. Keyed by the params hash.
@@ -51,9 +56,9 @@ class _Context:
     """What every sample of one sweep shares, loaded once per process."""
 
     def __init__(self, params: Mapping):
-        from .scenarios import load_scenario
-
         self.scenario = sc = load_scenario(params["scenario"])
+        for label, spec in params.get("extra_controllers", {}).items():
+            sc.add_controller(spec, label=label)
         self.nominal = sc.nominal_robot()
         self.duration = params["duration"] or sc.duration
         self.reference = sc.make_reference()
@@ -63,15 +68,10 @@ class _Context:
         self.noise = self.options.pop("noise_std")
         self.noise_seed = self.options.pop("seed")
         # The reference is checked against the limits once, not per sample.
-        from ..sim.trajectories import check_limits
-
         check_limits(self.reference, self.nominal, self.duration, dt=self.options["dt"])
 
     def run(self, label: str, plant, seed: int) -> dict:
         """Metrics of controller ``label`` on ``plant``; raises SimulationDiverged."""
-        from ..sim.metrics import summary
-        from ..sim.simulate import simulate
-
         controller = self.scenario.make_controller(label, self.nominal)
         noise_seed = self.noise_seed
         if self.noise is not None and noise_seed is None:
@@ -104,6 +104,19 @@ def _with_total(per_joint, names) -> dict:
     return out
 
 
+def warm_kernels(params: Mapping) -> None:
+    """Compile (or load from the disk cache) the kernel of every controller of the sweep.
+
+    Called in the parent before it forks its workers, so that they start with
+    the machine code in memory (a user's plugin included).
+    """
+    ctx = _context(params)
+    for label in params["controllers"]:
+        kernel = ctx.scenario.make_controller(label, ctx.nominal).kernel()
+        if kernel is not None:
+            kernel.step.compile(owner=label)
+
+
 def _context(params: Mapping) -> _Context:
     key = params_hash(params)
     ctx = _CONTEXT.get(key)
@@ -129,8 +142,6 @@ def run_sample(params: Mapping, index: int) -> dict:
         flat dict of floats), ``wall_s`` and ``cpu_s`` (wall and CPU seconds
         spent on this sample by its worker).
     """
-    from ..errors import SimulationDiverged
-
     t0, c0 = time.perf_counter(), time.process_time()
     ctx = _context(params)
     seed = sample_seed(params["seed"], index)

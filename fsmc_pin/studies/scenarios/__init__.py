@@ -384,7 +384,13 @@ class Scenario:
         base = Path(base_dir) if base_dir is not None else Path.cwd()
         where = f"{self.source} (+ controller {spec})"
         if label is None:
-            info = _resolved(spec, base, where)
+            try:
+                info = resolve_controller(spec, base_dir=base)
+            except ControllerError as exc:
+                raise ScenarioError(
+                    f"{self.source}: no controller '{spec}' (has: {', '.join(self.controllers)}), "
+                    f"and as a controller spec: {exc}"
+                ) from None
             label = getattr(info.cls, "name", None) or info.cls.__name__.lower()
             if label == "controller":  # the base class's placeholder name
                 label = info.cls.__name__.lower()
