@@ -1,0 +1,430 @@
+"""Controllers from outside the library: by path, module:Class and entry point, compiled.
+
+The plugin of these tests is written to a temporary file, as a user would
+write one, against the public API only; its kernel is model-based (it asks
+the engine for the nominal gravity) and keeps a state, so that the whole
+kernel protocol is exercised. References: the Python engine (the controller's
+own ``_compute``) for the compiled runs, the closed form of the law for the
+Python engine.
+"""
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fsmc_pin
+from fsmc_pin.cli import main
+from fsmc_pin.control import (
+    AdaptiveFSMC,
+    available_controllers,
+    make_controller,
+    resolve_controller,
+)
+from fsmc_pin.control.kernel import kernel_status
+from fsmc_pin.errors import ControllerError, GainError, KernelError, ScenarioError
+from fsmc_pin.sim.result import Result
+from fsmc_pin.studies.scenarios import load_scenario
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "own_controller"
+
+PLUGIN = '''
+"""A user's controller: PD plus the nominal gravity, and an integral of E kept as state."""
+import numpy as np
+
+from fsmc_pin.control import Controller, Kernel, as_gain, kernel_step
+
+SCALE = {scale}
+
+
+@kernel_step
+def step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+    n = q.size
+    for i in range(n):
+        e = qd[i] - q[i]
+        sig[0, i] = e
+        state[i] += e * 0.001
+        tau[i] = SCALE * (params[i] * e + params[n + i] * (vd[i] - v[i])) + G[i]
+    return 0
+
+
+class MyPD(Controller):
+    """PD plus nominal gravity, scaled by SCALE.
+
+    Parameters
+    ----------
+    robot : Robot
+        The nominal model.
+    kp : float
+        Gain [N m/rad].
+    kd : float
+        Gain [N m s/rad].
+    dt : float
+        Sample time [s].
+    """
+
+    name = "my_pd"
+    model_based = True
+    signal_names = ("e",)
+    state_names = ("integral",)
+
+    def __init__(self, robot, kp=55.0, kd=22.0, dt=1e-3):
+        super().__init__(robot, dt)
+        self.robot = robot
+        self.kp = as_gain(kp, self.n, "kp")
+        self.kd = as_gain(kd, self.n, "kd")
+        self.reset()
+
+    def reset(self):
+        super().reset()
+        self.integral = np.zeros(self.n)
+
+    def _compute(self, t, q, v, qd, vd, ad):
+        e = qd - q
+        self.signals["e"][:] = e
+        self.integral += e * 0.001
+        g = self.robot.gravity(self.robot.configuration(q))
+        return SCALE * (self.kp * e + self.kd * (vd - v)) + g
+
+    def kernel(self):
+        return Kernel(step, np.concatenate([self.kp, self.kd]), nominal=self.robot, needs="G")
+'''
+
+BROKEN = """
+from fsmc_pin.control import Controller, Kernel, kernel_step
+import numpy as np
+
+
+@kernel_step
+def bad_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+    tau[0] = "not a number"
+    return 0
+
+
+class Broken(Controller):
+    name = "broken"
+
+    def _compute(self, t, q, v, qd, vd, ad):
+        return np.zeros(self.n)
+
+    def kernel(self):
+        return Kernel(bad_step, np.zeros(1))
+"""
+
+
+def _scenario_text(controllers: str, duration: float = 2.0) -> str:
+    text = (files("fsmc_pin.studies.scenarios") / "paper_two_link.toml").read_text()
+    head = text[: text.index("# Controllers.")]
+    head = head.replace('name = "paper_two_link"', 'name = "plugin_test"')
+    head = head.replace("duration = 20.0", f"duration = {duration}")
+    return head + textwrap.dedent(controllers)
+
+
+@pytest.fixture
+def plugin_dir(tmp_path):
+    (tmp_path / "my_pd.py").write_text(PLUGIN.format(scale=1.0))
+    (tmp_path / "scenario.toml").write_text(
+        _scenario_text(
+            """
+            [controllers.mine]
+            controller = "my_pd.py:MyPD"
+            kp = 55.0
+            kd = 22.0
+
+            [controllers.pd]
+            kp = 55.0
+            kd = 22.0
+            """
+        )
+    )
+    return tmp_path
+
+
+def test_plugin_by_path_compiled_equals_python_engine(plugin_dir):
+    sc = load_scenario(plugin_dir / "scenario.toml")
+    comp = sc.run("mine")
+    py = sc.run("mine", engine="python")
+    assert comp.metadata["simulate"]["engine"] == "compiled"
+    assert py.metadata["simulate"]["engine"] == "python"
+    for name in ("q", "v", "tau", "tau_cmd"):
+        a, b = getattr(py, name), getattr(comp, name)
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * max(1.0, np.abs(a).max()))
+    np.testing.assert_allclose(comp.signals["e"], py.signals["e"], rtol=0, atol=1e-9)
+    # The law itself, from the recorded states (closed form, nominal gravity).
+    nominal = sc.nominal_robot()
+    k = 700
+    g = nominal.gravity(nominal.configuration(py.q[k]))
+    expect = 55.0 * (py.qd[k] - py.q[k]) + 22.0 * (py.vd[k] - py.v[k]) + g
+    np.testing.assert_allclose(py.tau_cmd[k], expect, rtol=1e-12)
+
+
+def test_plugin_state_is_written_back(plugin_dir):
+    sc = load_scenario(plugin_dir / "scenario.toml")
+    from fsmc_pin.sim.simulate import simulate
+
+    states = {}
+    for engine in ("compiled", "python"):
+        c = sc.make_controller("mine")
+        nominal = sc.nominal_robot()
+        simulate(sc.plant(nominal), c, sc.make_reference(), 0.5, engine=engine)
+        states[engine] = c.get_state()["integral"]
+    assert np.all(states["python"] != 0)
+    np.testing.assert_allclose(states["compiled"], states["python"], rtol=1e-12)
+
+
+def test_plugin_in_run_sweep_and_view(plugin_dir, capsys, monkeypatch):
+    monkeypatch.chdir(plugin_dir)
+    out = plugin_dir / "out"
+    argv = ["run", "scenario.toml", "--json", "--out", str(out), "--duration", "0.5"]
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)
+    mine = summary["controllers"]["mine"]
+    assert mine["engine"] == "compiled" and mine["wall_time_s"] > 0
+    assert Result.load(out / "plugin_test_mine.npz").metadata["controller"]["name"] == "my_pd"
+    # sweep with 2 workers: the workers load the plugin themselves.
+    argv = ["sweep", "scenario.toml", "--samples", "4", "--workers", "2", "--out", "sw"]
+    assert main(argv + ["--duration", "0.3", "--controller", "mine"]) == 0
+    capsys.readouterr()
+    lines = (plugin_dir / "sw" / "samples.jsonl").read_text().splitlines()
+    records = [json.loads(x) for x in lines]
+    assert sorted(r["index"] for r in records) == [0, 1, 2, 3]
+    assert all(not r["runs"]["mine"]["diverged"] for r in records)
+    # view --html
+    argv = ["view", "scenario.toml", "--controller", "mine", "--duration", "0.3"]
+    assert main(argv + ["--html", "v.html"]) == 0
+    assert (plugin_dir / "v.html").stat().st_size > 10_000
+
+
+def test_spec_on_the_command_line_runs_with_defaults(plugin_dir, capsys, monkeypatch):
+    monkeypatch.chdir(plugin_dir)
+    argv = ["run", "paper_two_link", "--controller", "my_pd.py:MyPD", "--duration", "0.2"]
+    assert main(argv + ["--json", "--out", "o"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["controllers"]["my_pd"]["engine"] == "compiled"
+
+
+def test_module_class_spec(plugin_dir, monkeypatch):
+    monkeypatch.syspath_prepend(str(plugin_dir))
+    info = resolve_controller("my_pd:MyPD")
+    assert info.origin == "module" and info.cls.__name__ == "MyPD"
+    robot = fsmc_pin.load_robot("two_link_payload")
+    c = make_controller("my_pd:MyPD", robot, kp=10.0)
+    assert c.kp.tolist() == [10.0, 10.0]
+
+
+def test_errors_name_the_label_and_parameter(plugin_dir):
+    robot = fsmc_pin.load_robot("two_link_payload")
+    spec = f"{plugin_dir / 'my_pd.py'}:MyPD"
+    with pytest.raises(GainError, match=r"controller 'mine': unknown parameter 'kq'"):
+        make_controller(spec, robot, label="mine", kq=1.0)
+    with pytest.raises(GainError, match=r"controller 'fsmc': missing parameter 'k'") as exc:
+        make_controller("fsmc", robot, kp=1.0, kd=1.0)
+    assert "_FuzzySliding" not in str(exc.value)
+    with pytest.raises(GainError, match=r"unknown parameter 's_sup_scale'"):
+        make_controller("fuzzy_smc", robot, kp=1.0, kd=1.0, kr=1.0, s_sup_scale=1.0)
+    with pytest.raises(ControllerError, match="has no attribute 'Nope'"):
+        resolve_controller(f"{plugin_dir / 'my_pd.py'}:Nope")
+    with pytest.raises(ControllerError, match="does not exist"):
+        resolve_controller("missing.py:X", base_dir=plugin_dir)
+    with pytest.raises(ControllerError, match="not a subclass"):
+        resolve_controller("numpy:ndarray")
+    (plugin_dir / "s2.toml").write_text(
+        _scenario_text('[controllers.x]\ncontroller = "my_pd.py:MyPD"\nkq = 1.0\n')
+    )
+    with pytest.raises(ScenarioError, match=r"controllers\.x\.kq.*my_pd\.py:MyPD"):
+        load_scenario(plugin_dir / "s2.toml")
+
+
+def test_broken_kernel_is_a_clear_error(tmp_path, capsys, monkeypatch):
+    (tmp_path / "broken.py").write_text(BROKEN)
+    monkeypatch.chdir(tmp_path)
+    argv = ["run", "paper_two_link", "--controller", "broken.py:Broken", "--duration", "0.1"]
+    assert main(argv + ["--out", "o"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "controller 'broken'" in err and "bad_step" in err and "does not compile" in err
+    robot = fsmc_pin.load_robot("two_link_payload")
+    ctrl = make_controller("broken.py:Broken", robot, base_dir=tmp_path)
+    ref = load_scenario("paper_two_link").make_reference()
+    fsmc_pin.simulate(robot, ctrl, ref, 0.01, engine="python")  # no kernel needed there
+    with pytest.raises(KernelError, match="controller 'broken'.*bad_step"):
+        fsmc_pin.simulate(robot, ctrl, ref, 0.01)
+
+
+def test_controllers_json_lists_builtins_and_plugins(plugin_dir, capsys):
+    assert main(["controllers", "--json", f"{plugin_dir / 'my_pd.py'}:MyPD"]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    for name in ("fsmc", "fuzzy_smc", "smc", "smc_bl", "pd", "pd_gravity", "ctc"):
+        assert rows[name]["origin"] == "built-in" and rows[name]["compiled"] is True
+    assert rows["smc"]["model_based"] is True and rows["fsmc"]["model_based"] is False
+    mine = rows[f"{plugin_dir / 'my_pd.py'}:MyPD"]
+    assert mine["origin"] == "path" and mine["compiled"] and mine["model_based"]
+    params = {p["name"]: p for p in mine["parameters"]}
+    assert params["kp"] == {"name": "kp", "required": False, "default": 55.0, "unit": "N m/rad"}
+    fsmc = {p["name"]: p for p in rows["fsmc"]["parameters"]}
+    assert fsmc["k"]["required"] and fsmc["k"]["unit"] == "N m or N"
+    assert all(r["doc"] for r in rows.values())
+
+
+def _installed_example() -> bool:
+    return any(i.name == "terminal_smc" for i in available_controllers())
+
+
+def test_entry_point_plugin_found_by_short_name(capsys, tmp_path):
+    if not _installed_example():
+        if os.environ.get("CI"):
+            pytest.fail("CI installs examples/own_controller: the entry point is missing")
+        pytest.skip("pip install ./examples/own_controller to run this test")
+    info = resolve_controller("terminal_smc")
+    assert info.origin == "entry point" and info.cls.__name__ == "TerminalSMC"
+    assert main(["controllers", "--json"]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert rows["terminal_smc"]["origin"] == "entry point" and rows["terminal_smc"]["compiled"]
+    argv = ["run", "paper_two_link", "--controller", "terminal_smc", "--duration", "0.5"]
+    assert main(argv + ["--json", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["controllers"]["terminal_smc"]["engine"] == "compiled"
+
+
+def test_example_terminal_smc_beats_the_pd_on_paper_two_link():
+    sc = load_scenario(EXAMPLE / "scenario.toml")
+    tsmc, pd = sc.run("terminal_smc"), sc.run("pd")
+    assert tsmc.metadata["simulate"]["engine"] == "compiled"
+    iae_t, iae_pd = tsmc.metrics()["iae"], pd.metrics()["iae"]
+    assert all(a < b for a, b in zip(iae_t, iae_pd)), (iae_t, iae_pd)
+    py = sc.run("terminal_smc", engine="python", duration=2.0)
+    comp = sc.run("terminal_smc", duration=2.0)
+    np.testing.assert_allclose(comp.q, py.q, rtol=0, atol=1e-9)
+
+
+def test_subclasses_of_builtins():
+    robot = fsmc_pin.load_robot("two_link_payload")
+
+    class Defaults(AdaptiveFSMC):  # changes the defaults, not the law: compiled
+        def __init__(self, robot, dt=1e-3):
+            super().__init__(robot, 55.0, 22.0, 50.0, dt)
+
+    class NewLaw(AdaptiveFSMC):  # changes the law only: must not run the old kernel
+        def _compute(self, t, q, v, qd, vd, ad):
+            return 2.0 * super()._compute(t, q, v, qd, vd, ad)
+
+    assert kernel_status(Defaults) == (True, None)
+    ok, why = kernel_status(NewLaw)
+    assert not ok and "overrides _compute" in why
+    ref = load_scenario("paper_two_link").make_reference()
+    r = fsmc_pin.simulate(robot, Defaults(robot), ref, 0.2)
+    assert r.metadata["simulate"]["engine"] == "compiled"
+    r = fsmc_pin.simulate(robot, NewLaw(robot, 55.0, 22.0, 50.0), ref, 0.2)
+    assert r.metadata["simulate"]["engine"] == "python"
+    assert "overrides _compute" in r.metadata["simulate"]["engine_fallback"]
+
+
+RUN = """
+import json, sys
+import fsmc_pin
+from fsmc_pin.sim.compiled import loop
+from fsmc_pin.studies.scenarios import load_scenario
+sc = load_scenario(sys.argv[1])
+r = sc.run("mine", duration=0.2)
+fn = loop._LOOP
+print(json.dumps({
+    "engine": r.metadata["simulate"]["engine"],
+    "tau": r.tau_cmd[50].tolist(),
+    "loop_hits": sum(fn.stats.cache_hits.values()),
+    "loop_misses": sum(fn.stats.cache_misses.values()),
+}))
+"""
+
+
+def _fresh_process(scenario: Path) -> dict:
+    out = subprocess.run(
+        [sys.executable, "-c", RUN, str(scenario)], capture_output=True, text=True, check=True
+    )
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_edited_kernel_never_runs_stale_and_the_loop_is_cached(plugin_dir):
+    scenario = plugin_dir / "scenario.toml"
+    first = _fresh_process(scenario)
+    again = _fresh_process(scenario)
+    assert first["engine"] == again["engine"] == "compiled"
+    assert again["tau"] == first["tau"]
+    # The closed loop is loaded from numba's disk cache in a new process.
+    assert again["loop_hits"] >= 1 and again["loop_misses"] == 0
+    # The user edits the kernel's file: the next process runs the new code.
+    (plugin_dir / "my_pd.py").write_text(PLUGIN.format(scale=2.0))
+    edited = _fresh_process(scenario)
+    sc = load_scenario(scenario)
+    py = sc.run("mine", duration=0.2, engine="python")
+    np.testing.assert_allclose(edited["tau"], py.tau_cmd[50], rtol=1e-9)
+    assert not np.allclose(edited["tau"], first["tau"])
+
+
+HELPER = """
+import numba
+
+@numba.njit(cache=True)
+def gain(x):
+    return {factor} * x
+"""
+
+USES_HELPER = """
+import numpy as np
+import helper
+from fsmc_pin.control import Controller, Kernel, kernel_step
+
+
+@kernel_step(sources=[helper])
+def step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+    for i in range(q.size):
+        tau[i] = helper.gain(qd[i] - q[i])
+    return 0
+
+
+class Mine(Controller):
+    name = "mine"
+
+    def _compute(self, t, q, v, qd, vd, ad):
+        return np.zeros(self.n)
+
+    def kernel(self):
+        return Kernel(step, np.zeros(1))
+"""
+
+RUN_HELPER = """
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import numpy as np
+import fsmc_pin
+from fsmc_pin.control import make_controller
+robot = fsmc_pin.load_robot("two_link_payload")
+c = make_controller("uses_helper.py:Mine", robot, base_dir=sys.argv[1])
+ref = lambda t: (np.ones(2), np.zeros(2), np.zeros(2))
+r = fsmc_pin.simulate(robot, c, ref, 0.01, check_reference=False)
+print(json.dumps(r.tau_cmd[0].tolist()))
+"""
+
+
+def test_an_edited_helper_file_listed_in_sources_recompiles_the_step(tmp_path):
+    (tmp_path / "helper.py").write_text(HELPER.format(factor=3.0))
+    (tmp_path / "uses_helper.py").write_text(USES_HELPER)
+
+    def run():
+        out = subprocess.run(
+            [sys.executable, "-c", RUN_HELPER, str(tmp_path)],
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    assert run() == [3.0, 3.0]
+    (tmp_path / "helper.py").write_text(HELPER.format(factor=5.0))
+    assert run() == [5.0, 5.0]
