@@ -8,6 +8,7 @@ public front door; the module paths of the first release (``fsmc_pin.robot``,
 ``fsmc_pin.controllers``, ``fsmc_pin.simulate``, ...) still work as aliases.
 """
 
+import importlib as _importlib
 import sys as _sys
 
 from . import _aliases
@@ -45,10 +46,8 @@ _LAZY = {
 def __getattr__(name):
     if name not in _LAZY:
         raise AttributeError(f"module 'fsmc_pin' has no attribute {name!r}")
-    import importlib
-
     module, attr = _LAZY[name]
-    mod = importlib.import_module(f".{module}", __name__)
+    mod = _importlib.import_module(f".{module}", __name__)
     return mod if attr is None else getattr(mod, attr)
 
 

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fsmc_pin import InputError, load_robot
+from fsmc_pin import InputError, ScenarioError, load_robot
 from fsmc_pin.studies.sweep import (
     SAMPLES,
     load_records,
@@ -234,7 +234,7 @@ def test_changed_command_on_the_same_folder_is_refused(tmp_path):
 
 def test_bad_options_are_one_line_errors(tmp_path):
     scen = _scenario(tmp_path)
-    with pytest.raises(InputError, match="no controller 'smx'"):
+    with pytest.raises(ScenarioError, match="no controller 'smx'"):
         resolve_params(scen, samples=2, controllers=["smx"])
     with pytest.raises(InputError, match="unknown quantity 'massx'"):
         resolve_params(scen, samples=2, perturb={"massx": 0.1})

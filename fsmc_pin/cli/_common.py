@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from ..errors import InputError
+
 # Re-exported for the subcommands; the library imports them from fsmc_pin.io.
 from ..io import write_atomic, write_json
+from ..model.robot import load_robot
 
 __all__ = ["add_robot_arguments", "robot_from_args", "write_atomic", "write_json", "format_table"]
 
@@ -30,8 +33,6 @@ def add_robot_arguments(parser) -> None:
 
 
 def parse_locks(items) -> dict:
-    from ..errors import InputError
-
     out = {}
     for item in items:
         name, sep, value = item.partition("=")
@@ -43,8 +44,6 @@ def parse_locks(items) -> dict:
 
 
 def robot_from_args(args):
-    from ..model.robot import load_robot
-
     return load_robot(
         args.robot, locked_joints=parse_locks(args.lock), package_dirs=args.package_dir or None
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import InputError
+from ..studies.reproduce import reproduce
 
 NAME = "reproduce"
 HELP = "reproduce the paper's experiments: Table 3, Figures 4-5, a verdict on every claim"
@@ -45,7 +46,6 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     # Deferred: the CLI imports every command module at start-up; only this one needs the study.
-    from ..studies.reproduce import reproduce
 
     if args.workers < 1:
         raise InputError(f"--workers {args.workers}: must be >= 1")

@@ -6,6 +6,8 @@ import json
 import time
 from pathlib import Path
 
+from ..errors import InputError
+from ..studies.scenarios import load_scenario
 from ._common import format_table, write_json
 
 NAME = "run"
@@ -47,8 +49,6 @@ def _fmt(values) -> str:
 
 
 def run(args) -> int:
-    from ..errors import InputError
-    from ..studies.scenarios import load_scenario
 
     scenario = load_scenario(args.scenario)
     labels = [

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
+from ..studies.sweep import params_hash, resolve_params, run_sweep
 from ._common import format_table
 
 NAME = "sweep"
@@ -118,7 +119,6 @@ def _table(summary) -> str:
 
 def run(args) -> int:
     # Every command module is imported to build the parser: the sweep's modules only when run.
-    from ..studies.sweep import params_hash, resolve_params, run_sweep
 
     params = resolve_params(
         args.scenario,

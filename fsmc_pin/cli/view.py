@@ -13,6 +13,11 @@ import time
 import webbrowser
 from pathlib import Path
 
+from ..errors import InputError
+from ..sim.result import Result
+from ..studies.scenarios import load_scenario
+from ..viz import Viewer, robot_for_result
+
 NAME = "view"
 HELP = "animate results in the browser (meshcat): live, or as a self-contained HTML file"
 ORDER = 40
@@ -66,9 +71,6 @@ def add_arguments(parser) -> None:
 
 def _results(args):
     """The results to show: loaded from .npz files, or simulated from a scenario."""
-    from ..errors import InputError
-    from ..sim.result import Result
-    from ..studies.scenarios import load_scenario
 
     sources = args.source
     if all(s.endswith(".npz") for s in sources):
@@ -98,8 +100,6 @@ def _results(args):
 
 
 def run(args) -> int:
-    from ..errors import InputError
-    from ..viz import Viewer, robot_for_result
 
     if not args.fps > 0:
         raise InputError(f"--fps {args.fps}: must be > 0")

@@ -30,6 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..io import write_atomic
+from .metrics import summary
 
 __all__ = ["Result", "load_result"]
 
@@ -86,8 +88,6 @@ class Result:
 
     def metrics(self, **kwargs) -> dict:
         """:func:`fsmc_pin.metrics.summary` of this result."""
-        from .metrics import summary
-
         return summary(self, **kwargs)
 
     # -- files ---------------------------------------------------------------
@@ -99,8 +99,6 @@ class Result:
 
     def save(self, path) -> Path:
         """Write one ``.npz`` file atomically (temporary file, then rename)."""
-        from ..io import write_atomic
-
         path = Path(path)
         buf = io.BytesIO()
         meta = json.dumps(self.metadata, sort_keys=True)
@@ -132,8 +130,6 @@ class Result:
 
     def to_csv(self, path) -> Path:
         """Write every time series as one CSV file (one row per sample), atomically."""
-        from ..io import write_atomic
-
         names = self.joint_names
         cols = [("t", self.t[:, None])]
         for k in ("q", "v", "qd", "vd", "ad", "tau", "tau_cmd"):

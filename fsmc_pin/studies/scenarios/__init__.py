@@ -38,6 +38,10 @@ from pathlib import Path
 
 from ...control.registry import make_controller, resolve_controller
 from ...errors import ControllerError, FsmcError, ScenarioError
+from ...model.robot import load_robot
+from ...sim import trajectories as tr
+from ...sim.disturbances import SineDisturbance
+from ...sim.simulate import simulate
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -312,8 +316,6 @@ class Scenario:
 
     def nominal_robot(self):
         """The nominal model (what model-based controllers know), a new Robot each call."""
-        from ...model.robot import load_robot
-
         spec = self.robot["spec"]
         if self.base_dir is not None and (spec.endswith((".urdf", ".xml")) or "/" in spec):
             path = Path(spec)
@@ -345,8 +347,6 @@ class Scenario:
             raise self._err(exc) from None
 
     def make_reference(self):
-        from ...sim import trajectories as tr
-
         r = self.reference
         try:
             if r["kind"] == "paper_two_link":
@@ -360,8 +360,6 @@ class Scenario:
             raise self._err(exc) from None
 
     def make_disturbance(self):
-        from ...sim.simulate import SineDisturbance
-
         d = self.disturbance
         if d["kind"] == "none":
             return None
@@ -449,8 +447,6 @@ class Scenario:
 
         ``overrides`` are passed to :func:`~fsmc_pin.simulate.simulate`.
         """
-        from ...sim.simulate import simulate
-
         nominal = self.nominal_robot()
         plant = self.plant(nominal)
         # The controller gets its own fresh nominal model, never the plant.
