@@ -73,7 +73,7 @@ def main(argv=None) -> int:
     fuzzy._engine(np.zeros(2), np.zeros(2), np.zeros(2), np.empty(2), np.empty(2))
     t_jit = time.perf_counter() - t0
     print(
-        f"import fsmc_pin.controllers: {t_import * 1e3:.0f} ms "
+        f"import fsmc_pin.control: {t_import * 1e3:.0f} ms "
         f"(numba {'already' if numba_loaded else 'not yet'} imported)"
     )
     print(f"fast path: {'numba' if fast else 'NOT AVAILABLE'}; compile/cache load {t_jit:.2f} s")

@@ -1,11 +1,11 @@
-"""Speed of fsmc_pin.simulate against a plain numpy + pin.aba RK4 loop, in one run.
+"""Speed of fsmc_pin.sim.simulate against a plain numpy + pin.aba RK4 loop, in one run.
 
 Usage: python benchmarks/bench_simulate.py [--duration 20] [--repeat 3] [--controller fsmc]
 
 Times (best of --repeat; the machine is shared, so single runs are noisy):
   (a) simulate() with the adaptive FSMC ("fsmc") on paper_two_link (20 s at
       1 kHz, the scenario's plant, disturbance and reference) and on ur5,
-      with engine="compiled" (the numba loop of fsmc_pin._compiled) and
+      with engine="compiled" (the numba loop of fsmc_pin.sim.compiled) and
       engine="python" (the reference loop);
   (b) a plain reference loop written here: numpy + pin.aba, RK4, a PD law,
       the same step and duration;

@@ -3,9 +3,9 @@
 Times, in one run of this script and on the same samples:
 
 1. ``sequential``: a plain loop in this process that builds each sample's
-   perturbed plant and calls :func:`fsmc_pin.simulate.simulate` directly,
+   perturbed plant and calls :func:`fsmc_pin.sim.simulate.simulate` directly,
    no store, no pool (the baseline);
-2. ``sweep, 1 worker``: :func:`fsmc_pin.sweep.run_sweep` in this process
+2. ``sweep, 1 worker``: :func:`fsmc_pin.studies.sweep.run_sweep` in this process
    (store, fsync per sample, metrics, reports);
 3. ``sweep, K workers``: the same through the local process pool, K = 2 by
    default (``--workers``).

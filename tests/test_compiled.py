@@ -5,7 +5,7 @@
 * its M, N, G and RNEA (for the model-based controllers) against
   ``pin.crba``, ``pin.computeCoriolisMatrix``,
   ``pin.computeGeneralizedGravity`` and ``pin.rnea``;
-* its fuzzy kernels against the brute-force references of fsmc_pin.fuzzy;
+* its fuzzy kernels against the brute-force references of fsmc_pin.control.fuzzy;
 * whole closed-loop runs against the Python engine (the reference loop),
   divergence, fallback of unsupported cases.
 """

@@ -1,7 +1,7 @@
 """The fuzzy engine against pyfuzzylite (a test-only oracle) and the errata's properties.
 
 Oracle set-up (pyfuzzylite 7.1.1, ``import fuzzylite as fl``), built here from
-the errata, independently of fsmc_pin.fuzzy:
+the errata, independently of fsmc_pin.control.fuzzy:
 
 * Table 1: two inputs with seven sets (Triangle inside, Ramp shoulders NB/PB
   that stay at 1 beyond +-1), 49 rules "if s is A and ds is B then u is C"
@@ -311,6 +311,6 @@ def test_importing_the_controllers_does_not_import_numba():
     import subprocess
     import sys
 
-    code = "import sys, fsmc_pin.controllers; print('numba' in sys.modules)"
+    code = "import sys, fsmc_pin.control; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"

@@ -1,4 +1,4 @@
-"""Tests of fsmc_pin.properties against references typed from the paper and errata.
+"""Tests of fsmc_pin.analysis.properties against references typed from the paper and errata.
 
 The closed-form models below are written from the paper's printed equations
 (Sec. 5.1, eq. 33-38; Sec. 5.2, eq. 41-47) and the errata, independently of

@@ -2,7 +2,7 @@
 
 The IAE, effort and chattering index of the JSON tables are recomputed here
 from the saved ``.npz`` runs with plain numpy (trapezoid rule written out,
-not through fsmc_pin.metrics), so a wrong bookkeeping in the study
+not through fsmc_pin.sim.metrics), so a wrong bookkeeping in the study
 (a run filed under the wrong controller, a metric on the wrong array) fails.
 """
 

@@ -82,9 +82,7 @@ class TerminalSMC(Controller):
     name = "terminal_smc"
     signal_names = ("s", "u_r")
 
-    def __init__(
-        self, robot, kp=55.0, kd=22.0, k=50.0, beta=10.0, gamma=5 / 3, phi=0.05, dt=1e-3
-    ):
+    def __init__(self, robot, kp=55.0, kd=22.0, k=50.0, beta=10.0, gamma=5 / 3, phi=0.05, dt=1e-3):
         super().__init__(robot, dt)
         n = self.n
         self.kp = as_gain(kp, n, "kp")

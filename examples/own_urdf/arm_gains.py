@@ -130,7 +130,7 @@ def _vec(x) -> str:
 
 
 def scenario_toml(robot, gains: dict, *, name: str, spec: str, locks=(), duration=10.0) -> str:
-    """A scenario file (the schema of fsmc_pin.scenarios) with these gains."""
+    """A scenario file (the schema of fsmc_pin.studies.scenarios) with these gains."""
     n = robot.nv
     g = gains
     terms = ",\n  ".join(f"[{j}, {g['amplitude']:g}, {g['omega']:g}, 0.0]" for j in range(n))

@@ -1,6 +1,6 @@
 """``fsmc-pin sweep SCENARIO --samples N``: Monte Carlo over model error, resumable.
 
-Thin over :mod:`fsmc_pin.sweep`: parses the options into the canonical
+Thin over :mod:`fsmc_pin.studies.sweep`: parses the options into the canonical
 parameters, runs the missing samples (local pool or Dask), prints the
 summary table.
 """

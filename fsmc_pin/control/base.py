@@ -23,7 +23,7 @@ it runs in the Python engine, unchanged.
 
 Model-free controllers receive the robot only to read the joint count and
 names; model-based ones (SMC, computed torque, PD + gravity) receive their
-own *nominal* :class:`~fsmc_pin.robot.Robot`, which is never the plant's
+own *nominal* :class:`~fsmc_pin.model.robot.Robot`, which is never the plant's
 object: model error is the difference between the two.
 """
 

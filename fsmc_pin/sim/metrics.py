@@ -145,7 +145,7 @@ def chattering_index(t, tau) -> np.ndarray:
 
 
 def summary(result, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
-    """Every metric of a :class:`~fsmc_pin.result.Result`, JSON-ready, per joint lists."""
+    """Every metric of a :class:`~fsmc_pin.sim.result.Result`, JSON-ready, per joint lists."""
     t = result.t
     e = result.qd - result.q
     tau = result.tau

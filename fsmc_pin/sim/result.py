@@ -87,7 +87,7 @@ class Result:
         return float(self.t[-1] - self.t[0])
 
     def metrics(self, **kwargs) -> dict:
-        """:func:`fsmc_pin.metrics.summary` of this result."""
+        """:func:`fsmc_pin.sim.metrics.summary` of this result."""
         return summary(self, **kwargs)
 
     # -- files ---------------------------------------------------------------

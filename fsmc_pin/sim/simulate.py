@@ -69,14 +69,14 @@ def simulate(
     Parameters
     ----------
     plant : Robot
-        The arm that is simulated (possibly :meth:`~fsmc_pin.robot.Robot.perturbed`).
+        The arm that is simulated (possibly :meth:`~fsmc_pin.model.robot.Robot.perturbed`).
         Its friction and effort limits are used.
     controller : Controller
         Called as ``controller(t, q, v, qd, vd, ad)`` every ``dt``; q are the
         plant's joint coordinates (nv, continuous joints unwrapped). It is
         :meth:`reset` first. Its ``dt`` must equal ``dt``.
     reference : reference or callable
-        ``t -> (qd, qd', qd'')``, see :mod:`fsmc_pin.trajectories`.
+        ``t -> (qd, qd', qd'')``, see :mod:`fsmc_pin.sim.trajectories`.
     duration : float
         Simulated time [s], a multiple of ``dt``.
     dt : float
@@ -100,7 +100,7 @@ def simulate(
         zero (the neutral configuration, at rest) by default.
     check_reference : bool
         Check the reference against the position and velocity limits first
-        (:func:`~fsmc_pin.trajectories.check_limits`).
+        (:func:`~fsmc_pin.sim.trajectories.check_limits`).
     divergence_factor : float
         A speed above this multiple of the velocity limit counts as divergence.
     scenario : str, optional

@@ -20,7 +20,7 @@ independent and go to a process pool. Everything lands in one folder:
 ``fig*.png``             Figures 4-5 (two-link), the SCARA figures, kr(t),
                          the IAE bar chart
 ``*_animation.html``     one self-contained animation per robot (FSMC, SMC)
-``runs/*.npz``           every run (:meth:`fsmc_pin.result.Result.load`), so
+``runs/*.npz``           every run (:meth:`fsmc_pin.sim.result.Result.load`), so
                          every number can be recomputed
 ``report.md``            all of the above as one page
 ``summary.json``         every run's metrics, the assumptions, the timings
@@ -37,7 +37,7 @@ are listed with the others, :data:`CLAIM_THRESHOLDS`):
   ``[t_start, T]`` differs from SMC's by at most ``effort_tol`` (relative) on
   every joint.
 * **no chattering**: the share of FSMC's torque power above 10 Hz
-  (:func:`fsmc_pin.metrics.high_frequency_share`) over ``[t_start, T]`` is
+  (:func:`fsmc_pin.sim.metrics.high_frequency_share`) over ``[t_start, T]`` is
   below ``hf_max`` on every joint.
 * **robust to the parameter change**: FSMC's IAE (summed over the joints)
   on the perturbed plant is at most ``robust_max`` times the one on the

@@ -1,7 +1,7 @@
 """Monte Carlo sweeps over model error: durable, resumable, local pool or Dask.
 
 A *sweep* draws ``samples`` perturbed plants from a scenario's nominal robot
-(:meth:`fsmc_pin.robot.Robot.perturbed` with per-body factors drawn
+(:meth:`fsmc_pin.model.robot.Robot.perturbed` with per-body factors drawn
 uniformly in ``[1 - p, 1 + p]``), runs every chosen controller on each, and
 records the metrics of every run. Sample ``i`` is reproducible on its own:
 its plant seed is derived from ``(seed, i)`` only (:func:`sample_seed`), never

@@ -35,7 +35,7 @@ FORMAT = "fsmc-pin-sweep/1"
 #: Perturbation used when neither the command nor the scenario gives one:
 #: the paper's "masses and friction changed by 15 %".
 DEFAULT_PERTURB = {"mass": 0.15, "friction": 0.15}
-#: The keywords of :meth:`fsmc_pin.robot.Robot.perturbed`.
+#: The keywords of :meth:`fsmc_pin.model.robot.Robot.perturbed`.
 PERTURB_KEYS = ("mass", "friction", "inertia")
 
 

@@ -119,7 +119,7 @@ def main(argv=None) -> int:
     :class:`~fsmc_pin.errors.FsmcError`, reported in one line on stderr).
     """
     ap = argparse.ArgumentParser(
-        prog="python -m fsmc_pin.tuning", description=__doc__.split("\n")[0]
+        prog="python -m fsmc_pin.studies.tuning", description=__doc__.split("\n")[0]
     )
     ap.add_argument("--out", default="results/tuning", metavar="DIR", help="output folder")
     ap.add_argument("--quick", action="store_true", help="tiny grid at 2 s (smoke run)")

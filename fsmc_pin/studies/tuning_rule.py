@@ -32,7 +32,7 @@ def mass_scale(scenario) -> float:
     the configurations the arm visits (up to its tracking error). Mixed
     revolute/prismatic arms mix kg m^2 and kg, as ``M`` itself does in joint
     coordinates; the eigenvalue is that of the matrix the sampled loop sees.
-    ``scenario`` is a :class:`~fsmc_pin.scenarios.Scenario` or a bundled name.
+    ``scenario`` is a :class:`~fsmc_pin.studies.scenarios.Scenario` or a bundled name.
     """
     sc = load_scenario(scenario) if isinstance(scenario, str) else scenario
     rob = sc.nominal_robot()

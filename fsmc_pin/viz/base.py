@@ -114,7 +114,7 @@ class BaseViewer(abc.ABC):
         return arr
 
     def add_result(self, result, *, robot=None, label: str | None = None, **kwargs) -> str:
-        """Add a :class:`~fsmc_pin.result.Result` (actual q, reference qd); returns its label.
+        """Add a :class:`~fsmc_pin.sim.result.Result` (actual q, reference qd); returns its label.
 
         ``robot`` defaults to the nominal robot named in the result's metadata
         (:func:`robot_for_result`); ``label`` to its controller label.
@@ -160,7 +160,7 @@ class BaseViewer(abc.ABC):
 
 
 def robot_for_result(result):
-    """Load the (nominal) robot a :class:`~fsmc_pin.result.Result` was simulated on.
+    """Load the (nominal) robot a :class:`~fsmc_pin.sim.result.Result` was simulated on.
 
     The result's metadata names the robot spec, its URDF and its locked
     joints; the kinematics (all the viewer needs) do not depend on the

@@ -420,7 +420,7 @@ class Scenario:
             raise ScenarioError(f"{self.source}: controllers.{label}: {exc}") from None
 
     def simulate_options(self, nv: int) -> dict:
-        """The keyword arguments of :func:`~fsmc_pin.simulate.simulate` this scenario sets.
+        """The keyword arguments of :func:`~fsmc_pin.sim.simulate.simulate` this scenario sets.
 
         dt, substeps, saturate, disturbance, noise_std, seed, q0, v0 and
         scenario, for a robot with ``nv`` joints; the plant, the controller,
@@ -445,7 +445,7 @@ class Scenario:
     def run(self, label: str, *, duration: float | None = None, **overrides):
         """Simulate controller ``label`` on this scenario; returns a Result.
 
-        ``overrides`` are passed to :func:`~fsmc_pin.simulate.simulate`.
+        ``overrides`` are passed to :func:`~fsmc_pin.sim.simulate.simulate`.
         """
         nominal = self.nominal_robot()
         plant = self.plant(nominal)

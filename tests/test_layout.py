@@ -1,0 +1,72 @@
+"""The package's shape: layers (lint-imports checks the imports), sizes, the old module paths."""
+
+import ast
+import importlib
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import fsmc_pin
+from fsmc_pin._aliases import ALIASES
+
+PACKAGE = Path(fsmc_pin.__file__).parent
+MODULES = sorted(PACKAGE.rglob("*.py"))
+# Compiled (numba) loops are long on purpose: one function, no calls per sample.
+COMPILED = {"_jit", "numba.njit", "kernel_step", "cached_njit"}
+MAX_MODULE_LINES = 600
+MAX_FUNCTION_LINES = 80
+
+
+def _code_lines(fn: ast.FunctionDef) -> int:
+    """Lines of a function without its docstring."""
+    lines = fn.end_lineno - fn.lineno + 1
+    first = fn.body[0]
+    if isinstance(first, ast.Expr) and isinstance(getattr(first, "value", None), ast.Constant):
+        if isinstance(first.value.value, str):
+            lines -= first.end_lineno - first.lineno + 1
+    return lines
+
+
+def test_modules_and_functions_stay_small():
+    too_long = []
+    for path in MODULES:
+        src = path.read_text()
+        rel = path.relative_to(PACKAGE.parent)
+        if len(src.splitlines()) > MAX_MODULE_LINES:
+            too_long.append(f"{rel}: {len(src.splitlines())} lines")
+        for node in ast.walk(ast.parse(src)):
+            if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            decorators = {ast.unparse(d).split("(")[0] for d in node.decorator_list}
+            if decorators & COMPILED or node.name == "closed_loop":
+                continue
+            if _code_lines(node) > MAX_FUNCTION_LINES:
+                too_long.append(f"{rel}:{node.lineno} {node.name}: {_code_lines(node)} lines")
+    assert not too_long, "\n".join(too_long)
+
+
+@pytest.mark.parametrize("old, new", sorted(ALIASES.items()))
+def test_first_release_module_paths_still_import(old, new):
+    assert importlib.import_module(old) is importlib.import_module(new)
+
+
+def test_public_api_of_the_first_release():
+    from fsmc_pin.controllers import make_controller
+    from fsmc_pin.simulate import SineDisturbance
+    from fsmc_pin.trajectories import paper_two_link_reference
+
+    assert callable(fsmc_pin.simulate) and not isinstance(fsmc_pin.simulate, type(sys))
+    robot = fsmc_pin.load_robot("two_link_payload")
+    ctrl = make_controller("pd", robot, kp=55.0, kd=22.0)
+    res = fsmc_pin.simulate(
+        robot, ctrl, paper_two_link_reference(), 0.1, disturbance=SineDisturbance(5.0, 3.0)
+    )
+    assert fsmc_pin.metrics.iae(res.t, res.qd - res.q).shape == (2,)
+
+
+def test_importing_the_package_and_its_controllers_does_not_import_numba():
+    code = "import sys, fsmc_pin, fsmc_pin.control, fsmc_pin.cli; print('numba' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
