@@ -2,7 +2,8 @@
 
 Usage: python benchmarks/bench_simulate.py [--duration 20] [--repeat 3] [--controller fsmc]
 
-Times (best of --repeat; the machine is shared, so single runs are noisy):
+Times (best of --repeat rounds, the candidates interleaved in each round; the machine
+is shared, so single runs are noisy):
   (a) simulate() with the adaptive FSMC ("fsmc") on paper_two_link (20 s at
       1 kHz, the scenario's plant, disturbance and reference) and on ur5,
       with engine="compiled" (the numba loop of fsmc_pin.sim.compiled) and
@@ -74,13 +75,19 @@ def plain_loop(robot, qd_fn, duration, dt, kp, kd, q0):
     return qs
 
 
-def best(fn, repeat):
-    times = []
+def interleaved(fns, repeat):
+    """Best wall time of each function over ``repeat`` rounds that run them all in turn.
+
+    Interleaving makes a slow moment of the (shared) machine hit every
+    candidate alike, so the ratios printed are measured under the same load.
+    """
+    times = [[] for _ in fns]
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+        for fn, ts in zip(fns, times):
+            t0 = time.perf_counter()
+            fn()
+            ts.append(time.perf_counter() - t0)
+    return [min(ts) for ts in times]
 
 
 def bench_case(ctrl_name, plant, nominal, ref, dist, gains, q0, T, dt, rep):
@@ -92,9 +99,6 @@ def bench_case(ctrl_name, plant, nominal, ref, dist, gains, q0, T, dt, rep):
         assert res.metadata["simulate"]["engine"] == engine
         return res
 
-    t_comp = best(lambda: run(engine="compiled"), rep)
-    t_sim = best(run, rep)
-    t_pd = best(lambda: run("pd", {"kp": gains["kp"], "kd": gains["kd"]}), rep)
     # The controller alone, on the inputs of a recorded run.
     res = run()
     dev = np.max(np.abs(run(engine="compiled").q - res.q))
@@ -105,7 +109,6 @@ def bench_case(ctrl_name, plant, nominal, ref, dist, gains, q0, T, dt, rep):
         for k in range(res.t.size):
             c(res.t[k], res.q[k], res.v[k], res.qd[k], res.vd[k], res.ad[k])
 
-    t_ctrl = best(ctrl_only, rep)
     samples = ref.sample(np.arange(int(round(T / dt)) + 1) * dt)
 
     def qd_fn(t):
@@ -114,7 +117,16 @@ def bench_case(ctrl_name, plant, nominal, ref, dist, gains, q0, T, dt, rep):
 
     kp = np.broadcast_to(np.asarray(gains["kp"], dtype=float), (plant.nv,))
     kd = np.broadcast_to(np.asarray(gains["kd"], dtype=float), (plant.nv,))
-    t_plain = best(lambda: plain_loop(plant, qd_fn, T, dt, kp, kd, q0), rep)
+    t_comp, t_sim, t_pd, t_ctrl, t_plain = interleaved(
+        [
+            lambda: run(engine="compiled"),
+            run,
+            lambda: run("pd", {"kp": gains["kp"], "kd": gains["kd"]}),
+            ctrl_only,
+            lambda: plain_loop(plant, qd_fn, T, dt, kp, kd, q0),
+        ],
+        rep,
+    )
     return t_comp, t_sim, t_pd, t_ctrl, t_plain, dev
 
 
@@ -135,14 +147,8 @@ def bench_plugins(plant, nominal, ref, dist, gains, q0, T, dt, rep):
 
     for make in makers.values():  # compile (or load) each kernel outside the timing
         simulate(plant, make(), ref, 10 * dt, dt=dt, disturbance=dist, q0=q0, engine="compiled")
-    # Interleaved repeats, so that a busy moment of the machine hits all of them alike.
-    times = {name: [] for name in makers}
-    for _ in range(rep):
-        for name, make in makers.items():
-            t0 = time.perf_counter()
-            run(make)
-            times[name].append(time.perf_counter() - t0)
-    return {name: min(ts) for name, ts in times.items()}
+    best = interleaved([lambda m=make: run(m) for make in makers.values()], rep)
+    return dict(zip(makers, best))
 
 
 def main() -> None:

@@ -32,22 +32,22 @@ def smc_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
     """
     n = q.size
     use_phi = params[3 * n] != 0.0
-    qr_d = np.empty(n)
-    qr_dd = np.empty(n)
+    # qr' is kept in tau and qr'' in the u_r row until u_eq is formed (no allocation).
     for i in range(n):
         e = qd[i] - q[i]
         de = vd[i] - v[i]
         ce = params[i] * e
         sig[0, i] = ce + de  # s
-        qr_d[i] = vd[i] + ce  # eq. (19)
-        qr_dd[i] = ad[i] + params[i] * de
+        tau[i] = vd[i] + ce  # qr', eq. (19)
+        sig[2, i] = ad[i] + params[i] * de  # qr''
     for i in range(n):
         mq = 0.0
         nq = 0.0
         for j in range(n):
-            mq += M[i, j] * qr_dd[j]
-            nq += N[i, j] * qr_d[j]
-        u_eq = mq + nq + G[i] + H[i]
+            mq += M[i, j] * sig[2, j]
+            nq += N[i, j] * tau[j]
+        sig[1, i] = mq + nq + G[i] + H[i]  # u_eq
+    for i in range(n):
         s = sig[0, i]
         if use_phi:
             sw = min(max(s / params[2 * n + i], -1.0), 1.0)  # np.clip(s / phi, -1, 1)
@@ -55,9 +55,8 @@ def smc_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
                 sw = s
         else:
             sw = 1.0 if s > 0 else (-1.0 if s < 0 else (0.0 if s == 0 else s))  # np.sign
-        sig[1, i] = u_eq
         sig[2, i] = params[n + i] * sw
-        tau[i] = u_eq + sig[2, i]
+        tau[i] = sig[1, i] + sig[2, i]
     return 0
 
 

@@ -49,56 +49,6 @@ def _friction_into(vel, fv, fc, cscale, has_coulomb, out):
             out[i] = fv[i] * x + fc[i] * sg
 
 
-@_jit
-def _rk4_sample(mdl, theta, v, tau, D, j, has_dist, substeps, h, fv, fc, cscale, has_coulomb, w):
-    """Integrate one held sample with ``substeps`` RK4 steps; returns the next disturbance index."""
-    ws, fr, f0, fm, f1, net, a1, a2, a3, a4, v2, v3, v4, q2, q3, q4 = w
-    n = theta.size
-    h2 = 0.5 * h
-    h6 = h / 6.0
-    for _ in range(substeps):
-        for i in range(n):
-            if has_dist:
-                f0[i] = tau[i] - D[j, i]
-                fm[i] = tau[i] - D[j + 1, i]
-                f1[i] = tau[i] - D[j + 2, i]
-            else:
-                f0[i] = tau[i]
-                fm[i] = tau[i]
-                f1[i] = tau[i]
-        j += 2
-        _friction_into(v, fv, fc, cscale, has_coulomb, fr)
-        for i in range(n):
-            net[i] = f0[i] - fr[i]
-        _aba_into(mdl, theta, v, net, a1, ws)
-        for i in range(n):
-            v2[i] = v[i] + h2 * a1[i]
-            q2[i] = theta[i] + h2 * v[i]
-        _friction_into(v2, fv, fc, cscale, has_coulomb, fr)
-        for i in range(n):
-            net[i] = fm[i] - fr[i]
-        _aba_into(mdl, q2, v2, net, a2, ws)
-        for i in range(n):
-            v3[i] = v[i] + h2 * a2[i]
-            q3[i] = theta[i] + h2 * v2[i]
-        _friction_into(v3, fv, fc, cscale, has_coulomb, fr)
-        for i in range(n):
-            net[i] = fm[i] - fr[i]
-        _aba_into(mdl, q3, v3, net, a3, ws)
-        for i in range(n):
-            v4[i] = v[i] + h * a3[i]
-            q4[i] = theta[i] + h * v3[i]
-        _friction_into(v4, fv, fc, cscale, has_coulomb, fr)
-        for i in range(n):
-            net[i] = f1[i] - fr[i]
-        _aba_into(mdl, q4, v4, net, a4, ws)
-        for i in range(n):
-            dq = h6 * (v[i] + 2.0 * (v2[i] + v3[i]) + v4[i])
-            theta[i] = theta[i] + dq
-            v[i] = v[i] + h6 * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i])
-    return j
-
-
 def closed_loop(
     step, params, state, needs,
     dm, nfv, nfc, ncscale,
@@ -125,9 +75,13 @@ def closed_loop(
     tau = np.empty(n)
     qm = np.empty(n)
     vm = np.empty(n)
-    e = np.empty
-    w = (_workspace(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n), e(n),
-         e(n), e(n), e(n))  # fmt: skip
+    ws = _workspace(n)
+    fr, f0, fm, f1, net = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    a1, a2, a3, a4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    v2, v3, v4 = np.empty(n), np.empty(n), np.empty(n)
+    q2, q3, q4 = np.empty(n), np.empty(n), np.empty(n)
+    h2 = 0.5 * h
+    h6 = h / 6.0
     j = 0  # index into the half-step disturbance grid
     for k in range(n_steps + 1):
         # -- controller at t_k on the measured state ---------------------------
@@ -166,9 +120,47 @@ def closed_loop(
             V[k, i] = v[i]
         if k == n_steps:
             break
-        j = _rk4_sample(
-            mdl, theta, v, tau, D, j, has_dist, substeps, h, fv, fc, cscale, has_coulomb, w
-        )
+        # -- RK4 substeps, the disturbance at the stage times -------------------
+        for _ in range(substeps):
+            for i in range(n):
+                if has_dist:
+                    f0[i] = tau[i] - D[j, i]
+                    fm[i] = tau[i] - D[j + 1, i]
+                    f1[i] = tau[i] - D[j + 2, i]
+                else:
+                    f0[i] = tau[i]
+                    fm[i] = tau[i]
+                    f1[i] = tau[i]
+            j += 2
+            _friction_into(v, fv, fc, cscale, has_coulomb, fr)
+            for i in range(n):
+                net[i] = f0[i] - fr[i]
+            _aba_into(mdl, theta, v, net, a1, ws)
+            for i in range(n):
+                v2[i] = v[i] + h2 * a1[i]
+                q2[i] = theta[i] + h2 * v[i]
+            _friction_into(v2, fv, fc, cscale, has_coulomb, fr)
+            for i in range(n):
+                net[i] = fm[i] - fr[i]
+            _aba_into(mdl, q2, v2, net, a2, ws)
+            for i in range(n):
+                v3[i] = v[i] + h2 * a2[i]
+                q3[i] = theta[i] + h2 * v2[i]
+            _friction_into(v3, fv, fc, cscale, has_coulomb, fr)
+            for i in range(n):
+                net[i] = fm[i] - fr[i]
+            _aba_into(mdl, q3, v3, net, a3, ws)
+            for i in range(n):
+                v4[i] = v[i] + h * a3[i]
+                q4[i] = theta[i] + h * v3[i]
+            _friction_into(v4, fv, fc, cscale, has_coulomb, fr)
+            for i in range(n):
+                net[i] = f1[i] - fr[i]
+            _aba_into(mdl, q4, v4, net, a4, ws)
+            for i in range(n):
+                dq = h6 * (v[i] + 2.0 * (v2[i] + v3[i]) + v4[i])
+                theta[i] = theta[i] + dq
+                v[i] = v[i] + h6 * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i])
         # -- divergence (NaN fails every comparison, so it is caught too) --------
         for i in range(n):
             if not (abs(v[i]) * inv_vbound[i] <= 1.0):
