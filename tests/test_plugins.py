@@ -428,3 +428,14 @@ def test_an_edited_helper_file_listed_in_sources_recompiles_the_step(tmp_path):
     assert run() == [3.0, 3.0]
     (tmp_path / "helper.py").write_text(HELPER.format(factor=5.0))
     assert run() == [5.0, 5.0]
+
+
+def test_example_scenario_runs_in_sweep_and_view(tmp_path, capsys):
+    scen = str(EXAMPLE / "scenario.toml")
+    argv = ["sweep", scen, "--samples", "2", "--workers", "2", "--duration", "0.2"]
+    assert main(argv + ["--out", str(tmp_path / "sw")]) == 0
+    summary = json.loads((tmp_path / "sw" / "summary.json").read_text())
+    assert "terminal_smc" in json.dumps(summary)
+    argv = ["view", scen, "--controller", "terminal_smc", "--duration", "0.2"]
+    assert main(argv + ["--html", str(tmp_path / "t.html")]) == 0
+    assert (tmp_path / "t.html").stat().st_size > 10_000

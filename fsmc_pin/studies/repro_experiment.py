@@ -48,9 +48,27 @@ ROBOTS = {
 }
 #: The comparison of the paper: proposed adaptive FSMC against conventional SMC.
 MAIN_CONTROLLERS = ("fsmc", "smc")
-#: Context controllers (second table).
-CONTEXT_CONTROLLERS = ("smc_bl", "fuzzy_smc", "pd", "pd_gravity", "ctc")
-#: Display names.
+
+
+def _context_controllers() -> tuple[str, ...]:
+    """The labels both paper scenarios carry besides the main comparison, in file order.
+
+    Read from the scenario files, so that the registry and the scenarios stay
+    the only lists of controllers: a controller table added to both paper
+    scenarios joins the context table.
+    """
+    per_robot = [list(load_scenario(name).controllers) for name, _ in ROBOTS.values()]
+    first, others = per_robot[0], per_robot[1:]
+    return tuple(
+        label
+        for label in first
+        if label not in MAIN_CONTROLLERS and all(label in o for o in others)
+    )
+
+
+#: Context controllers (second table): every other controller of both paper scenarios.
+CONTEXT_CONTROLLERS = _context_controllers()
+#: Display names (a controller not listed is shown by its label).
 LABELS = {
     "fsmc": "FSMC (adaptive)",
     "smc": "SMC",

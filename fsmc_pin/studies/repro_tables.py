@@ -85,10 +85,10 @@ def render_context(summary) -> str:
             c = rob["controllers"][label]
             name = short_title(key)
             if "iae" not in c:
-                lines.append(f"| {name} | {LABELS[label]} | diverged | | | | |")
+                lines.append(f"| {name} | {LABELS.get(label, label)} | diverged | | | | |")
                 continue
             lines.append(
-                f"| {name} | {LABELS[label]} | {fmt_joints(c['iae'])} | "
+                f"| {name} | {LABELS.get(label, label)} | {fmt_joints(c['iae'])} | "
                 f"{fmt_joints(c['chattering_index'], '{:.3g}')} | "
                 f"{fmt_joints(c['hf_power_share'], '{:.2f}')} | {fmt_joints(c['effort'])} | "
                 f"{fmt_joints(c['settling_time'], '{:.2f}')} |"
