@@ -70,3 +70,18 @@ def test_importing_the_package_and_its_controllers_does_not_import_numba():
     code = "import sys, fsmc_pin, fsmc_pin.control, fsmc_pin.cli; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_every_subpackage_is_in_the_wheel():
+    # pyproject lists the packages by name (the URDF folder is mapped in from the
+    # repository root); a subpackage missing there would be missing from a wheel.
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+    pyproject = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())
+    listed = set(pyproject["tool"]["setuptools"]["packages"])
+    on_disk = {
+        ".".join(p.parent.relative_to(PACKAGE.parent).parts) for p in PACKAGE.rglob("__init__.py")
+    }
+    assert on_disk <= listed, sorted(on_disk - listed)
