@@ -41,6 +41,7 @@ __all__ = [
     "high_frequency_share",
     "chattering_index",
     "summary",
+    "SummaryAccumulator",
     "DEFAULT_CUTOFF_HZ",
 ]
 
@@ -160,3 +161,73 @@ def summary(result, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
         "hf_power_share": high_frequency_share(t, tau, cutoff_hz).tolist(),
         "cutoff_hz": float(cutoff_hz),
     }
+
+
+class SummaryAccumulator:
+    """:func:`summary` computed chunk by chunk, on every sample of a run.
+
+    Feed consecutive, non-overlapping chunks of ``(t, e, tau)`` with
+    :meth:`add`; the trapezoid sums bridge the chunk boundaries, the torque
+    is kept whole (the high-frequency share needs its FFT, computed one
+    joint at a time). :meth:`summary` then equals :func:`summary` of the full
+    record to rounding, whatever is recorded.
+
+    Parameters
+    ----------
+    n_samples : int
+        Samples the run will have (the torque buffer's length).
+    nv : int
+        Joints.
+    cutoff_hz : float
+        Cut-off of the high-frequency share [Hz].
+    """
+
+    def __init__(self, n_samples: int, nv: int, cutoff_hz: float = DEFAULT_CUTOFF_HZ):
+        self.cutoff_hz = float(cutoff_hz)
+        self.tau = np.empty((n_samples, nv))
+        self.t = np.empty(n_samples)
+        self.filled = 0
+        self.sums = {k: np.zeros(nv) for k in ("iae", "ise", "itae", "effort", "tv")}
+        self.max_abs = np.zeros(nv)
+        self.last = None  # (t, |e|, e^2, tau) of the previous chunk's last sample
+
+    def add(self, t, e, tau) -> None:
+        """The next chunk: times [s] (k,), errors (k, nv), applied torques (k, nv)."""
+        t, e, tau = (np.asarray(x, dtype=float) for x in (t, e, tau))
+        n = t.size
+        self.t[self.filled : self.filled + n] = t
+        self.tau[self.filled : self.filled + n] = tau
+        self.filled += n
+        ae = np.abs(e)
+        if self.last is not None:
+            t = np.concatenate([[self.last[0]], t])
+            ae = np.vstack([self.last[1], ae])
+            tau = np.vstack([self.last[2], tau])
+        self.last = (t[-1], ae[-1].copy(), tau[-1].copy())
+        self.max_abs = np.maximum(self.max_abs, np.max(np.abs(e), axis=0))
+        if t.size < 2:
+            return
+        dt = np.diff(t)[:, None]
+        w = (t - self.t[0])[:, None]
+        for key, y in (("iae", ae), ("ise", ae * ae), ("itae", w * ae), ("effort", tau * tau)):
+            self.sums[key] += np.sum(0.5 * (y[1:] + y[:-1]) * dt, axis=0)
+        self.sums["tv"] += np.sum(np.abs(np.diff(tau, axis=0)), axis=0)
+
+    def summary(self) -> dict:
+        """The dict of :func:`summary`, from every sample added."""
+        t = self.t[: self.filled]
+        tau = self.tau[: self.filled]
+        span = t[-1] - t[0]
+        hf = [high_frequency_share(t, tau[:, i], self.cutoff_hz) for i in range(tau.shape[1])]
+        s = self.sums
+        return {
+            "iae": s["iae"].tolist(),
+            "ise": s["ise"].tolist(),
+            "itae": s["itae"].tolist(),
+            "rms": np.sqrt(s["ise"] / span).tolist(),
+            "max_abs_error": self.max_abs.tolist(),
+            "effort": s["effort"].tolist(),
+            "chattering_index": (s["tv"] / span).tolist(),
+            "hf_power_share": [float(x) for x in hf],
+            "cutoff_hz": self.cutoff_hz,
+        }

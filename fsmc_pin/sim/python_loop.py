@@ -14,21 +14,26 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..errors import ControllerError, FsmcError
+
 __all__ = ["LoopInputs", "run_python_loop"]
 
 
 @dataclass
 class LoopInputs:
-    """Everything the sampling loop reads, precomputed by ``simulate`` (both engines).
+    """Everything the sampling loop reads for one chunk, precomputed by ``simulate``.
 
-    Arrays of the plant: friction ``fv, fc`` (nv) and ``cscale`` [m/s or
-    rad/s, 0: sgn], ``limit`` (nv, inf: none), ``center``/``inv_halfwidth``
+    ``n_steps`` samples are run and integrated; with ``final`` one more is
+    recorded (the run's last state and the command there). Arrays of the
+    plant: friction ``fv, fc`` (nv) and ``cscale`` [m/s or rad/s, 0: sgn],
+    ``limit`` (nv, inf: none), ``center``/``inv_halfwidth``
     and ``vbound``/``inv_vbound`` of the divergence test. Grids: ``T``
-    (n_steps + 1), ``QD, VD, AD`` (n_steps + 1, nv), ``D`` the disturbance
+    (rows of the chunk), ``QD, VD, AD`` (rows, nv), ``D`` the disturbance
     at the half RK4 steps or None, ``NQ, NV`` the noise or None.
     """
 
     n_steps: int
+    final: bool
     substeps: int
     h: float
     T: np.ndarray
@@ -97,30 +102,37 @@ def _rk4(plant, li: LoopInputs, q, theta, v, tau, j):
     return q, theta, v, j
 
 
-def run_python_loop(plant, controller, li: LoopInputs, theta, v, Q, V, TAU, TAU_CMD):
-    """Run the loop, filling Q, V, TAU, TAU_CMD in place.
+def run_python_loop(plant, controller, li: LoopInputs, q, theta, v, Q, V, TAU, TAU_CMD):
+    """Run one chunk from the state (q, theta, v), filling Q, V, TAU, TAU_CMD in place.
 
     Returns
     -------
     k : int or None
-        None when the run completed, else the sample after which the state
-        diverged (``theta, v`` below hold that state).
-    theta, v : ndarray
-        The final (or diverged) state.
+        None when the chunk completed, else the sample (of the chunk) after
+        which the state diverged (``theta, v`` below hold that state).
+    q, theta, v : ndarray
+        The state at the end of the chunk (or the diverged one).
     signals : list of (name, ndarray)
-        The controller's signals, (n_steps + 1, ...) each.
+        The controller's signals, one row per row of the chunk.
     """
-    q = plant.configuration(theta)
     neg_limit = -li.limit
     sig_names = tuple(getattr(controller, "signal_names", ()))
     sig_bufs = None
     j = 0  # index into the half-step disturbance grid
-    for k in range(li.n_steps + 1):
+    for k in range(li.n_steps + (1 if li.final else 0)):
         if li.NQ is None:
             qm, vm = theta, v
         else:
             qm, vm = theta + li.NQ[k], v + li.NV[k]
-        TAU_CMD[k] = controller(li.T[k], qm, vm, li.QD[k], li.VD[k], li.AD[k])
+        try:
+            TAU_CMD[k] = controller(li.T[k], qm, vm, li.QD[k], li.VD[k], li.AD[k])
+        except FsmcError:
+            raise
+        except Exception as exc:  # the controller's own bug: name it, with the time
+            name = getattr(controller, "name", type(controller).__name__)
+            raise ControllerError(
+                f"controller '{name}' failed at t={li.T[k]:.6g} s: {type(exc).__name__}: {exc}"
+            ) from exc
         if li.sat_on:
             tau = np.minimum(np.maximum(TAU_CMD[k], neg_limit), li.limit)
         else:
@@ -131,7 +143,7 @@ def run_python_loop(plant, controller, li: LoopInputs, theta, v, Q, V, TAU, TAU_
         if sig_names:
             sig = controller.signals
             if sig_bufs is None:
-                shape = (li.n_steps + 1,)
+                shape = (li.T.size,)
                 sig_bufs = [(n, np.zeros(shape + np.shape(sig[n]))) for n in sig_names]
             for name, buf in sig_bufs:
                 buf[k] = sig[name]
@@ -139,5 +151,5 @@ def run_python_loop(plant, controller, li: LoopInputs, theta, v, Q, V, TAU, TAU_
             break  # the last sample records the state and the next command only
         q, theta, v, j = _rk4(plant, li, q, theta, v, tau, j)
         if li.diverged(theta, v):
-            return k, theta, v, sig_bufs or []
-    return None, theta, v, sig_bufs or []
+            return k, q, theta, v, sig_bufs or []
+    return None, q, theta, v, sig_bufs or []

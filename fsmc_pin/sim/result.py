@@ -25,6 +25,8 @@ from __future__ import annotations
 import io
 import json
 import os
+import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -98,7 +100,14 @@ class Result:
         return out
 
     def save(self, path) -> Path:
-        """Write one ``.npz`` file atomically (temporary file, then rename)."""
+        """Write one ``.npz`` file atomically (temporary file, then rename).
+
+        Raises
+        ------
+        InputError
+            ``<path>: <reason>`` if the file cannot be written (disk full,
+            permission, read-only); no partial or temporary file is left.
+        """
         path = Path(path)
         buf = io.BytesIO()
         meta = json.dumps(self.metadata, sort_keys=True)
@@ -107,25 +116,17 @@ class Result:
 
     @classmethod
     def load(cls, path) -> Result:
-        """Read a file written by :meth:`save`."""
+        """Read a file written by :meth:`save`, checking it first.
+
+        Raises
+        ------
+        InputError
+            One line naming the file and what is wrong: missing, empty, not a
+            zip, truncated or corrupt, an entry missing or unreadable, an array
+            of the wrong shape or type, metadata that is not a JSON object.
+        """
         path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as z:
-                files = set(z.files)
-                missing = [k for k in (*_ARRAYS, "metadata_json") if k not in files]
-                if missing:
-                    raise InputError(
-                        f"{path}: not a fsmc_pin result (missing {', '.join(missing)})"
-                    )
-                arrays = {k: z[k] for k in _ARRAYS}
-                signals = {
-                    k[len(_SIGNAL_PREFIX) :]: z[k] for k in z.files if k.startswith(_SIGNAL_PREFIX)
-                }
-                meta = json.loads(str(z["metadata_json"]))
-        except (OSError, ValueError) as exc:
-            if isinstance(exc, InputError):
-                raise
-            raise InputError(f"{path}: cannot be read as a result ({exc})") from None
+        arrays, signals, meta = _read_npz(path)
         return cls(**arrays, signals=signals, metadata=meta)
 
     def to_csv(self, path) -> Path:
@@ -163,3 +164,85 @@ class Result:
 def load_result(path) -> Result:
     """Shorthand for :meth:`Result.load`."""
     return Result.load(path)
+
+
+def _read_npz(path: Path):
+    """(arrays, signals, metadata) of the result file ``path``, checked; see :meth:`Result.load`."""
+
+    def bad(what: str) -> InputError:
+        return InputError(f"{path}: not a valid fsmc_pin result: {what}")
+
+    try:
+        size = path.stat().st_size
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such result file") from None
+    except OSError as exc:
+        raise InputError(
+            f"{path}: cannot be read ({os.strerror(exc.errno or 0).lower()})"
+        ) from None
+    if not path.is_file():
+        raise InputError(f"{path}: is not a file")
+    if size == 0:
+        raise bad("the file is empty")
+    try:
+        with zipfile.ZipFile(path) as zf:
+            names = {n[: -len(".npy")] if n.endswith(".npy") else n for n in zf.namelist()}
+    except (zipfile.BadZipFile, zlib.error, EOFError, ValueError, OSError) as exc:
+        raise bad(f"not a complete .npz (zip) file ({_one_line(exc)})") from None
+    missing = [k for k in (*_ARRAYS, "metadata_json") if k not in names]
+    if missing:
+        raise bad(f"missing {', '.join(missing)}")
+    with np.load(path, allow_pickle=False) as z:
+        entries = {}
+        for key in z.files:
+            try:
+                entries[key] = z[key]
+            except Exception as exc:  # numpy raises ValueError, zlib.error, EOFError, ...
+                raise bad(f"entry {key} cannot be read ({_one_line(exc)})") from None
+    arrays = {k: _float_array(entries[k], k, bad) for k in _ARRAYS}
+    signals = {
+        k[len(_SIGNAL_PREFIX) :]: _float_array(v, k, bad)
+        for k, v in entries.items()
+        if k.startswith(_SIGNAL_PREFIX)
+    }
+    _check_shapes(arrays, signals, bad)
+    return arrays, signals, _metadata(entries["metadata_json"], bad)
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def _float_array(arr, key: str, bad) -> np.ndarray:
+    if arr.dtype.kind not in "biuf":
+        raise bad(f"{key} holds {arr.dtype} values, not numbers")
+    return arr.astype(float)
+
+
+def _check_shapes(arrays: dict, signals: dict, bad) -> None:
+    """Refuse arrays whose shapes disagree with ``t`` (N+1,) and ``q`` (N+1, nv)."""
+    t, q = arrays["t"], arrays["q"]
+    if t.ndim != 1 or t.size < 1:
+        raise bad(f"t has shape {t.shape}, expected (N+1,) with N+1 >= 1")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise bad("the sample times t are not finite and strictly increasing")
+    if q.ndim != 2 or q.shape[0] != t.size or q.shape[1] < 1:
+        raise bad(f"q has shape {q.shape}, expected ({t.size}, nv) to match t")
+    for key in _ARRAYS[2:]:
+        if arrays[key].shape != q.shape:
+            raise bad(f"{key} has shape {arrays[key].shape}, expected {q.shape} like q")
+    for name, arr in signals.items():
+        if arr.ndim < 1 or arr.shape[0] != t.size:
+            raise bad(f"{_SIGNAL_PREFIX}{name} has shape {arr.shape}, expected {t.size} rows")
+
+
+def _metadata(entry, bad) -> dict:
+    if entry.dtype.kind != "U" or entry.ndim != 0:
+        raise bad("metadata_json is not one JSON string")
+    try:
+        meta = json.loads(str(entry))
+    except ValueError as exc:
+        raise bad(f"metadata_json is not valid JSON ({_one_line(exc)})") from None
+    if not isinstance(meta, dict):
+        raise bad(f"metadata_json is a JSON {type(meta).__name__}, not an object")
+    return meta

@@ -33,7 +33,15 @@ import pinocchio as pin
 from .._version import __version__
 from ..errors import InputError, SimulationDiverged
 from .disturbances import SineDisturbance, as_disturbance, noise_levels
+from .metrics import SummaryAccumulator
 from .python_loop import LoopInputs, run_python_loop
+from .recording import (
+    NoiseStream,
+    Recording,
+    SaturationCount,
+    check_memory,
+    chunks,
+)
 from .result import Result
 from .trajectories import as_reference, check_limits
 
@@ -63,6 +71,7 @@ def simulate(
     scenario: str | None = None,
     metadata: dict | None = None,
     engine: str = "auto",
+    record_every: int = 1,
 ) -> Result:
     """Simulate the plant under the controller, tracking the reference.
 
@@ -115,6 +124,15 @@ def simulate(
         :mod:`fsmc_pin.control.kernel`), an InputError saying why if the
         case is not supported. "auto": compiled when supported, else Python.
         The engine used is recorded in ``metadata["simulate"]["engine"]``.
+    record_every : int
+        Keep every ``record_every``-th sample (k = 0, N, 2N, ...) in the
+        result. The metrics are computed on every sample all the same and
+        stored in ``metadata["metrics"]`` (``Result.metrics()`` returns
+        them). The reference, disturbance and noise are precomputed in chunks
+        of :data:`~fsmc_pin.sim.recording.CHUNK_SAMPLES` samples, so memory
+        grows with the recorded samples only; a run that would not fit in
+        the available memory is refused before it starts, with the estimate
+        and the ``record_every`` that fits.
 
     Returns
     -------
@@ -130,61 +148,147 @@ def simulate(
         When the controller's compiled kernel is malformed or does not compile.
     """
     dt, substeps, duration, n_steps = _check_timing(dt, substeps, duration)
+    record_every = _check_record_every(record_every, n_steps)
     _check_controller(controller, dt, plant.nv)
     if not (math.isfinite(divergence_factor) and divergence_factor > 1):
         raise InputError(f"divergence_factor={divergence_factor}: must be > 1")
     ref = as_reference(reference, plant.nv)
-    if check_reference:
-        check_limits(ref, plant, duration, dt=dt)
     dist = as_disturbance(disturbance)
     theta, v = _initial_state(plant, q0, v0)
     levels = noise_levels(noise_std, plant.nv)
     if levels is not None and seed is None:
         seed = int(np.random.SeedSequence().entropy % (2**32))
-    li = _loop_inputs(plant, ref, dist, levels, seed, dt, substeps, n_steps, saturate)
-    li.vbound, li.inv_vbound = _speed_bounds(plant, divergence_factor)
-
+    n_sig = sum(int(np.size(x)) for x in getattr(controller, "signals", {}).values())
+    check_memory(n_steps, record_every, plant.nv, n_sig)
+    if check_reference:
+        check_limits(ref, plant, duration, dt=dt)
+    bounds = _plant_bounds(plant, saturate, divergence_factor)
     plan, fallback = _compiled_plan(engine, plant, controller)
-    controller.reset()
-    shape = (n_steps + 1, plant.nv)
-    Q, V, TAU, TAU_CMD = (np.empty(shape) for _ in range(4))
     if plan is not None:
         from . import compiled  # deferred on purpose: it imports numba (~0.4 s)
 
         compiled.warm_up()  # compile (or load) once per process, outside the timing
+    run = _Run(plant, controller, ref, dist, levels, seed, dt, substeps, n_steps, bounds)
     wall0 = _time.perf_counter()
-    sig_bufs = None
-    if plan is not None:
-        sig_bufs, fallback = _run_compiled(
-            plan, li, theta, v, Q, V, TAU, TAU_CMD, plant, controller
-        )
-        if sig_bufs is None:
-            plan = None
-            controller.reset()
-    if plan is None:
-        k, theta_end, v_end, sig_bufs = run_python_loop(
-            plant, controller, li, theta, v, Q, V, TAU, TAU_CMD
-        )
-        if k is not None:
-            raise _diverged(li.T[k + 1], theta_end, v_end, li, plant, controller)
+    try:
+        rec, sat, acc = run.execute(plan, record_every, theta, v)
+    except _KernelRefused:  # the kernel refused an input: rerun in Python for its own error
+        plan, fallback = None, "the kernel refused an input (rerun in Python)"
+        wall0 = _time.perf_counter()
+        rec, sat, acc = run.execute(None, record_every, theta, v)
     wall = _time.perf_counter() - wall0
-    _check_torque(li.T, TAU_CMD, plant, controller)
+    a = rec.arrays
     options = {
         "duration": duration, "dt": dt, "substeps": substeps, "saturate": bool(saturate),
         "noise_std": None if levels is None else [levels[0].tolist(), levels[1].tolist()],
-        "seed": seed, "q0": Q[0].tolist(), "v0": V[0].tolist(),
+        "seed": seed, "q0": a["q"][0].tolist(), "v0": a["v"][0].tolist(),
         "disturbance": None if dist is None else dist.describe(),
         "reference": ref.describe() if hasattr(ref, "describe") else None,
-        "divergence_factor": divergence_factor,
+        "divergence_factor": divergence_factor, "record_every": record_every,
         "engine": "python" if plan is None else "compiled", "engine_fallback": fallback,
     }  # fmt: skip
-    meta = _metadata(plant, controller, scenario, options, _saturation(li, TAU, TAU_CMD), wall)
+    meta = _metadata(plant, controller, scenario, options, sat.report(), wall)
+    if acc is not None:
+        meta["metrics"] = acc.summary()
     if metadata:
         meta.update(metadata)
     return Result(
-        t=li.T, q=Q, v=V, qd=li.QD, vd=li.VD, ad=li.AD, tau=TAU, tau_cmd=TAU_CMD,
-        signals=dict(sig_bufs or []), metadata=meta,
+        t=rec.t, q=a["q"], v=a["v"], qd=a["qd"], vd=a["vd"], ad=a["ad"], tau=a["tau"],
+        tau_cmd=a["tau_cmd"], signals=rec.signals, metadata=meta,
     )  # fmt: skip
+
+
+class _KernelRefused(Exception):
+    """The compiled kernel refused an input (status 2): the run is redone in Python."""
+
+
+class _Run:
+    """One simulation, run chunk by chunk (:mod:`~fsmc_pin.sim.recording`) by either engine."""
+
+    def __init__(self, plant, controller, ref, dist, levels, seed, dt, substeps, n_steps, bounds):
+        self.plant, self.controller, self.ref, self.dist = plant, controller, ref, dist
+        self.levels, self.seed, self.bounds = levels, seed, bounds
+        self.dt, self.substeps, self.n_steps = dt, substeps, n_steps
+
+    def execute(self, plan, record_every, theta, v):
+        """(Recording, SaturationCount, SummaryAccumulator or None) of the whole run."""
+        plant, controller, n_steps = self.plant, self.controller, self.n_steps
+        controller.reset()
+        rec = Recording(n_steps, record_every, plant.nv)
+        sat = SaturationCount(plant.nv, self.bounds["sat_on"], self.bounds["limit"])
+        acc = SummaryAccumulator(n_steps + 1, plant.nv) if record_every > 1 else None
+        noise = None
+        if self.levels is not None:
+            noise = NoiseStream(self.levels, self.seed, n_steps + 1, plant.nv)
+        theta, v = theta.copy(), v.copy()
+        q = plant.configuration(theta)
+        for chunk in chunks(n_steps, record_every):
+            li = self._inputs(chunk, noise)
+            shape = (chunk.count, plant.nv)
+            Q, V, TAU, TAU_CMD = (np.empty(shape) for _ in range(4))
+            if plan is not None:
+                theta, v, sigs = self._compiled_chunk(plan, li, chunk, theta, v, Q, V, TAU, TAU_CMD)
+                q = plant.configuration(theta)
+            else:
+                k, q, theta, v, sigs = run_python_loop(
+                    plant, controller, li, q, theta, v, Q, V, TAU, TAU_CMD
+                )
+                if k is not None:
+                    raise self._diverged(chunk.k0 + k + 1, theta, v, li)
+            _check_torque(li.T, TAU_CMD, plant, controller)
+            sat.add(li.T, TAU, TAU_CMD)
+            series = {"q": Q, "v": V, "qd": li.QD, "vd": li.VD, "ad": li.AD}
+            rec.store(chunk, li.T, {**series, "tau": TAU, "tau_cmd": TAU_CMD}, sigs)
+            if acc is not None:
+                acc.add(li.T, li.QD - Q, TAU)
+        return rec, sat, acc
+
+    def _compiled_chunk(self, plan, li, chunk, theta, v, Q, V, TAU, TAU_CMD):
+        status, k, theta_end, v_end, sigs = plan.run(
+            theta=theta, v=v, T=li.T, QD=li.QD, VD=li.VD, AD=li.AD, D=li.D, NQ=li.NQ,
+            NV=li.NV, Q=Q, V=V, TAU=TAU, TAU_CMD=TAU_CMD, fv=li.fv, fc=li.fc,
+            cscale=li.cscale, has_coulomb=li.has_coulomb, limit=li.limit, sat_on=li.sat_on,
+            center=li.center, inv_halfwidth=li.inv_halfwidth, inv_vbound=li.inv_vbound,
+            euclidean=li.euclidean, n_steps=li.n_steps, final=li.final,
+            substeps=li.substeps, h=li.h,
+        )  # fmt: skip
+        if status == 1:
+            raise self._diverged(chunk.k0 + k + 1, theta_end, v_end, li)
+        if status == 2:
+            raise _KernelRefused
+        return theta_end, v_end, sigs
+
+    def _inputs(self, chunk, noise) -> LoopInputs:
+        """The chunk's grids: reference, disturbance at the RK4 stage times, noise."""
+        nv, dt, h = self.plant.nv, self.dt, self.dt / self.substeps
+        T = (chunk.k0 + np.arange(chunk.count)) * dt
+        QD, VD, AD = (np.ascontiguousarray(x) for x in self.ref.sample(T))
+        D = None
+        if self.dist is not None:
+            first = 2 * chunk.k0 * self.substeps
+            t_half = (first + np.arange(2 * chunk.m * self.substeps + 1)) * (h / 2)
+            D = np.ascontiguousarray(self.dist.sample(t_half, nv))
+            if D.shape != (t_half.size, nv):
+                raise InputError(f"disturbance: expected {nv} values per time, got {D.shape[1:]}")
+        NQ, NV = (None, None) if noise is None else noise.draw(chunk.count)
+        return LoopInputs(
+            n_steps=chunk.m, final=chunk.final, substeps=self.substeps, h=h, T=T, QD=QD, VD=VD,
+            AD=AD, D=D, NQ=NQ, NV=NV, **self.bounds,
+        )  # fmt: skip
+
+    def _diverged(self, k_next, theta, v, li):
+        return _diverged(k_next * self.dt, theta, v, li, self.plant, self.controller)
+
+
+def _check_record_every(record_every, n_steps) -> int:
+    if isinstance(record_every, bool) or int(record_every) != record_every or record_every < 1:
+        raise InputError(f"record_every={record_every!r}: must be an integer >= 1")
+    record_every = int(record_every)
+    if record_every > n_steps:
+        raise InputError(
+            f"record_every={record_every}: the run has only {n_steps} samples after the first"
+        )
+    return record_every
 
 
 def _check_timing(dt, substeps, duration):
@@ -236,47 +340,26 @@ def _initial_state(plant, q0, v0):
     return theta, v
 
 
-def _loop_inputs(plant, ref, dist, levels, seed, dt, substeps, n_steps, saturate) -> LoopInputs:
-    """The grids (reference, disturbance, noise) and the plant's bounds, precomputed."""
-    nv = plant.nv
-    T = np.arange(n_steps + 1) * dt
-    QD, VD, AD = (np.ascontiguousarray(x) for x in ref.sample(T))
-    h = dt / substeps
-    D = None
-    if dist is not None:
-        t_half = np.arange(2 * n_steps * substeps + 1) * (h / 2)
-        D = np.ascontiguousarray(dist.sample(t_half, nv))
-        if D.shape != (t_half.size, nv):
-            raise InputError(f"disturbance: expected {nv} values per time, got {D.shape[1:]}")
-    NQ = NV = None
-    if levels is not None:
-        rng = np.random.default_rng(seed)
-        NQ = rng.standard_normal((n_steps + 1, nv)) * levels[0]
-        NV = rng.standard_normal((n_steps + 1, nv)) * levels[1]
+def _plant_bounds(plant, saturate, divergence_factor) -> dict:
+    """The plant's arrays of the loop: friction, effort limits, divergence bounds."""
     limit = plant.effort_limits
     limit = np.where(np.isfinite(limit) & (limit > 0), limit, np.inf)
     lo, hi = plant.position_limits
     # A URDF without <limit lower/upper> gives lo == hi (Pinocchio reads 0, 0): no limit.
     finite = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
     lo_f, hi_f = np.where(finite, lo, 0.0), np.where(finite, hi, 1.0)
+    vlim = plant.velocity_limits
+    vbound = np.where(np.isfinite(vlim) & (vlim > 0), divergence_factor * vlim, _FALLBACK_SPEED)
     fc = plant.coulomb.copy()
-    return LoopInputs(
-        n_steps=n_steps, substeps=substeps, h=h, T=T, QD=QD, VD=VD, AD=AD, D=D, NQ=NQ, NV=NV,
+    return dict(
         fv=plant.viscous.copy(), fc=fc, cscale=plant.coulomb_velocity_scale,
         has_coulomb=bool(np.any(fc != 0)), limit=limit,
         sat_on=bool(saturate) and bool(np.isfinite(limit).any()),
         center=np.where(finite, 0.5 * (lo_f + hi_f), 0.0),
         # |theta - center| <= 1.5 (hi - lo): beyond the limits by more than the range width.
         inv_halfwidth=np.where(finite, 1.0 / (1.5 * (hi_f - lo_f)), 0.0),
-        vbound=np.zeros(nv), inv_vbound=np.zeros(nv), euclidean=plant.nq == nv,
+        vbound=vbound, inv_vbound=1.0 / vbound, euclidean=plant.nq == plant.nv,
     )  # fmt: skip
-
-
-def _speed_bounds(plant, factor):
-    """(vbound, 1 / vbound): ``factor`` times the URDF velocity limits [rad/s or m/s]."""
-    vlim = plant.velocity_limits
-    vbound = np.where(np.isfinite(vlim) & (vlim > 0), factor * vlim, _FALLBACK_SPEED)
-    return vbound, 1.0 / vbound
 
 
 _ENGINES = ("auto", "python", "compiled")
@@ -299,22 +382,6 @@ def _compiled_plan(engine, plant, controller):
     return plan, why
 
 
-def _run_compiled(plan, li, theta, v, Q, V, TAU, TAU_CMD, plant, controller):
-    """(signal buffers, fallback reason); buffers None when the run must be redone in Python."""
-    status, k, theta_end, v_end, sig_bufs = plan.run(
-        theta=theta, v=v, T=li.T, QD=li.QD, VD=li.VD, AD=li.AD, D=li.D, NQ=li.NQ, NV=li.NV,
-        Q=Q, V=V, TAU=TAU, TAU_CMD=TAU_CMD, fv=li.fv, fc=li.fc, cscale=li.cscale,
-        has_coulomb=li.has_coulomb, limit=li.limit, sat_on=li.sat_on, center=li.center,
-        inv_halfwidth=li.inv_halfwidth, inv_vbound=li.inv_vbound, euclidean=li.euclidean,
-        n_steps=li.n_steps, substeps=li.substeps, h=li.h,
-    )  # fmt: skip
-    if status == 1:
-        raise _diverged(li.T[k + 1], theta_end, v_end, li, plant, controller)
-    if status == 2:  # the kernel refused an input: rerun in Python for the controller's error
-        return None, "the kernel refused an input (rerun in Python)"
-    return sig_bufs, None
-
-
 def _check_torque(T, TAU_CMD, plant, controller):
     bad = ~np.isfinite(TAU_CMD)
     if bad.any():
@@ -326,20 +393,6 @@ def _check_torque(T, TAU_CMD, plant, controller):
             time=T[k],
             joint=plant.joint_names[jj],
         )
-
-
-def _saturation(li: LoopInputs, TAU, TAU_CMD) -> dict:
-    hit = TAU != TAU_CMD
-    count = hit.sum(axis=0)
-    T = li.T
-    return {
-        "enabled": li.sat_on,
-        "limits": [None if not math.isfinite(x) else float(x) for x in li.limit],
-        "hit": bool(count.any()),
-        "count": count.tolist(),
-        "fraction": (count / T.size).tolist(),
-        "first_time": [float(T[np.argmax(hit[:, i])]) if c else None for i, c in enumerate(count)],
-    }
 
 
 def _metadata(plant, controller, scenario, options, saturation, wall) -> dict:

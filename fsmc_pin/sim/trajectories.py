@@ -279,7 +279,18 @@ def check_limits(reference, robot, duration: float, *, dt: float = 1e-3) -> None
     ref = as_reference(reference, robot.nv)
     if not (math.isfinite(duration) and duration > 0):
         raise InputError(f"duration={duration}: must be a positive time [s]")
-    t = np.linspace(0.0, duration, int(math.ceil(duration / dt)) + 1)
+    n = int(math.ceil(duration / dt)) + 1
+    # In chunks of samples, so that checking a long run never holds its whole grid.
+    for start in range(0, n, _CHECK_CHUNK):
+        idx = np.arange(start, min(n, start + _CHECK_CHUNK))
+        _check_limits_at(ref, robot, np.minimum(idx * (duration / (n - 1)), duration))
+
+
+_CHECK_CHUNK = 50_000
+
+
+def _check_limits_at(ref, robot, t) -> None:
+    """check_limits on the times t [s] (one chunk)."""
     qd, vd, ad = ref.sample(t)
     for what, arr in (("qd", qd), ("qd'", vd), ("qd''", ad)):
         bad = ~np.isfinite(arr)

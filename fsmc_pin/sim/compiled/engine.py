@@ -65,7 +65,7 @@ class Plan:
         """Run the loop, filling Q, V, TAU, TAU_CMD in place.
 
         ``plant`` holds fv, fc, cscale, has_coulomb, limit, sat_on, center,
-        inv_halfwidth, inv_vbound, euclidean, n_steps, substeps, h as
+        inv_halfwidth, inv_vbound, euclidean, n_steps, final, substeps, h as
         :func:`~fsmc_pin.sim.simulate.simulate` computes them.
 
         Returns
@@ -94,7 +94,7 @@ class Plan:
             self.arrays.args, _vec(p["fv"]), _vec(p["fc"]), float(p["cscale"]),
             bool(p["has_coulomb"]), _vec(p["limit"]), bool(p["sat_on"]), _vec(p["center"]),
             _vec(p["inv_halfwidth"]), _vec(p["inv_vbound"]), bool(p["euclidean"]),
-            int(p["n_steps"]), int(p["substeps"]), float(p["h"]),
+            int(p["n_steps"]), bool(p["final"]), int(p["substeps"]), float(p["h"]),
             _vec(T), _vec(QD), _vec(VD), _vec(AD),
             D is not None, dummy if D is None else _vec(D),
             NQ is not None, dummy if NQ is None else _vec(NQ), dummy if NV is None else _vec(NV),

@@ -53,7 +53,7 @@ def closed_loop(
     step, params, state, needs,
     dm, nfv, nfc, ncscale,
     mdl, fv, fc, cscale, has_coulomb, limit, sat_on, center, inv_halfwidth, inv_vbound, euclidean,
-    n_steps, substeps, h, T, QD, VD, AD, has_dist, D, has_noise, NQ, NV,
+    n_steps, final, substeps, h, T, QD, VD, AD, has_dist, D, has_noise, NQ, NV,
     theta, v, Q, V, TAU, TAU_CMD, SIG,
 ):  # fmt: skip
     """The sampling loop of simulate(); returns (status, k). Compiled by :func:`loop_function`.
@@ -83,7 +83,8 @@ def closed_loop(
     h2 = 0.5 * h
     h6 = h / 6.0
     j = 0  # index into the half-step disturbance grid
-    for k in range(n_steps + 1):
+    # A chunk runs and integrates n_steps samples; the final one also records the last.
+    for k in range(n_steps + (1 if final else 0)):
         # -- controller at t_k on the measured state ---------------------------
         for i in range(n):
             qm[i] = theta[i] + NQ[k, i] if has_noise else theta[i]
@@ -180,7 +181,7 @@ def loop_signature(model_args_type, dyn_args_type):
         nt.FunctionType(step_signature()), v1, v1, nt.int64[::1],
         dyn_args_type, v1, v1, f8,
         model_args_type, v1, v1, f8, b1, v1, b1, v1, v1, v1, b1,
-        i8, i8, f8, v1, m2, m2, m2, b1, m2, b1, m2, m2,
+        i8, b1, i8, f8, v1, m2, m2, m2, b1, m2, b1, m2, m2,
         v1, v1, m2, m2, m2, m2, m3,
     )  # fmt: skip
 

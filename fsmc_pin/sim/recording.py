@@ -1,0 +1,227 @@
+"""What a long simulation holds: chunks of the precomputed grids, every N-th sample, the memory.
+
+A run of ``n_steps`` samples is processed in chunks of at most
+:data:`CHUNK_SAMPLES` controller samples: the reference, the disturbance at
+the RK4 stage times and the measurement noise are sampled for one chunk at a
+time (never for the whole run), the engine runs the chunk, and
+:class:`Recording` keeps every ``record_every``-th sample of it. The
+metrics are computed on every sample all the same
+(:class:`~fsmc_pin.sim.metrics.SummaryAccumulator`), so recording less never
+changes a reported number.
+
+The chunking is invisible in the numbers: every sample sees the same
+reference, disturbance and noise values (the noise streams are drawn in
+pieces from the same generators, which numpy makes identical to one draw),
+and the state is carried across chunk boundaries unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = [
+    "CHUNK_SAMPLES",
+    "chunks",
+    "NoiseStream",
+    "Recording",
+    "SaturationCount",
+    "memory_estimate",
+    "available_memory",
+    "check_memory",
+]
+
+#: Controller samples per chunk of precomputed grids (20 s at 1 kHz).
+CHUNK_SAMPLES = 20_000
+
+
+@dataclass(frozen=True)
+class Chunk:
+    """Samples ``k0 .. k0 + m - 1`` run and integrated; ``final`` adds the record-only sample."""
+
+    k0: int
+    m: int
+    final: bool
+
+    @property
+    def count(self) -> int:
+        """Rows of this chunk's grids and outputs."""
+        return self.m + (1 if self.final else 0)
+
+
+def chunks(n_steps: int, record_every: int, size: int = CHUNK_SAMPLES) -> list[Chunk]:
+    """The chunks of a run of ``n_steps`` samples; sizes are multiples of ``record_every``."""
+    size = max(record_every, size // record_every * record_every)
+    out = []
+    for k0 in range(0, n_steps, size):
+        m = min(size, n_steps - k0)
+        out.append(Chunk(k0, m, k0 + m == n_steps))
+    return out
+
+
+class NoiseStream:
+    """The measurement noise of :func:`~fsmc_pin.sim.simulate.simulate`, one chunk at a time.
+
+    The same numbers as ``rng = default_rng(seed)``, ``NQ = rng.standard_normal((n, nv)) *
+    q_std`` then ``NV = rng.standard_normal((n, nv)) * v_std`` for the whole
+    run: the velocity stream starts where the position stream of the whole run
+    ends (skipped in pieces, never held).
+    """
+
+    def __init__(self, levels, seed: int, n_rows: int, nv: int):
+        self.levels = levels
+        self.nv = nv
+        self.rng_q = np.random.default_rng(seed)
+        self.rng_v = np.random.default_rng(seed)
+        left = n_rows
+        while left > 0:  # advance rng_v past the whole position stream
+            step = min(left, CHUNK_SAMPLES)
+            self.rng_v.standard_normal((step, nv))
+            left -= step
+
+    def draw(self, rows: int):
+        """(NQ, NV) for the next ``rows`` samples."""
+        nq = self.rng_q.standard_normal((rows, self.nv)) * self.levels[0]
+        nv = self.rng_v.standard_normal((rows, self.nv)) * self.levels[1]
+        return nq, nv
+
+
+class Recording:
+    """Every ``record_every``-th sample (k = 0, r, 2r, ...) of a run, filled chunk by chunk."""
+
+    def __init__(self, n_steps: int, record_every: int, nv: int):
+        self.r = record_every
+        self.n_rec = n_steps // record_every + 1
+        shape = (self.n_rec, nv)
+        self.t = np.empty(self.n_rec)
+        self.arrays = {k: np.empty(shape) for k in ("q", "v", "qd", "vd", "ad", "tau", "tau_cmd")}
+        self.signals: dict[str, np.ndarray] = {}
+
+    def store(self, chunk: Chunk, t, series: dict, signals) -> None:
+        """Keep the rows of this chunk whose global index is a multiple of ``record_every``."""
+        first = (-chunk.k0) % self.r
+        rows = np.arange(first, chunk.count, self.r)
+        dest = (chunk.k0 + rows) // self.r
+        rows, dest = rows[dest < self.n_rec], dest[dest < self.n_rec]
+        self.t[dest] = t[rows]
+        for name, arr in series.items():
+            self.arrays[name][dest] = arr[rows]
+        for name, buf in signals:
+            if name not in self.signals:
+                self.signals[name] = np.zeros((self.n_rec, *buf.shape[1:]))
+            self.signals[name][dest] = buf[rows]
+
+
+class SaturationCount:
+    """The saturation report of a run, accumulated over its chunks."""
+
+    def __init__(self, nv: int, enabled: bool, limit):
+        self.enabled = enabled
+        self.limit = limit
+        self.count = np.zeros(nv, dtype=np.int64)
+        self.first: list[float | None] = [None] * nv
+        self.samples = 0
+
+    def add(self, t, tau, tau_cmd) -> None:
+        hit = tau != tau_cmd
+        for i in np.flatnonzero(hit.any(axis=0)):
+            if self.first[i] is None:
+                self.first[i] = float(t[np.argmax(hit[:, i])])
+        self.count += hit.sum(axis=0)
+        self.samples += t.size
+
+    def report(self) -> dict:
+        return {
+            "enabled": self.enabled,
+            "limits": [None if not math.isfinite(x) else float(x) for x in self.limit],
+            "hit": bool(self.count.any()),
+            "count": self.count.tolist(),
+            "fraction": (self.count / self.samples).tolist(),
+            "first_time": list(self.first),
+        }
+
+
+def memory_estimate(n_steps: int, record_every: int, nv: int, n_signal_values: int) -> dict:
+    """Bytes a run will hold, by item (the recorded result, the metrics' buffer, the chunks).
+
+    ``n_signal_values``: values per sample of all the controller's signals.
+    """
+    n_rec = n_steps // record_every + 1
+    item = 8  # float64
+    out = {
+        "recorded result": n_rec * (1 + 7 * nv + n_signal_values) * item,
+        # The high-frequency share needs every torque sample (one FFT per joint).
+        "torque for the metrics": (n_steps + 1) * nv * item if record_every > 1 else 0,
+        # Detrended copy and spectrum: of one joint at a time when recording less,
+        # of every joint at once when Result.metrics() works on the full record.
+        "FFT": 4 * (n_steps + 1) * item * (1 if record_every > 1 else nv),
+        "chunk grids": min(n_steps + 1, CHUNK_SAMPLES + 1) * (14 * nv + n_signal_values) * item,
+    }
+    out["total"] = sum(out.values())
+    return out
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (Linux: MemAvailable), or None."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - not POSIX
+        return None
+
+
+def _gb(x: float) -> str:
+    return f"{x / 1e9:.2f} GB" if x >= 1e8 else f"{x / 1e6:.0f} MB"
+
+
+def _smallest_record_every(n_steps, nv, n_sig, budget) -> int | None:
+    """The smallest record_every whose estimate fits in ``budget`` bytes, or None."""
+
+    def fits(r):
+        return memory_estimate(n_steps, r, nv, n_sig)["total"] <= budget
+
+    if not fits(n_steps):
+        return None
+    lo, hi = 1, n_steps  # fits(hi); find the smallest r that fits
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if fits(mid):
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo
+
+
+def check_memory(n_steps, record_every, nv, n_sig, available=None) -> dict:
+    """The estimate of :func:`memory_estimate`; refuses a run beyond 80 % of the available memory.
+
+    Raises
+    ------
+    InputError
+        With the estimate, what is available, and the ``record_every`` that
+        would fit (or that the duration is too long even then).
+    """
+    estimate = memory_estimate(n_steps, record_every, nv, n_sig)
+    avail = available_memory() if available is None else available
+    if avail is None or estimate["total"] <= 0.8 * avail:
+        return estimate
+    need = _smallest_record_every(n_steps, nv, n_sig, 0.8 * avail)
+    hint = "a shorter duration (the metrics need every torque sample)"
+    if need is not None and need > record_every:
+        hint = f"record_every={need} (--record-every {need}) or a shorter duration"
+    raise InputError(
+        f"the simulation would hold about {_gb(estimate['total'])} "
+        f"({n_steps + 1} samples, recording every {record_every}), more than the "
+        f"{_gb(avail)} of memory available: use {hint}"
+    )
