@@ -1,38 +1,282 @@
-"""Files the library writes: atomic writes and JSON (the bottom layer, used by all)."""
+"""Files the library writes: atomic writes, JSON, safe names, output targets (bottom layer).
+
+Everything a command writes goes through here, so that the rules hold
+everywhere: a file appears whole or not at all (:func:`write_atomic`); a file
+name built from user text (a scenario's ``name``, a controller label) stays
+flat inside the output folder (:func:`safe_name`); an output target is
+checked before any work starts (:func:`check_output_dir`,
+:func:`check_output_file`), so that a refused command leaves nothing behind.
+"""
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
 import os
+import re
 import tempfile
 from pathlib import Path
 
-__all__ = ["write_atomic", "write_json"]
+import numpy as np
+
+from .errors import InputError
+
+__all__ = [
+    "write_atomic",
+    "write_json",
+    "json_ready",
+    "remove_stale_temps",
+    "safe_name",
+    "check_output_dir",
+    "check_output_file",
+    "TEMP_MARKER",
+]
+
+_UNSAFE = re.compile(r"[^A-Za-z0-9._+-]+")
 
 
-def write_atomic(path, data: bytes | str) -> Path:
-    """Write a file so that readers see either the old or the whole new content."""
+def safe_name(text: str, what: str = "name") -> str:
+    """``text`` as one flat file-name component: other characters become ``_``.
+
+    Path separators, ``..``, leading dots and control characters can never
+    reach the file system, so a name cannot point outside its folder.
+
+    Raises
+    ------
+    InputError
+        If nothing usable is left (an empty name, only dots or separators).
+    """
+    name = _UNSAFE.sub("_", str(text)).strip("._")[:120]
+    if not name or set(name) <= {"_"}:
+        raise InputError(f"{what} {text!r}: not usable in a file name")
+    return name
+
+
+def _existing_ancestor(path: Path, what: str) -> Path:
+    """The nearest existing ancestor of ``path``; refuses a file in the way."""
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise InputError(f"{what} {path}: {parent} is a file, not a folder")
+            return parent
+    return Path.cwd()  # pragma: no cover - the root always exists
+
+
+def _check_writable(folder: Path, path: Path, what: str) -> None:
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise InputError(f"{what} {path}: {folder} is not writable")
+
+
+def check_output_dir(path, what: str = "--out") -> Path:
+    """``path`` as an output folder that can be created or written; nothing is created.
+
+    Raises
+    ------
+    InputError
+        Naming ``what`` and the path: it is a file, sits under a file, or is
+        not writable.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    mode = "wb" if isinstance(data, bytes) else "w"
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        # mkstemp creates the file 0600; give it the mode a plain open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        with os.fdopen(fd, mode) as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    if path.exists():
+        if not path.is_dir():
+            raise InputError(f"{what} {path}: is a file, not a folder")
+        _check_writable(path, path, what)
+        return path
+    _check_writable(_existing_ancestor(path, what), path, what)
     return path
 
 
+def check_output_file(path, what: str) -> Path:
+    """``path`` as an output file that can be (re)written; nothing is created.
+
+    Raises
+    ------
+    InputError
+        Naming ``what`` and the path: it is a folder, sits under a file, or
+        its folder is not writable.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{what} {path}: is a folder, not a file")
+    if path.parent.exists():
+        if not path.parent.is_dir():
+            raise InputError(f"{what} {path}: {path.parent} is a file, not a folder")
+        _check_writable(path.parent, path, what)
+    else:
+        _check_writable(_existing_ancestor(path, what), path, what)
+    return path
+
+
+#: Marker in the names of :func:`write_atomic`'s temporary files:
+#: ``.<name>.fsmc-tmp-<pid>-<random>``, hidden, recognizable, with the writer's PID.
+TEMP_MARKER = ".fsmc-tmp-"
+_TEMP = re.compile(re.escape(TEMP_MARKER) + r"(\d+)-[A-Za-z0-9_]+$")
+
+
+def _reason(exc: OSError) -> str:
+    """The OS's reason for ``exc`` in lower case, e.g. ``no space left on device``."""
+    text = os.strerror(exc.errno) if exc.errno else str(exc)
+    return text[:1].lower() + text[1:]
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # it exists, owned by someone else
+        return True
+    return True
+
+
+def _started(pid: int) -> float | None:
+    """When process ``pid`` started [s since the epoch], where /proc tells it, else None."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        ticks = int(stat.rsplit(")", 1)[1].split()[19])  # field 22: starttime
+        boot = next(
+            float(line.split()[1])
+            for line in Path("/proc/stat").read_text().splitlines()
+            if line.startswith("btime ")
+        )
+        return boot + ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, StopIteration):
+        return None
+
+
+def _stale(tmp: Path, pid: int) -> bool:
+    """True if the writer of ``tmp`` is gone: its PID is dead or started after ``tmp``."""
+    if not _pid_alive(pid):
+        return True
+    started = _started(pid)
+    try:
+        made = tmp.stat().st_mtime
+    except OSError:
+        return False
+    # btime is whole seconds: allow one second.
+    return started is not None and made < started - 1.0
+
+
+def remove_stale_temps(path) -> list[Path]:
+    """Remove the temporary files of ``path`` left by writers that died (killed mid-save).
+
+    Only files named like :func:`write_atomic`'s temporaries of this very
+    target (``.<name>.fsmc-tmp-<pid>-...``) are considered, and only those
+    whose writer is gone: its PID is dead, or the process now holding that
+    PID started after the file was made. Returns the files removed.
+    """
+    path = Path(path)
+    removed = []
+    prefix = f".{path.name}{TEMP_MARKER}"
+    try:
+        entries = list(path.parent.iterdir())
+    except OSError:
+        return removed
+    for tmp in entries:
+        if not tmp.name.startswith(prefix):
+            continue
+        m = _TEMP.match(tmp.name[len(path.name) + 1 :])
+        if m is None or not _stale(tmp, int(m.group(1))):
+            continue
+        try:
+            tmp.unlink()
+        except OSError:
+            continue
+        removed.append(tmp)
+    return removed
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    """Write all of ``data`` to the file descriptor ``fd`` (the one place bytes hit the disk)."""
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]
+
+
+def write_atomic(path, data: bytes | str) -> Path:
+    """Write a file so that readers see either the old or the whole new content.
+
+    The data go to a hidden temporary file next to ``path``, named
+    ``.<name>.fsmc-tmp-<pid>-<random>``, which is then renamed over
+    ``path``. On any failure the temporary file is removed and ``path`` is
+    left as it was. Temporary files of the same target left by a writer that
+    was killed are removed first (:func:`remove_stale_temps`). A ``str`` is
+    written as UTF-8.
+
+    Parameters
+    ----------
+    path : path
+        The file to write; missing folders are created.
+    data : bytes or str
+        The whole new content.
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    InputError
+        On any OS failure (disk full, permission, read-only file system, a
+        file where a folder should be): one line, ``<path>: <reason>``.
+    TypeError
+        If ``data`` is neither bytes nor str.
+    """
+    path = Path(path)
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    elif not isinstance(data, (bytes, bytearray, memoryview)):
+        raise TypeError(f"write_atomic: data must be bytes or str, got {type(data).__name__}")
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_temps(path)
+        fd, tmp = tempfile.mkstemp(
+            prefix=f".{path.name}{TEMP_MARKER}{os.getpid()}-", dir=path.parent
+        )
+        try:
+            # mkstemp creates the file 0600; give it the mode a plain open() would.
+            umask = os.umask(0)
+            os.umask(umask)
+            os.fchmod(fd, 0o666 & ~umask)
+            _write_all(fd, bytes(data))
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+        os.replace(tmp, path)
+        tmp = None
+    except OSError as exc:
+        raise InputError(f"{path}: {_reason(exc)}") from None
+    finally:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+    return path
+
+
+def json_ready(obj):
+    """``obj`` with every non-finite float (inf, -inf, nan) replaced by None.
+
+    JSON has no Infinity or NaN: every ``--json`` output writes ``null`` for
+    them (e.g. an unlimited velocity or effort).
+    """
+    if isinstance(obj, dict):
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_ready(obj.tolist())
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    return obj
+
+
 def write_json(path, obj) -> Path:
-    """:func:`write_atomic` of ``obj`` as indented JSON."""
-    return write_atomic(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+    """:func:`write_atomic` of ``obj`` as indented JSON (non-finite numbers as null)."""
+    text = json.dumps(json_ready(obj), indent=2, sort_keys=False, allow_nan=False)
+    return write_atomic(path, text + "\n")

@@ -389,9 +389,51 @@ def test_live_server_listens_on_loopback_only():
         proc.wait()
 
 
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc/net/tcp6")
+def test_live_server_on_ipv6_loopback():
+    proc, zmq_url, web_url = start_server("::1")
+    try:
+        assert web_url.startswith("http://[::1]:")
+        assert zmq_url.startswith("tcp://127.0.0.1:")  # this process's client only
+        web_port = int(re.search(r":(\d+)/static/", web_url).group(1))
+        assert _listening(web_port) == {"00000000000000000000000001000000"}
+    finally:
+        proc.kill()
+        proc.wait()
+
+
 def test_start_server_rejects_bad_host():
     with pytest.raises(InputError, match="--host"):
         start_server("bad host; rm")
+
+
+@pytest.mark.parametrize(
+    "host, loopback",
+    [("127.0.0.1", True), ("::1", True), ("[::1]", True), ("localhost", True),
+     ("127.0.0.2", True), ("0.0.0.0", False), ("::", False), ("my-box.lan", False)],
+)  # fmt: skip
+def test_hosts_and_loopback(host, loopback):
+    from fsmc_pin.viz.server import check_host, is_loopback
+
+    assert is_loopback(check_host(host)) is loopback
+
+
+def test_cli_view_checks_everything_before_simulating(tmp_path, monkeypatch, capsys):
+    from fsmc_pin.studies.scenarios import Scenario
+
+    runs = []
+    monkeypatch.setattr(Scenario, "run", lambda self, label, **kw: runs.append(label))
+    html = tmp_path / "o" / "x.html"
+    for argv, message in [
+        (["--speed", "1e-9"], "key frames"),
+        (["--fps", "inf"], "--fps inf"),
+        (["--duration", "inf"], "--duration inf"),
+    ]:
+        assert main(["view", "paper_two_link", *argv, "--html", str(html)]) == 2
+        assert message in capsys.readouterr().err
+    assert main(["view", "paper_two_link", "--host", "no way"]) == 2
+    assert "--host 'no way'" in capsys.readouterr().err
+    assert runs == [] and not html.parent.exists()
 
 
 # -- the notebook example -------------------------------------------------------

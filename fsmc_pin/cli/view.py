@@ -2,21 +2,28 @@
 
 With ``--html FILE`` a self-contained HTML file is written (it opens from
 disk, offline); without it a meshcat server is started on 127.0.0.1 (or
-``--host``), its URL is printed and the animation plays until Ctrl-C.
+``--host``: a host name, an IPv4 or IPv6 address such as ``::1``), its URL
+is printed and the animation plays until Ctrl-C. Every option, every
+controller and the animation's memory are checked before anything is
+simulated or written.
 """
 
 from __future__ import annotations
 
+import math
 import signal
 import sys
 import time
 import webbrowser
-from pathlib import Path
 
 from ..errors import InputError
+from ..io import check_output_file
 from ..sim.result import Result
 from ..studies.scenarios import load_scenario
-from ..viz import Viewer, robot_for_result
+from ..viz import Viewer, check_animation_size, robot_for_result
+from ..viz.server import check_host, is_loopback
+
+__all__ = ["NAME", "HELP", "ORDER", "add_arguments", "run"]
 
 NAME = "view"
 HELP = "animate results in the browser (meshcat): live, or as a self-contained HTML file"
@@ -69,28 +76,58 @@ def add_arguments(parser) -> None:
     )
 
 
-def _results(args):
-    """The results to show: loaded from .npz files, or simulated from a scenario."""
+def _positive_option(value, option: str) -> None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise InputError(f"{option} {value}: must be a finite number > 0")
 
-    sources = args.source
-    if all(s.endswith(".npz") for s in sources):
-        if args.controller:
-            raise InputError("--controller applies to a scenario, not to result files")
-        for s in sources:
-            if not Path(s).is_file():
-                raise InputError(f"{s}: no such result file")
-        return [Result.load(s) for s in sources]
-    if len(sources) > 1:
-        raise InputError("give either result .npz files or one scenario, got: " + " ".join(sources))
-    scenario = load_scenario(sources[0])
+
+def _check_options(args) -> None:
+    """Every option checked before any work (nothing is simulated or written yet)."""
+    _positive_option(args.fps, "--fps")
+    _positive_option(args.speed, "--speed")
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise InputError(f"--duration {args.duration}: must be a finite number > 0 [s]")
+    if args.html:
+        check_output_file(args.html, "--html")
+    else:
+        args.host = check_host(args.host)
+        if args.port is not None and not 0 < args.port < 65536:
+            raise InputError(f"--port {args.port}: must be an integer in 1..65535")
+
+
+def _scenario_labels(scenario, args) -> list[str]:
     labels = [
         c if c in scenario.controllers else scenario.add_controller(c) for c in args.controller
     ]
     if not labels:
         labels = [c for c in ("fsmc", "smc") if c in scenario.controllers]
         labels = labels or list(scenario.controllers)[:1]
-    if args.duration is not None and not args.duration > 0:
-        raise InputError(f"--duration {args.duration}: must be > 0 [s]")
+    return list(dict.fromkeys(labels))
+
+
+def _results(args):
+    """The results to show: loaded from .npz files, or simulated from a scenario.
+
+    A scenario's controllers are all built, and the animation's size
+    checked against the memory available, before the first one is simulated.
+    """
+    sources = args.source
+    if all(s.endswith(".npz") for s in sources):
+        if args.controller:
+            raise InputError("--controller applies to a scenario, not to result files")
+        if args.duration is not None:
+            raise InputError("--duration applies to a scenario, not to result files")
+        results = [Result.load(s) for s in sources]
+        check_animation_size(max(r.duration for r in results), args.fps, args.speed, len(results))
+        return results
+    if len(sources) > 1:
+        raise InputError("give either result .npz files or one scenario, got: " + " ".join(sources))
+    scenario = load_scenario(sources[0])
+    labels = _scenario_labels(scenario, args)
+    duration = scenario.duration if args.duration is None else args.duration
+    check_animation_size(duration, args.fps, args.speed, len(labels))
+    for label in labels:
+        scenario.make_controller(label)
     results = []
     for label in labels:
         t0 = time.perf_counter()
@@ -100,11 +137,7 @@ def _results(args):
 
 
 def run(args) -> int:
-
-    if not args.fps > 0:
-        raise InputError(f"--fps {args.fps}: must be > 0")
-    if not args.speed > 0:
-        raise InputError(f"--speed {args.speed}: must be > 0")
+    _check_options(args)
     results = _results(args)
     viewer = Viewer()
     robots = {}
@@ -120,13 +153,18 @@ def run(args) -> int:
         if args.open:
             webbrowser.open(path.resolve().as_uri())
         return 0
+    return _serve(viewer, args)
+
+
+def _serve(viewer, args) -> int:
+    """Play the scene on a live server until Ctrl-C or SIGTERM."""
     # A plain `kill` (SIGTERM) must stop the server too, as Ctrl-C does.
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     with viewer:
         url = viewer.play(fps=args.fps, speed=args.speed, host=args.host, port=args.port)
         print(f"meshcat viewer: {url}", flush=True)
         print("runs: " + ", ".join(viewer.labels) + " (ghost and dark line: desired)")
-        if args.host != "127.0.0.1":
+        if not is_loopback(args.host):
             print(f"note: the server listens on {args.host}, not only on this machine")
         if args.open:
             webbrowser.open(url)

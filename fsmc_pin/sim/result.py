@@ -89,8 +89,28 @@ class Result:
         return float(self.t[-1] - self.t[0])
 
     def metrics(self, **kwargs) -> dict:
-        """:func:`fsmc_pin.sim.metrics.summary` of this result."""
-        return summary(self, **kwargs)
+        """:func:`fsmc_pin.sim.metrics.summary` of this result.
+
+        A result recorded with ``record_every > 1`` carries the metrics of
+        every simulated sample (``metadata["metrics"]``): those are returned,
+        not numbers recomputed from the recorded subset.
+
+        Raises
+        ------
+        InputError
+            For a recorded-subset result asked for another ``cutoff_hz``
+            than the run's (its torque samples are no longer all there).
+        """
+        stored = self.metadata.get("metrics")
+        if stored is None or self.metadata.get("simulate", {}).get("record_every", 1) == 1:
+            return summary(self, **kwargs)
+        cutoff = float(kwargs.pop("cutoff_hz", stored["cutoff_hz"]))
+        if kwargs or cutoff != stored["cutoff_hz"]:
+            raise InputError(
+                f"this result keeps every {self.metadata['simulate']['record_every']}-th sample: "
+                f"its metrics are the run's (cutoff {stored['cutoff_hz']:g} Hz), not recomputable"
+            )
+        return dict(stored)
 
     # -- files ---------------------------------------------------------------
     def _arrays(self) -> dict:

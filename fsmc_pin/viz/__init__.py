@@ -14,7 +14,7 @@ Modules, in the manner of Pinocchio's ``pinocchio.visualize``:
 
 from .base import robot_for_result
 from .geometry import end_effector_frame, link_geometry
-from .scene import DEFAULT_FPS, animation_times
+from .scene import DEFAULT_FPS, animation_times, check_animation_size
 from .server import DEFAULT_HOST, start_server
 from .static import write_html
 from .viewer import Viewer
@@ -26,6 +26,7 @@ __all__ = [
     "end_effector_frame",
     "robot_for_result",
     "animation_times",
+    "check_animation_size",
     "start_server",
     "DEFAULT_FPS",
     "DEFAULT_HOST",

@@ -14,6 +14,8 @@ linearly between the result's samples (a 1 kHz result is subsampled).
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -21,10 +23,15 @@ import pinocchio as pin
 from ..errors import InputError
 from .geometry import _load, _pin_visualizer_class, _visual_models, end_effector_frame
 
-__all__ = ["DEFAULT_FPS", "animation_times", "build_scene"]
+__all__ = ["DEFAULT_FPS", "FRAME_BYTES", "animation_times", "check_animation_size", "build_scene"]
 
 #: Default key-frame rate of the animation [frames per second].
 DEFAULT_FPS = 30.0
+
+#: Memory one key frame of one run holds while a scene is built [bytes]: the
+#: transforms of the arm and its ghost in meshcat's animation (measured on
+#: the two-link arm and the ur5 with ghosts: 4 to 12 kB; rounded up).
+FRAME_BYTES = 20_000
 
 # Colours of the runs (matplotlib's tab10, so the figures and the scene agree).
 _PALETTE = [
@@ -58,6 +65,75 @@ def _positive(x, name: str) -> float:
     return value
 
 
+def _available_memory() -> float | None:
+    """Memory this process may still allocate [bytes]: MemAvailable, capped by a cgroup limit."""
+    found = []
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                found.append(float(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        limit = Path("/sys/fs/cgroup/memory.max").read_text().strip()
+        used = Path("/sys/fs/cgroup/memory.current").read_text().strip()
+        if limit != "max":
+            found.append(float(limit) - float(used))
+    except (OSError, ValueError):
+        pass
+    if not found:
+        try:
+            found.append(float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")))
+        except (OSError, ValueError):
+            return None
+    return max(min(found), 0.0)
+
+
+def check_animation_size(
+    duration: float, fps: float = DEFAULT_FPS, speed: float = 1.0, runs: int = 1
+) -> float:
+    """The number of key frames of an animation, refused if they would not fit in memory.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated duration [s] (the longest run's).
+    fps : float
+        Key frames per second of animation time.
+    speed : float
+        Playback speed (1 = real time).
+    runs : int
+        Runs shown side by side (each records its own key frames).
+
+    Returns
+    -------
+    float
+        Key frames per run, ``duration / speed * fps + 1``.
+
+    Raises
+    ------
+    InputError
+        If the options are not finite and > 0, or the frames would need more
+        memory (``frames * runs * FRAME_BYTES``) than is available; the
+        message gives the estimate and the fix.
+    """
+    fps = _positive(fps, "fps")
+    speed = _positive(speed, "speed")
+    duration = float(duration)
+    if not (math.isfinite(duration) and duration >= 0):
+        raise InputError(f"duration={duration}: must be a finite number >= 0 [s]")
+    frames = duration / speed * fps + 1.0
+    need = frames * max(int(runs), 1) * FRAME_BYTES
+    avail = _available_memory()
+    if avail is not None and need > avail:
+        raise InputError(
+            f"animation of {frames:.3g} key frames x {max(int(runs), 1)} run(s) "
+            f"({duration:g} s at {fps:g} fps, speed {speed:g}) needs about {need / 1e9:.3g} GB, "
+            f"{avail / 1e9:.3g} GB available: raise --speed, lower --fps or --duration"
+        )
+    return frames
+
+
 def animation_times(duration: float, fps: float = DEFAULT_FPS, speed: float = 1.0):
     """Key-frame times of an animation.
 
@@ -78,11 +154,8 @@ def animation_times(duration: float, fps: float = DEFAULT_FPS, speed: float = 1.
     t_sim : ndarray
         The simulated time [s] shown at each frame.
     """
-    fps = _positive(fps, "fps")
-    speed = _positive(speed, "speed")
-    duration = float(duration)
-    if not (math.isfinite(duration) and duration >= 0):
-        raise InputError(f"duration={duration}: must be a finite number >= 0 [s]")
+    check_animation_size(duration, fps, speed)
+    fps, speed, duration = float(fps), float(speed), float(duration)
     end = duration / speed * fps
     frames = np.arange(0.0, math.floor(end + 1e-9) + 1.0)
     if end - frames[-1] > 1e-6:
@@ -306,6 +379,7 @@ def build_scene(vis, runs, spacing: float | None, fps: float, speed: float) -> N
         raise InputError("viewer: nothing to show (add a run first)")
     fps = _positive(fps, "fps")
     speed = _positive(speed, "speed")
+    check_animation_size(max(r.t[-1] - r.t[0] for r in runs), fps, speed, len(runs))
     cls = _pin_visualizer_class()
     frame_sets = [animation_times(r.t[-1] - r.t[0], fps, speed) for r in runs]
     offsets, target, eye = _layout(

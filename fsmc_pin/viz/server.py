@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import io
+import ipaddress
 import os
 import queue
 import re
@@ -18,7 +19,7 @@ import threading
 
 from ..errors import InputError
 
-__all__ = ["DEFAULT_HOST", "start_server"]
+__all__ = ["DEFAULT_HOST", "check_host", "is_loopback", "start_server"]
 
 #: Address the live server listens on unless the user names another.
 DEFAULT_HOST = "127.0.0.1"
@@ -36,6 +37,8 @@ from meshcat.servers.zmqserver import ZMQWebSocketBridge
 host = sys.argv[1]
 port = int(sys.argv[2]) if sys.argv[2] else None
 parent = int(sys.argv[3])
+# An IPv6 address goes in brackets in the URLs, bare to the socket.
+url_host = "[" + host + "]" if ":" in host else host
 
 
 class Bridge(ZMQWebSocketBridge):
@@ -44,10 +47,15 @@ class Bridge(ZMQWebSocketBridge):
         listen = app.listen
 
         def listen_on_host(port, **kwargs):
-            return listen(port, address=self.host, **kwargs)
+            return listen(port, address=host, **kwargs)
 
         app.listen = listen_on_host
         return app
+
+    def setup_zmq(self, url):
+        # Only this machine's client talks ZMQ: bind it to the IPv4 loopback,
+        # whatever address the web server listens on.
+        return super().setup_zmq("tcp://127.0.0.1:" + url.rsplit(":", 1)[1])
 
 
 def check_parent():
@@ -56,12 +64,41 @@ def check_parent():
         os._exit(0)
 
 
-bridge = Bridge(host=host, port=port)
+bridge = Bridge(host=url_host, port=port)
 print("zmq_url=" + bridge.zmq_url, flush=True)
 print("web_url=" + bridge.web_url, flush=True)
 tornado.ioloop.PeriodicCallback(check_parent, 1000).start()
 bridge.run()
 """
+
+
+def check_host(host) -> str:
+    """``host`` as an address to listen on: a host name, an IPv4 or an IPv6 address.
+
+    Raises
+    ------
+    InputError
+        If it is none of these (e.g. has spaces or shell characters).
+    """
+    if isinstance(host, str):
+        text = host.strip("[]") if host.startswith("[") and host.endswith("]") else host
+        try:
+            return str(ipaddress.ip_address(text))
+        except ValueError:
+            pass
+        if re.fullmatch(r"[A-Za-z0-9](?:[A-Za-z0-9.\-]{0,251}[A-Za-z0-9])?", text):
+            return text
+    raise InputError(f"--host {host!r}: not a host name, IPv4 or IPv6 address")
+
+
+def is_loopback(host: str) -> bool:
+    """True if ``host`` is this machine only (``localhost``, 127.0.0.0/8 or ``::1``)."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host.strip("[]")).is_loopback
+    except ValueError:
+        return False
 
 
 def start_server(host: str = DEFAULT_HOST, port: int | None = None, *, timeout: float = 20.0):
@@ -70,8 +107,10 @@ def start_server(host: str = DEFAULT_HOST, port: int | None = None, *, timeout: 
     Parameters
     ----------
     host : str
-        Address to bind, 127.0.0.1 by default (only this machine can connect).
-        ``"0.0.0.0"`` exposes the viewer to the network.
+        Address the web server binds, 127.0.0.1 by default (only this
+        machine can connect; ``::1`` too). ``"0.0.0.0"`` exposes the viewer
+        to the network. The ZMQ socket (this process's client only) always
+        listens on 127.0.0.1.
     port : int, optional
         Web port; by default the first free one from 7000.
     timeout : float
@@ -83,8 +122,7 @@ def start_server(host: str = DEFAULT_HOST, port: int | None = None, *, timeout: 
         The server process, its ZMQ URL and its web URL. The server exits
         by itself when this process ends.
     """
-    if not isinstance(host, str) or not re.fullmatch(r"[A-Za-z0-9.\-]+", host):
-        raise InputError(f"--host {host!r}: not a host name or IPv4 address")
+    host = check_host(host)
     if port is not None and not (isinstance(port, int) and 0 < port < 65536):
         raise InputError(f"--port {port!r}: must be an integer in 1..65535")
     proc = subprocess.Popen(
