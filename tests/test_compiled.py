@@ -31,7 +31,9 @@ def _arms():
     yield "scara3", load_robot("scara3")
     yield "ur5", load_robot("ur5")
     yield "panda (fingers locked)", load_robot("panda", locked_joints=PANDA_FINGERS)
-    yield "panda (tree: two fingers on the hand)", load_robot("panda")
+    # A tree: baxter's two arms on one torso (its grippers are <mimic> pairs, locked).
+    grippers = [f"{s}_gripper_{f}_finger_joint" for s in "lr" for f in "lr"]
+    yield "baxter (tree: two arms)", load_robot("baxter", locked_joints=grippers)
     yield "xarm7", load_robot("xarm7")
     yield "kinova (continuous joints)", load_robot("kinova")
     yield "two_link_payload perturbed", load_robot("two_link_payload").perturbed(0.15, 0.15)

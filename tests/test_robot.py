@@ -14,13 +14,23 @@ from fsmc_pin import InputError, RobotModelError, load_robot
 from fsmc_pin.model.robot import example_robot_data_names
 
 PANDA_FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
+# baxter's grippers are <mimic> pairs: fsmc_pin simulates them only locked.
+BAXTER_FINGERS = tuple(f"{s}_gripper_{f}_finger_joint" for s in "lr" for f in "lr")
+# Shipped with inertias that violate the triangle inequality: refused (see below).
+IMPOSSIBLE_INERTIA = ("allegro_left_hand", "allegro_right_hand")
 
 
 def _locks(name):
-    return PANDA_FINGERS if name.startswith("panda") else ()
+    if name.startswith("panda"):
+        return PANDA_FINGERS
+    return BAXTER_FINGERS if name == "baxter" else ()
 
 
-@pytest.mark.parametrize("name", example_robot_data_names() + ["two_link_payload", "scara3"])
+@pytest.mark.parametrize(
+    "name",
+    [n for n in example_robot_data_names() if n not in IMPOSSIBLE_INERTIA]
+    + ["two_link_payload", "scara3"],
+)
 def test_every_fixed_base_arm_loads_and_id_inverts_fd(name):
     robot = load_robot(name, locked_joints=_locks(name))
     assert robot.nv >= 1 and robot.nq >= robot.nv
@@ -157,10 +167,11 @@ def _write(tmp_path, text, name="arm.urdf"):
     [
         (ARM.format(jtype="floating", mass=1, ixx=0.1), "joint 'j1' is floating"),
         (ARM.format(jtype="planar", mass=1, ixx=0.1), "joint 'j1' is planar"),
-        (ARM.format(jtype="revolute", mass=-1, ixx=0.1), "link 'l1' has mass -1"),
-        (ARM.format(jtype="revolute", mass=1, ixx=-5), "link 'l1' has an inertia that is not"),
+        (ARM.format(jtype="revolute", mass=-1, ixx=0.1), "link 'l1': <mass value=\"-1\">"),
+        (ARM.format(jtype="revolute", mass=1, ixx=-5), "link 'l1': <inertia> is not positive"),
+        (ARM.format(jtype="revolute", mass=1, ixx=0.3), "link 'l1': <inertia> is not physic"),
         (ARM.format(jtype="fixed", mass=1, ixx=0.1), "no movable joint"),
-        (ARM.format(jtype="prismatic", mass=0, ixx=0), "joint 'j1' moves nothing massive"),
+        (ARM.format(jtype="prismatic", mass=0, ixx=0), "link 'l1': <mass value=\"0\"> with"),
         ("<robot name='x'><link name='a'></robot>", "malformed XML"),
     ],
 )
@@ -171,6 +182,12 @@ def test_bad_urdf_raises_one_line_naming_the_fault(tmp_path, text, pattern):
     msg = str(info.value)
     assert "\n" not in msg
     assert "arm.urdf" in msg
+
+
+@pytest.mark.parametrize("name", IMPOSSIBLE_INERTIA)
+def test_arms_with_an_impossible_inertia_are_refused_naming_the_link(name):
+    with pytest.raises(RobotModelError, match="link '.*': <inertia> is not physically possible"):
+        load_robot(name)
 
 
 def test_missing_file_unknown_name_and_locked_joint(tmp_path):

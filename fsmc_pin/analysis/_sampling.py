@@ -8,6 +8,7 @@ evaluated once per state.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -15,7 +16,7 @@ import pinocchio as pin
 
 from ._numerics import FD_STEP, derivative
 
-__all__ = ["Samples", "sample_states"]
+__all__ = ["Samples", "available_memory", "sample_bytes", "sample_states"]
 
 
 @dataclass
@@ -79,6 +80,30 @@ class Samples:
     def vnorm(self) -> np.ndarray:
         """||q'|| of each state, shape (S,)."""
         return np.linalg.norm(self.v, axis=1)
+
+
+def sample_bytes(nv: int, n_params: int) -> int:
+    """Bytes :class:`Samples` holds per state, for nv joints and n_params parameters.
+
+    Five (nv, nv) matrices (M, N, N_vertex, M', M from RNEA), six nv vectors
+    and the nv x n_params rows of the stacked regressor, in float64.
+    """
+    return 8 * (5 * nv * nv + 6 * nv + nv * n_params + 2)
+
+
+def available_memory() -> int | None:
+    """Memory the system can still give [bytes] (``MemAvailable``), or None if unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (OSError, ValueError, AttributeError):
+        return None
 
 
 def sample_states(dyn, samples: int, rng: np.random.Generator) -> Samples:

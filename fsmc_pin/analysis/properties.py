@@ -44,6 +44,7 @@ internals are in ``_dynamics``, ``_sampling``, ``_checks``, ``_regressor`` and
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 
@@ -59,9 +60,9 @@ from ._checks import (
 )
 from ._dynamics import ClosedFormDynamics as _ClosedFormDynamics
 from ._dynamics import RobotDynamics as _RobotDynamics
-from ._numerics import REFINE_STARTS
+from ._numerics import FD_STEP, REFINE_STARTS
 from ._regressor import check_linear_parameterization
-from ._sampling import sample_states
+from ._sampling import _model_terms, available_memory, sample_bytes, sample_states
 from .closed_form import DEFAULT_VELOCITY, ClosedFormModel
 from .reaching import KF_MIN, check_reaching_gain, reaching_gain_margin
 from .report import PropertyReport, PropertyResult, format_report
@@ -72,6 +73,7 @@ __all__ = [
     "PropertyReport",
     "TOLERANCES",
     "KF_MIN",
+    "MAX_CHECK_SECONDS",
     "check_properties",
     "format_report",
     "reaching_gain_margin",
@@ -91,6 +93,12 @@ TOLERANCES = {
     "regressor_friction": 1e-9,
     "slotine_li": 1e-8,
 }
+
+
+#: Longest property check accepted [s], estimated before any state is sampled.
+MAX_CHECK_SECONDS = 3600.0
+# Robot checks add RNEA columns and regressors to the model terms of a state.
+_ROBOT_TERMS_FACTOR = 1.5
 
 
 def check_properties(
@@ -146,7 +154,10 @@ def check_properties(
     Raises
     ------
     InputError
-        On a bad sample count, seed, bound or closed-form callable output.
+        On a bad sample count, seed, bound or closed-form callable output, or
+        a sample count whose sampled terms would not fit in half the memory
+        available or whose estimated run time exceeds :data:`MAX_CHECK_SECONDS`
+        (the message gives the estimate and the largest count that fits).
     GainError
         On a bad reaching gain.
     """
@@ -155,6 +166,7 @@ def check_properties(
         samples, seed, disturbance_bound, acceleration_bound, default_velocity
     )
     dyn = _provider(model, velocity_limits, default_velocity)
+    _check_cost(dyn, int(samples))
     k_gain = None if reaching_gain is None else as_gain(reaching_gain, dyn.nv, "reaching gain k")
     rng = np.random.default_rng(seed)
     smp = sample_states(dyn, samples, rng)
@@ -174,6 +186,34 @@ def check_properties(
         if d_plus is None:
             notes.append("reaching gain: no D+ given, taken as 0")
     return PropertyReport(dyn.name, smp.size, int(seed), results, notes)
+
+
+def _check_cost(dyn, samples: int) -> None:
+    """Refuse a sample count that would exhaust the memory or run for hours."""
+    n_params = len(dyn.parameter_names()) if dyn.kind == "robot" else 0
+    per_state = sample_bytes(dyn.nv, n_params)
+    avail = available_memory()
+    if avail is not None and samples * per_state > avail // 2:
+        raise InputError(
+            f"samples={samples}: the check would hold about {samples * per_state / 1e9:.3g} GB "
+            f"of sampled model terms ({per_state} bytes a state), more than half the memory "
+            f"available ({avail / 1e9:.3g} GB): use at most {avail // 2 // per_state} samples"
+        )
+    # Time one state's model terms (the bulk of the work), at the centre of the box.
+    th = np.atleast_2d(0.5 * (dyn.lo + dyn.hi))
+    v = np.atleast_2d(0.5 * dyn.vlim)
+    best = math.inf
+    for _ in range(2):
+        t0 = time.perf_counter()
+        _model_terms(dyn, th, v, FD_STEP)
+        best = min(best, time.perf_counter() - t0)
+    per_sample = best * (_ROBOT_TERMS_FACTOR if dyn.kind == "robot" else 1.0)
+    if samples * per_sample > MAX_CHECK_SECONDS:
+        raise InputError(
+            f"samples={samples}: the check would take about {samples * per_sample / 3600:.3g} h "
+            f"({per_sample * 1e3:.2g} ms a sample, more than {MAX_CHECK_SECONDS:g} s): "
+            f"use at most {int(MAX_CHECK_SECONDS / per_sample)} samples"
+        )
 
 
 def _tolerances(overrides: dict | None) -> dict:

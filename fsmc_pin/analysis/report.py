@@ -50,7 +50,7 @@ class PropertyResult:
     details: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """A JSON-ready dict."""
+        """A JSON-ready dict; a value that is not finite becomes None (JSON null)."""
         return {
             "name": self.name,
             "title": self.title,
@@ -103,7 +103,11 @@ class PropertyReport:
         return format_report(self)
 
     def to_dict(self) -> dict:
-        """A JSON-ready dict: one object per property under ``"properties"``."""
+        """A JSON-ready dict: one object per property under ``"properties"``.
+
+        A value that is not finite (an unbounded estimate) becomes None, JSON's
+        ``null``: JSON has no Infinity or NaN.
+        """
         return {
             "model": self.model,
             "samples": self.samples,
@@ -123,7 +127,7 @@ def _jsonable(x):
         return _jsonable(x.tolist())
     if isinstance(x, (np.floating, float)):
         x = float(x)
-        return x if math.isfinite(x) else str(x)
+        return x if math.isfinite(x) else None  # JSON has no Infinity or NaN
     if isinstance(x, np.integer):
         return int(x)
     if isinstance(x, np.bool_):

@@ -2,8 +2,13 @@
 
 Prints one table row per property (value, largest relative error, tolerance,
 sample count, pass/fail) and, with ``--json FILE``, writes the same as one
-object per property. Exit status: 0 when every check passes, 1 when one
-fails, 2 on bad input.
+object per property; a value that is not finite (an unbounded estimate) is
+written as ``null``, since JSON has no Infinity.
+
+Exit status: 0 when every check passes, 1 when one *fails*, 2 on bad input
+(one line on stderr; a sample count whose estimated memory or run time is too
+large is bad input). A crash is never reported as 1: an unexpected exception
+is left to the command line's handler.
 """
 
 from __future__ import annotations
@@ -14,8 +19,9 @@ import numpy as np
 
 from ..analysis.properties import check_properties, format_report
 from ..errors import InputError
+from ..io import check_output_file
 from ..studies.scenarios import load_scenario
-from ._common import add_robot_arguments, robot_from_args, write_json
+from ._common import add_robot_arguments, json_ready, robot_from_args, write_json
 
 __all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run"]
 
@@ -116,6 +122,9 @@ def _from_scenario(spec, nv):
 
 
 def run(args) -> int:
+    """Check the robot of ``args``: 0 all pass, 1 a check failed; FsmcError on bad input."""
+    if args.json is not None:
+        check_output_file(args.json, "--json")
     if args.slotine_li_samples < 1:
         raise InputError(f"--slotine-li-samples {args.slotine_li_samples}: must be >= 1")
     gain = _parse_list(args.reaching_gain, "--reaching-gain")
@@ -143,5 +152,5 @@ def run(args) -> int:
         doc = report.to_dict()
         doc["robot"] = robot.name
         doc["locked_joints"] = sorted(robot.locked_joints)
-        write_json(args.json, doc)
+        write_json(args.json, json_ready(doc))
     return 0 if report.passed else 1

@@ -1,4 +1,9 @@
-"""``fsmc-pin info ROBOT``: joints, limits, friction, masses, M at neutral."""
+"""``fsmc-pin info ROBOT``: joints, limits, friction, masses, M at neutral.
+
+With ``--json`` the same is printed as one JSON object; a value that is not
+finite (an unlimited velocity or effort) is written as ``null``, since JSON
+has no Infinity.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +11,7 @@ import json
 
 import numpy as np
 
-from ._common import add_robot_arguments, format_table, robot_from_args
+from ._common import add_robot_arguments, format_table, json_ready, robot_from_args
 
 __all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run"]
 
@@ -21,16 +26,17 @@ def add_arguments(parser) -> None:
 
 
 def _num(x) -> str:
-    if x is None:
+    if x is None or not np.isfinite(x):
         return "-"
     return f"{x:.4g}"
 
 
 def run(args) -> int:
+    """Print the description of the robot of ``args``; 0, or a RobotModelError."""
     robot = robot_from_args(args)
     desc = robot.describe()
     if args.json:
-        print(json.dumps(desc, indent=2))
+        print(json.dumps(json_ready(desc), indent=2, allow_nan=False))
         return 0
     print(f"robot {desc['name']}  ({desc['urdf']})")
     print(f"nq = {desc['nq']}, nv = {desc['nv']}, total moving mass = {desc['total_mass']:.4g} kg")

@@ -61,14 +61,39 @@ def joint_factors(
                     f"{what}: '{key}' is neither a joint nor a link of '{robot_name}' "
                     f"(joints: {', '.join(names)})"
                 )
+            if isinstance(val, bool) or not isinstance(val, (int, float, np.floating)):
+                raise InputError(f"{what}: '{key}': {val!r} is not a number")
             p[names.index(jname)] = float(val)
     else:
-        p = np.broadcast_to(np.asarray(spec, dtype=float), (n,)).copy()
+        p = _fractions(spec, what, n, robot_name)
     if not np.all(np.isfinite(p)) or np.any(p <= -1):
         raise InputError(f"{what}: fractions must be finite and > -1, got {p.tolist()}")
     if rng is None:
         return 1.0 + p
+    if np.any(np.abs(p) >= 1):
+        raise InputError(
+            f"{what}: with a seed, fractions must lie in (-1, 1) so that every drawn "
+            f"factor 1 + U(-|p|, |p|) stays > 0, got {p.tolist()}"
+        )
     return 1.0 + rng.uniform(-np.abs(p), np.abs(p))
+
+
+def _fractions(spec, what: str, n: int, robot_name: str) -> np.ndarray:
+    """``spec`` (one number or one per joint) as n fractions; refuses booleans and strings."""
+    items = spec if isinstance(spec, (list, tuple, np.ndarray)) else [spec]
+    if any(isinstance(x, (bool, np.bool_, str)) for x in items):
+        raise InputError(f"{what}: {spec!r} is not a number or a list of numbers")
+    try:
+        arr = np.asarray(spec, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{what}: {spec!r} is not a number or a list of numbers") from None
+    if arr.ndim == 0:
+        return np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise InputError(
+            f"{what}: expected 1 or {n} values for robot '{robot_name}', got shape {arr.shape}"
+        )
+    return arr.copy()
 
 
 def scaled_bodies(model: pin.Model, mass_factors, inertia_factors) -> pin.Model:

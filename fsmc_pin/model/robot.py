@@ -36,9 +36,12 @@ from .perturbation import add_point_mass, joint_factors, link_to_joint, scaled_b
 from .sources import bundled_robot_names, known_robot_names, resolve_spec, search_dirs
 from .urdf import (
     build_model,
+    check_locks,
+    check_mass_matrix,
     joint_friction,
     lock_configuration,
     locked_joint_map,
+    native_output_captured,
     reduced_model,
     urdf_joint_dynamics,
     validate_urdf,
@@ -412,15 +415,50 @@ class Robot:
         return self._derived(add_point_mass(self.model, jname, mass, position))
 
     def with_friction(self, viscous=None, coulomb=None, coulomb_velocity_scale=None) -> Robot:
-        """A copy with other friction coefficients (None keeps the current ones)."""
+        """A copy with other friction coefficients (None keeps the current ones).
+
+        Parameters
+        ----------
+        viscous, coulomb : float or array_like, shape (nv,), optional
+            F_v [N m s/rad or N s/m] and F_c [N m or N]: one value for all
+            joints or one per joint, finite and >= 0.
+        coulomb_velocity_scale : float, optional
+            See :attr:`coulomb_velocity_scale` [rad/s].
+
+        Raises
+        ------
+        InputError
+            Naming the coefficient, on a wrong length, a non-number, a
+            non-finite or a negative value.
+        """
         changes = {}
         if viscous is not None:
-            changes["viscous"] = np.broadcast_to(np.asarray(viscous, float), (self.nv,))
+            changes["viscous"] = self._coefficients(viscous, "viscous")
         if coulomb is not None:
-            changes["coulomb"] = np.broadcast_to(np.asarray(coulomb, float), (self.nv,))
+            changes["coulomb"] = self._coefficients(coulomb, "coulomb")
         if coulomb_velocity_scale is not None:
             changes["coulomb_velocity_scale"] = coulomb_velocity_scale
         return self._derived(self.model.copy(), **changes)
+
+    def _coefficients(self, value, what: str) -> np.ndarray:
+        """One friction coefficient per joint (finite, >= 0) from one or nv values."""
+        items = value if isinstance(value, (list, tuple, np.ndarray)) else [value]
+        if any(isinstance(x, (bool, np.bool_, str)) for x in items):
+            raise InputError(f"{what} friction: {value!r} is not a number or a list of numbers")
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"{what} friction: {value!r} is not a number") from None
+        if arr.ndim == 0:
+            arr = np.full(self.nv, float(arr))
+        if arr.shape != (self.nv,):
+            raise InputError(
+                f"{what} friction: expected 1 or {self.nv} values for robot '{self.name}', "
+                f"got {arr.size}"
+            )
+        if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+            raise InputError(f"{what} friction: {arr.tolist()} must be finite and >= 0")
+        return arr
 
     # -- geometry (for visualisation) --------------------------------------
     def geometry_models(self):
@@ -429,13 +467,16 @@ class Robot:
         Mesh URIs (``package://``) are resolved against the robot's package
         folders. Locked joints are removed as in :attr:`model`.
         """
-        full = pin.buildModelFromUrdf(str(self.urdf_path))
-        visual = pin.buildGeomFromUrdf(
-            full, str(self.urdf_path), pin.GeometryType.VISUAL, package_dirs=self.package_dirs
-        )
-        collision = pin.buildGeomFromUrdf(
-            full, str(self.urdf_path), pin.GeometryType.COLLISION, package_dirs=self.package_dirs
-        )
+        full = build_model(self.urdf_path)
+        path = str(self.urdf_path)
+        # urdfdom and the mesh loader print on the C-level streams: keep them quiet.
+        with native_output_captured():
+            visual = pin.buildGeomFromUrdf(
+                full, path, pin.GeometryType.VISUAL, package_dirs=self.package_dirs
+            )
+            collision = pin.buildGeomFromUrdf(
+                full, path, pin.GeometryType.COLLISION, package_dirs=self.package_dirs
+            )
         if self.locked_joints:
             ids = [full.getJointId(n) for n in self.locked_joints]
             q_ref = lock_configuration(full, self.locked_joints)
@@ -476,28 +517,6 @@ class Robot:
         return f"Robot(name={self.name!r}, nq={self.nq}, nv={self.nv})"
 
 
-def _check_mass_matrix(robot: Robot, path: Path) -> None:
-    """Raise if some joint moves nothing massive (M(q) singular)."""
-    rng = np.random.default_rng(0)
-    configs = [robot.neutral()] + [robot.random_configuration(rng) for _ in range(3)]
-    for q in configs:
-        M = robot.mass_matrix(q)
-        scale = max(1.0, float(np.max(np.abs(np.diag(M)))))
-        diag = np.diag(M)
-        k = int(np.argmin(diag))
-        if diag[k] <= 1e-12 * scale:
-            raise RobotModelError(
-                f"{path}: joint '{robot.joint_names[k]}' moves nothing massive "
-                f"(M[{k},{k}] = {diag[k]:.3g}): M(q) is singular"
-            )
-        eig = np.linalg.eigvalsh(M)
-        if eig[0] <= 1e-12 * scale:
-            raise RobotModelError(
-                f"{path}: M(q) is singular (smallest eigenvalue {eig[0]:.3g}); "
-                f"joint '{robot.joint_names[k]}' has the smallest inertia"
-            )
-
-
 def load_robot(
     spec: str | os.PathLike,
     *,
@@ -516,7 +535,9 @@ def load_robot(
         a ``.urdf`` file.
     locked_joints : sequence of str or mapping str -> float
         Joints to remove from the model, held at 0 (sequence) or at the given
-        position [rad or m] (mapping); e.g. panda's fingers.
+        position [rad or m] (mapping); e.g. panda's fingers. A position must
+        be finite and inside the joint's ``<limit>``; a ``<mimic>`` joint
+        must be locked together with the joint it mimics.
     package_dirs : sequence of str, optional
         Extra folders in which ``package://`` mesh URIs are looked up.
     coulomb_velocity_scale : float
@@ -529,10 +550,14 @@ def load_robot(
     """
     name, path, dirs = resolve_spec(spec)
     dirs = search_dirs(dirs, package_dirs)
-    validate_urdf(path)
-    dynamics = urdf_joint_dynamics(path)
+    info = validate_urdf(path)
+    dynamics = urdf_joint_dynamics(info)
+    try:
+        locked = locked_joint_map(locked_joints)
+    except RobotModelError as exc:
+        raise RobotModelError(f"{path}: {exc}") from None
+    check_locks(info, locked)
     full = build_model(path)
-    locked = locked_joint_map(locked_joints)
     model = reduced_model(full, locked, path)
     viscous, coulomb = joint_friction(model, dynamics)
     robot = Robot(
@@ -545,5 +570,5 @@ def load_robot(
         locked_joints=locked,
         coulomb_velocity_scale=coulomb_velocity_scale,
     )
-    _check_mass_matrix(robot, path)
+    check_mass_matrix(robot, path)
     return robot

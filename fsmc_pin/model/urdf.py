@@ -1,30 +1,41 @@
-"""From a URDF file to a Pinocchio model: validation, joint friction, locked joints.
+"""From a URDF file to a Pinocchio model: joint friction, locked joints, quiet parsing.
 
-The file is checked with the standard XML parser before Pinocchio sees it,
-so that a fault gives a one-line message naming the file and the element.
-Pinocchio ignores ``<dynamics damping=... friction=...>`` in its dynamics
-algorithms; :func:`urdf_joint_dynamics` reads those tags and
-:func:`joint_friction` lays them out in velocity order.
+The file is first checked by :func:`~fsmc_pin.model.urdf_checks.validate_urdf`
+(every numeric attribute, the tree), so that a fault gives one line naming
+the file, the link or joint and the attribute. Pinocchio ignores
+``<dynamics damping=... friction=...>`` in its dynamics algorithms;
+:func:`urdf_joint_dynamics` reads those tags and :func:`joint_friction` lays
+them out in velocity order. urdfdom, Pinocchio's URDF parser, prints its own
+diagnostics on the C-level stderr; :func:`native_output_captured` catches
+them so that they are folded into the one error line, never printed.
 """
 
 from __future__ import annotations
 
-import logging
+import contextlib
+import ctypes
 import math
-import xml.etree.ElementTree as ET
-from collections.abc import Mapping, Sequence
+import numbers
+import os
+import sys
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from ..errors import RobotModelError
+from .urdf_checks import UrdfInfo, validate_urdf
 
 __all__ = [
     "build_model",
+    "check_locks",
+    "check_mass_matrix",
     "joint_friction",
     "lock_configuration",
     "locked_joint_map",
+    "native_output_captured",
     "reduced_model",
     "urdf_joint_dynamics",
     "validate_urdf",
@@ -32,80 +43,52 @@ __all__ = [
 
 
 # ---------------------------------------------------------------------------
-# Validation (before Pinocchio sees the file, for one-line messages)
+# urdfdom's own output (C-level stdout and stderr)
 # ---------------------------------------------------------------------------
 
 
-def validate_urdf(path: Path) -> ET.Element:
-    """Parse the URDF and reject what fsmc_pin cannot model; return the root element.
+def _flush_c_streams() -> None:
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # pragma: no cover - no C library to flush
+        pass
 
-    Raises
-    ------
-    RobotModelError
-        On malformed XML, a root other than ``<robot>``, a floating or planar
-        joint, a negative or non-finite mass [kg], or an inertia [kg m^2]
-        that is not finite and positive semi-definite.
+
+@contextlib.contextmanager
+def native_output_captured() -> Iterator[list[str]]:
+    """Redirect file descriptors 1 and 2 to an anonymous temporary file.
+
+    Yields a list that, on exit, holds the non-empty lines written to either
+    descriptor meanwhile (by C or C++ code such as urdfdom). Nothing of it
+    reaches the terminal; Python's own ``sys.stdout`` / ``sys.stderr``
+    buffers are flushed first so that their text is not captured.
     """
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise RobotModelError(f"{path}: malformed XML ({exc})") from None
-    except OSError as exc:
-        raise RobotModelError(f"{path}: cannot be read ({exc.strerror})") from None
-    if root.tag != "robot":
-        raise RobotModelError(f"{path}: the root element is <{root.tag}>, not <robot>")
-    for joint in root.iter("joint"):
-        if joint.get("type") in ("floating", "planar"):
-            raise RobotModelError(
-                f"{path}: joint '{joint.get('name')}' is {joint.get('type')}: "
-                "fsmc_pin controls fixed-base arms only"
-            )
-    for link in root.findall("link"):
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        mass_el = inertial.find("mass")
-        if mass_el is not None:
-            _check_mass(path, link.get("name"), mass_el)
-        inertia_el = inertial.find("inertia")
-        if inertia_el is not None:
-            _check_inertia(path, link.get("name"), inertia_el)
-    return root
+    lines: list[str] = []
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        saved = [os.dup(1), os.dup(2)]
+        try:
+            os.dup2(sink.fileno(), 1)
+            os.dup2(sink.fileno(), 2)
+            yield lines
+        finally:
+            _flush_c_streams()
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            for fd in saved:
+                os.close(fd)
+            sink.seek(0)
+            text = sink.read().decode("utf-8", "replace")
+            lines += [ln.strip() for ln in text.splitlines() if ln.strip()]
 
 
-def _check_mass(path: Path, name: str | None, mass_el: ET.Element) -> None:
-    try:
-        mass = float(mass_el.get("value", "nan"))
-    except ValueError:
-        mass = math.nan
-    if not math.isfinite(mass) or mass < 0:
-        raise RobotModelError(
-            f"{path}: link '{name}' has mass {mass_el.get('value')}, "
-            "which is not a finite number >= 0"
-        )
-
-
-def _check_inertia(path: Path, name: str | None, inertia_el: ET.Element) -> None:
-    keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    try:
-        v = {k: float(inertia_el.get(k, "0")) for k in keys}
-    except ValueError:
-        raise RobotModelError(f"{path}: link '{name}' has a non-numeric <inertia> entry") from None
-    mat = np.array(
-        [
-            [v["ixx"], v["ixy"], v["ixz"]],
-            [v["ixy"], v["iyy"], v["iyz"]],
-            [v["ixz"], v["iyz"], v["izz"]],
-        ]
-    )
-    if not np.all(np.isfinite(mat)):
-        raise RobotModelError(f"{path}: link '{name}' has a non-finite inertia")
-    eig = np.linalg.eigvalsh(mat)
-    if eig[0] < -1e-9 * max(1.0, abs(eig[-1])):
-        raise RobotModelError(
-            f"{path}: link '{name}' has an inertia that is not positive "
-            f"semi-definite (smallest eigenvalue {eig[0]:.3g} kg m^2)"
-        )
+def _native_summary(lines: Sequence[str]) -> str:
+    """urdfdom's diagnostics in one clause: its error lines, joined."""
+    errors = [ln for ln in lines if ln.lower().startswith("error")] or list(lines)
+    text = "; ".join(" ".join(ln.split()) for ln in errors[:3])
+    return text[:300]
 
 
 # ---------------------------------------------------------------------------
@@ -113,44 +96,17 @@ def _check_inertia(path: Path, name: str | None, inertia_el: ET.Element) -> None
 # ---------------------------------------------------------------------------
 
 
-def urdf_joint_dynamics(path: Path) -> dict[str, tuple[float, float]]:
-    """(damping, friction) of every joint, read with yourdfpy.
+def urdf_joint_dynamics(info: UrdfInfo | Path) -> dict[str, tuple[float, float]]:
+    """(damping, friction) of every joint [N m s/rad or N s/m, N m or N].
 
-    Raises
-    ------
-    RobotModelError
-        If yourdfpy cannot load the file, or a coefficient is negative or not
-        finite.
+    Parameters
+    ----------
+    info : UrdfInfo or Path
+        A validated file, or a path to validate.
     """
-    # Deferred: yourdfpy pulls in trimesh and takes longer to import than the
-    # rest of fsmc_pin, so `import fsmc_pin` stays quick until a URDF is loaded.
-    import yourdfpy
-
-    # yourdfpy logs a warning for every mesh it cannot find; meshes are
-    # irrelevant here.
-    logging.getLogger("yourdfpy").setLevel(logging.ERROR)
-    try:
-        urdf = yourdfpy.URDF.load(
-            str(path),
-            build_scene_graph=False,
-            load_meshes=False,
-            build_collision_scene_graph=False,
-            load_collision_meshes=False,
-        )
-    except Exception as exc:  # yourdfpy raises many kinds; report one line
-        raise RobotModelError(f"{path}: not a valid URDF ({exc})") from None
-    out = {}
-    for name, joint in urdf.joint_map.items():
-        dyn = joint.dynamics
-        damping = float(dyn.damping) if dyn is not None and dyn.damping is not None else 0.0
-        friction = float(dyn.friction) if dyn is not None and dyn.friction is not None else 0.0
-        if damping < 0 or friction < 0 or not (math.isfinite(damping) and math.isfinite(friction)):
-            raise RobotModelError(
-                f"{path}: joint '{name}' has <dynamics damping={damping} friction={friction}>: "
-                "both must be finite and >= 0"
-            )
-        out[name] = (damping, friction)
-    return out
+    if not isinstance(info, UrdfInfo):
+        info = validate_urdf(Path(info))
+    return {name: (j.damping, j.friction) for name, j in info.joints.items()}
 
 
 def joint_friction(
@@ -178,31 +134,127 @@ def joint_friction(
 
 
 def build_model(path: Path) -> pin.Model:
-    """The full Pinocchio model of a (validated) URDF."""
-    try:
-        return pin.buildModelFromUrdf(str(path))
-    except Exception as exc:  # Pinocchio raises ValueError/RuntimeError/std::exception
-        raise RobotModelError(f"{path}: Pinocchio cannot build a model ({exc})") from None
+    """The full Pinocchio model of a (validated) URDF; urdfdom's output is folded in.
+
+    Raises
+    ------
+    RobotModelError
+        If Pinocchio cannot build the model: one line with its message and
+        urdfdom's, which are never printed.
+    """
+    error = None
+    with native_output_captured() as noise:
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except Exception as exc:  # Pinocchio raises ValueError/RuntimeError/std::exception
+            error = " ".join(str(exc).split())
+    if error is not None:
+        extra = _native_summary(noise)
+        raise RobotModelError(
+            f"{path}: Pinocchio cannot build a model ({error}"
+            + (f"; urdfdom: {extra}" if extra else "")
+            + ")"
+        )
+    return model
 
 
 def locked_joint_map(
-    locked_joints: str | Sequence[str] | Mapping[str, float],
+    locked_joints: str | Sequence[str] | Mapping[str, float | None],
 ) -> dict[str, float | None]:
-    """``{joint: position [rad or m] or None (neutral)}`` from a name, names or a mapping."""
+    """``{joint: position [rad or m] or None (neutral)}`` from a name, names or a mapping.
+
+    Raises
+    ------
+    RobotModelError
+        If a joint is named twice, or a position is not a finite number.
+    """
     if isinstance(locked_joints, Mapping):
-        return {str(k): (None if v is None else float(v)) for k, v in locked_joints.items()}
-    if isinstance(locked_joints, str):
-        locked_joints = [locked_joints]
-    return {str(k): None for k in locked_joints}
+        items = list(locked_joints.items())
+    else:
+        if isinstance(locked_joints, str):
+            locked_joints = [locked_joints]
+        items = [(name, None) for name in locked_joints]
+    out: dict[str, float | None] = {}
+    for name, value in items:
+        name = str(name)
+        if name in out:
+            raise RobotModelError(f"locked joint '{name}' is locked twice")
+        if value is not None:
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise RobotModelError(
+                    f"locked joint '{name}': position {value!r} is not a number [rad or m]"
+                )
+            if not math.isfinite(value):
+                raise RobotModelError(
+                    f"locked joint '{name}': position {value} is not finite [rad or m]"
+                )
+            value = float(value)
+        out[name] = value
+    return out
+
+
+def check_locks(info: UrdfInfo, locked: Mapping[str, float | None]) -> None:
+    """Refuse locks the model cannot honour, and ``<mimic>`` joints left free.
+
+    Parameters
+    ----------
+    info : UrdfInfo
+        The validated file.
+    locked : mapping
+        From :func:`locked_joint_map`.
+
+    Raises
+    ------
+    RobotModelError
+        If a locked joint does not exist or is fixed, its position lies
+        outside its ``<limit>`` [rad or m], or a mimic joint (or the joint it
+        mimics) is not locked: fsmc_pin cannot simulate the coupling.
+    """
+    path, joints = info.path, info.joints
+    moving = [n for n, j in joints.items() if j.type != "fixed"]
+    for name, value in locked.items():
+        j = joints.get(name)
+        if j is None:
+            raise RobotModelError(
+                f"{path}: locked joint '{name}' does not exist (moving joints: "
+                + ", ".join(moving)
+                + ")"
+            )
+        if j.type == "fixed":
+            raise RobotModelError(
+                f"{path}: locked joint '{name}' is a fixed joint: only moving joints "
+                f"can be locked ({', '.join(moving)})"
+            )
+        pos = 0.0 if value is None else value
+        if j.lower is not None and not (j.lower <= pos <= j.upper):
+            raise RobotModelError(
+                f"{path}: locked joint '{name}' at {pos:g} is outside its limits "
+                f"[{j.lower:g}, {j.upper:g}] (<limit lower upper>)"
+            )
+    for name, j in joints.items():
+        if j.mimic is None or j.type == "fixed":
+            continue
+        if name not in locked or j.mimic not in locked:
+            raise RobotModelError(
+                f"{path}: joint '{name}' mimics joint '{j.mimic}' (<mimic>), a coupling "
+                f"fsmc_pin cannot simulate: lock both (--lock {j.mimic} --lock {name})"
+            )
 
 
 def lock_configuration(full: pin.Model, locked: Mapping[str, float | None]) -> np.ndarray:
-    """Neutral configuration of ``full`` with the locked joints at their given positions."""
+    """Neutral configuration of ``full`` with the locked joints at their given positions.
+
+    A continuous joint (cos, sin in q) is set at the given angle [rad].
+    """
     q = pin.neutral(full)
     for name, value in locked.items():
         jm = full.joints[full.getJointId(name)]
-        if value is not None and jm.nq == 1:
+        if value is None:
+            continue
+        if jm.nq == 1:
             q[jm.idx_q] = float(value)
+        elif jm.nq == 2 and jm.nv == 1:
+            q[jm.idx_q : jm.idx_q + 2] = (math.cos(value), math.sin(value))
     return q
 
 
@@ -212,7 +264,7 @@ def reduced_model(full: pin.Model, locked: Mapping[str, float | None], path: Pat
     Raises
     ------
     RobotModelError
-        If a locked joint does not exist or no movable joint is left.
+        If a locked joint is not a joint of ``full`` or no movable joint is left.
     """
     moving = [full.names[j] for j in range(1, full.njoints)]
     for jname in locked:
@@ -229,3 +281,28 @@ def reduced_model(full: pin.Model, locked: Mapping[str, float | None], path: Pat
     if model.nv == 0:
         raise RobotModelError(f"{path}: no movable joint")
     return model
+
+
+def check_mass_matrix(robot, path: Path) -> None:
+    """Raise if some joint of ``robot`` (a Robot) moves nothing massive (M(q) singular).
+
+    M(q) [kg m^2 or kg] is evaluated at the neutral pose and 3 seeded random poses.
+    """
+    rng = np.random.default_rng(0)
+    configs = [robot.neutral()] + [robot.random_configuration(rng) for _ in range(3)]
+    for q in configs:
+        M = robot.mass_matrix(q)
+        scale = max(1.0, float(np.max(np.abs(np.diag(M)))))
+        diag = np.diag(M)
+        k = int(np.argmin(diag))
+        if diag[k] <= 1e-12 * scale:
+            raise RobotModelError(
+                f"{path}: joint '{robot.joint_names[k]}' moves nothing massive "
+                f"(M[{k},{k}] = {diag[k]:.3g}): M(q) is singular"
+            )
+        eig = np.linalg.eigvalsh(M)
+        if eig[0] <= 1e-12 * scale:
+            raise RobotModelError(
+                f"{path}: M(q) is singular (smallest eigenvalue {eig[0]:.3g}); "
+                f"joint '{robot.joint_names[k]}' has the smallest inertia"
+            )

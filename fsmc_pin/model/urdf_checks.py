@@ -1,0 +1,350 @@
+"""Checks of a URDF file before Pinocchio sees it: every numeric attribute, the tree.
+
+urdfdom (Pinocchio's URDF parser) accepts some faults silently (a NaN in an
+``<inertial><origin>`` drops the link's mass) and reports others with lines
+of its own on stderr. :func:`validate_urdf` parses the file with the
+standard XML parser and refuses, with one line naming the file, the link or
+joint and the attribute, anything fsmc_pin cannot model faithfully:
+
+- malformed XML, a root other than ``<robot>``, a link or joint without a
+  name or with a duplicate name, a joint whose parent or child link does not
+  exist, a link that is the child of two joints, more than one root link, a
+  loop;
+- a floating, planar or unknown joint type;
+- an attribute that is not the right count of finite numbers: ``<origin xyz
+  rpy>`` (3 each, [m] and [rad]), ``<axis xyz>`` (3, not zero), ``<limit
+  lower upper effort velocity>``, ``<dynamics damping friction>``,
+  ``<mimic multiplier offset>``, ``<mass value>``, ``<inertia ixx..izz>``,
+  the geometry sizes of ``<visual>`` and ``<collision>``;
+- a revolute or prismatic joint without ``<limit>`` (urdfdom requires one),
+  ``lower > upper``, a negative effort [N m or N] or velocity limit
+  [rad/s or m/s], negative damping [N m s/rad] or friction [N m];
+- a mass [kg] that is negative, or zero while the inertia is not (a
+  massless placeholder link must have a zero inertia as well);
+- an inertia [kg m^2] that is not physically possible: its principal moments
+  must satisfy the triangle inequality ``I1 + I2 >= I3`` (which implies
+  positive semi-definiteness).
+
+``<mimic>`` joints are recorded, not refused here: a mimic joint can be
+locked (with its master), see :func:`fsmc_pin.model.urdf.check_locks`.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import RobotModelError
+
+__all__ = ["JointInfo", "UrdfInfo", "validate_urdf"]
+
+_MOVING = ("revolute", "continuous", "prismatic")
+_INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+# Relative slack of the inertia checks (URDFs exported from CAD round their digits).
+_INERTIA_RTOL = 1e-6
+
+
+@dataclass
+class JointInfo:
+    """What the checks read of one ``<joint>``.
+
+    Attributes
+    ----------
+    name, type : str
+        As in the file.
+    lower, upper : float or None
+        ``<limit>`` position range [rad or m] of a revolute or prismatic joint.
+    damping, friction : float
+        ``<dynamics>`` coefficients [N m s/rad or N s/m; N m or N] (0 if absent).
+    mimic : str or None
+        The joint named by ``<mimic joint=...>``.
+    """
+
+    name: str
+    type: str
+    lower: float | None = None
+    upper: float | None = None
+    damping: float = 0.0
+    friction: float = 0.0
+    mimic: str | None = None
+
+
+@dataclass
+class UrdfInfo:
+    """The validated file: its root element and its joints by name."""
+
+    path: Path
+    root: ET.Element
+    joints: dict[str, JointInfo] = field(default_factory=dict)
+
+
+def validate_urdf(path: Path) -> UrdfInfo:
+    """Parse the URDF and refuse what fsmc_pin cannot model faithfully.
+
+    Parameters
+    ----------
+    path : Path
+        The URDF file.
+
+    Returns
+    -------
+    UrdfInfo
+        The root element and the joints (type, limits, friction, mimic).
+
+    Raises
+    ------
+    RobotModelError
+        One line naming the file, the link or joint and the attribute at fault
+        (see the module docstring for the list).
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        raise RobotModelError(f"{path}: malformed XML ({exc})") from None
+    except OSError as exc:
+        raise RobotModelError(f"{path}: cannot be read ({exc.strerror})") from None
+    if root.tag != "robot":
+        raise RobotModelError(f"{path}: the root element is <{root.tag}>, not <robot>")
+    if not root.get("name"):
+        raise RobotModelError(f"{path}: <robot> has no name attribute")
+    links = _names(path, root, "link")
+    for link in root.findall("link"):
+        _check_link(f"{path}: link '{link.get('name')}'", link)
+    info = UrdfInfo(path, root)
+    for name in _names(path, root, "joint"):
+        info.joints[name] = None  # reserve the order
+    for joint in root.findall("joint"):
+        info.joints[joint.get("name")] = _check_joint(path, joint, links)
+    for j in info.joints.values():
+        if j.mimic is not None and (j.mimic not in info.joints or j.mimic == j.name):
+            raise RobotModelError(
+                f"{path}: joint '{j.name}': <mimic joint=\"{j.mimic}\">: no such other joint"
+            )
+    _check_tree(path, root, links)
+    return info
+
+
+def _names(path: Path, root: ET.Element, tag: str) -> list[str]:
+    """Names of the ``<tag>`` children; refuses a missing or duplicate name."""
+    names = []
+    for el in root.findall(tag):
+        name = el.get("name")
+        if not name:
+            raise RobotModelError(f"{path}: a <{tag}> has no name attribute")
+        if name in names:
+            raise RobotModelError(f"{path}: {tag} '{name}' is defined twice")
+        names.append(name)
+    return names
+
+
+def _floats(where: str, el: ET.Element, attr: str, n: int, default=None, required=False):
+    """The ``n`` finite numbers of attribute ``attr`` of ``el`` (a list), or ``default``.
+
+    Raises
+    ------
+    RobotModelError
+        ``"{where}: <tag attr="raw">: ..."`` if the attribute is required and
+        missing, or is not ``n`` finite numbers.
+    """
+    raw = el.get(attr)
+    if raw is None:
+        if required:
+            raise RobotModelError(f"{where}: <{el.tag}> has no '{attr}' attribute")
+        return default
+    parts = raw.split()
+    head = f'{where}: <{el.tag} {attr}="{raw}">'
+    if len(parts) != n:
+        raise RobotModelError(f"{head}: expected {n} number{'s' if n > 1 else ''}")
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise RobotModelError(f"{head}: not a number") from None
+    if not all(math.isfinite(v) for v in vals):
+        raise RobotModelError(f"{head}: not a finite number")
+    return vals
+
+
+def _scalar(where, el, attr, default=None, required=False, minimum=None, strict=False):
+    """One finite number of ``el``, optionally >= (or >, with ``strict``) ``minimum``."""
+    vals = _floats(where, el, attr, 1, default=None, required=required)
+    if vals is None:
+        return default
+    value = vals[0]
+    if minimum is not None and (value < minimum or (strict and value == minimum)):
+        op = ">" if strict else ">="
+        raise RobotModelError(
+            f'{where}: <{el.tag} {attr}="{el.get(attr)}">: must be {op} {minimum:g}'
+        )
+    return value
+
+
+def _check_origin(where: str, parent: ET.Element) -> None:
+    origin = parent.find("origin")
+    if origin is not None:
+        _floats(where, origin, "xyz", 3)
+        _floats(where, origin, "rpy", 3)
+
+
+def _check_link(where: str, link: ET.Element) -> None:
+    inertial = link.find("inertial")
+    if inertial is not None:
+        _check_origin(f"{where} <inertial>", inertial)
+        mass_el = inertial.find("mass")
+        if mass_el is None:
+            raise RobotModelError(f"{where}: <inertial> has no <mass>")
+        mass = _scalar(where, mass_el, "value", required=True, minimum=0.0)
+        inertia_el = inertial.find("inertia")
+        if inertia_el is None:
+            raise RobotModelError(f"{where}: <inertial> has no <inertia>")
+        _check_inertia(where, inertia_el, mass)
+    for tag in ("visual", "collision"):
+        for el in link.findall(tag):
+            _check_origin(f"{where} <{tag}>", el)
+            _check_geometry(f"{where} <{tag}>", el.find("geometry"))
+
+
+def _check_inertia(where: str, el: ET.Element, mass: float) -> None:
+    v = {k: _floats(where, el, k, 1, required=True)[0] for k in _INERTIA_KEYS}
+    mat = np.array(
+        [
+            [v["ixx"], v["ixy"], v["ixz"]],
+            [v["ixy"], v["iyy"], v["iyz"]],
+            [v["ixz"], v["iyz"], v["izz"]],
+        ]
+    )
+    eig = np.linalg.eigvalsh(mat)
+    slack = _INERTIA_RTOL * max(abs(eig[-1]), 1e-12)
+    if mass == 0 and np.any(mat != 0):
+        raise RobotModelError(
+            f'{where}: <mass value="0"> with a non-zero <inertia>: a massless link '
+            "must have a zero inertia (or give its mass > 0 [kg])"
+        )
+    if eig[0] < -slack:
+        raise RobotModelError(
+            f"{where}: <inertia> is not positive semi-definite "
+            f"(smallest principal moment {eig[0]:.3g} kg m^2)"
+        )
+    if eig[0] + eig[1] < eig[2] - slack:
+        raise RobotModelError(
+            f"{where}: <inertia> is not physically possible: its principal moments "
+            f"{eig[0]:.4g}, {eig[1]:.4g}, {eig[2]:.4g} kg m^2 violate the triangle "
+            "inequality I1 + I2 >= I3"
+        )
+
+
+def _check_geometry(where: str, geom: ET.Element | None) -> None:
+    if geom is None:
+        return
+    for shape in geom:
+        if shape.tag == "box":
+            size = _floats(where, shape, "size", 3, required=True)
+            if min(size) <= 0:
+                raise RobotModelError(f'{where}: <box size="{shape.get("size")}">: must be > 0')
+        elif shape.tag in ("cylinder", "sphere", "capsule"):
+            attrs = ("radius",) if shape.tag == "sphere" else ("radius", "length")
+            for attr in attrs:
+                _scalar(where, shape, attr, required=True, minimum=0.0, strict=True)
+        elif shape.tag == "mesh":
+            _floats(where, shape, "scale", 3)
+
+
+def _check_joint(path: Path, joint: ET.Element, links: list[str]) -> JointInfo:
+    name, jtype = joint.get("name"), joint.get("type")
+    where = f"{path}: joint '{name}'"
+    if jtype in ("floating", "planar"):
+        raise RobotModelError(f"{where} is {jtype}: fsmc_pin controls fixed-base arms only")
+    if jtype not in (*_MOVING, "fixed"):
+        raise RobotModelError(
+            f"{where}: type {jtype!r} is not one of revolute, continuous, prismatic, fixed"
+        )
+    for tag in ("parent", "child"):
+        el = joint.find(tag)
+        link = None if el is None else el.get("link")
+        if not link:
+            raise RobotModelError(f"{where}: no <{tag} link=...>")
+        if link not in links:
+            raise RobotModelError(f'{where}: <{tag} link="{link}">: no such link')
+    _check_origin(where, joint)
+    info = JointInfo(name, jtype)
+    axis = joint.find("axis")
+    if axis is not None and jtype != "fixed":
+        xyz = _floats(where, axis, "xyz", 3, default=[1.0, 0.0, 0.0])
+        if math.hypot(*xyz) < 1e-12:
+            raise RobotModelError(f'{where}: <axis xyz="{axis.get("xyz")}">: the axis is zero')
+    _check_limit(where, joint, info)
+    dyn = joint.find("dynamics")
+    if dyn is not None:
+        info.damping = _scalar(where, dyn, "damping", default=0.0, minimum=0.0)
+        info.friction = _scalar(where, dyn, "friction", default=0.0, minimum=0.0)
+    mimic = joint.find("mimic")
+    if mimic is not None:
+        if not mimic.get("joint"):
+            raise RobotModelError(f"{where}: <mimic> has no 'joint' attribute")
+        _floats(where, mimic, "multiplier", 1)
+        _floats(where, mimic, "offset", 1)
+        info.mimic = mimic.get("joint")
+    for tag, attrs in (
+        ("calibration", ("rising", "falling", "reference_position")),
+        ("safety_controller", ("soft_lower_limit", "soft_upper_limit", "k_position")),
+    ):
+        el = joint.find(tag)
+        for attr in attrs if el is not None else ():
+            _floats(where, el, attr, 1)
+    return info
+
+
+def _check_limit(where: str, joint: ET.Element, info: JointInfo) -> None:
+    limit = joint.find("limit")
+    if limit is None:
+        if info.type in ("revolute", "prismatic"):
+            raise RobotModelError(
+                f"{where}: a {info.type} joint needs <limit lower upper effort velocity>"
+            )
+        return
+    if info.type == "fixed":
+        return
+    lower = _scalar(where, limit, "lower", default=0.0)
+    upper = _scalar(where, limit, "upper", default=0.0)
+    _scalar(where, limit, "effort", required=True, minimum=0.0)
+    _scalar(where, limit, "velocity", required=True, minimum=0.0)
+    if info.type == "continuous":
+        return
+    if lower > upper:
+        raise RobotModelError(
+            f'{where}: <limit lower="{limit.get("lower")}" upper="{limit.get("upper")}">: '
+            "lower > upper"
+        )
+    info.lower, info.upper = lower, upper
+
+
+def _check_tree(path: Path, root: ET.Element, links: list[str]) -> None:
+    """One root link, every link the child of at most one joint, no loop."""
+    children: dict[str, list[str]] = {}
+    parent_of: dict[str, str] = {}
+    for joint in root.findall("joint"):
+        parent, child = joint.find("parent").get("link"), joint.find("child").get("link")
+        if child in parent_of:
+            raise RobotModelError(
+                f"{path}: link '{child}' is the child of two joints "
+                f"('{parent_of[child]}' and '{joint.get('name')}')"
+            )
+        parent_of[child] = joint.get("name")
+        children.setdefault(parent, []).append(child)
+    roots = [n for n in links if n not in parent_of]
+    if len(roots) != 1:
+        what = ", ".join(f"'{r}'" for r in roots) if roots else "none"
+        raise RobotModelError(
+            f"{path}: a URDF is one tree with one root link; root links found: {what}"
+        )
+    seen, todo = set(), [roots[0]]
+    while todo:
+        link = todo.pop()
+        seen.add(link)
+        todo += children.get(link, [])
+    if len(seen) != len(links):
+        lost = sorted(set(links) - seen)
+        raise RobotModelError(f"{path}: links {', '.join(lost)} are in a loop of joints")
