@@ -232,6 +232,46 @@ def test_changed_command_on_the_same_folder_is_refused(tmp_path):
     assert len(proc.stderr.strip().splitlines()) == 1
 
 
+def test_an_edited_urdf_is_refused_on_resume_naming_the_file(tmp_path):
+    urdf = Path(load_robot("two_link_payload").urdf_path)
+    (tmp_path / "arm.urdf").write_text(urdf.read_text())
+    scen = tmp_path / "scenario.toml"
+    scen.write_text(SCENARIO.format(duration=0.1).replace('"two_link_payload"', '"arm.urdf"'))
+    params = resolve_params(str(scen), samples=2, controllers=["pd"])
+    assert set(params["inputs"]) == {"urdf", "meshes", "robot", "controller_files"}
+    out = tmp_path / "out"
+    run_sweep(params, out, workers=1, progress=False)
+    # The same inputs resume (nothing to do); the payload's mass edited does not.
+    assert resolve_params(str(scen), samples=2, controllers=["pd"]) == params
+    text = (tmp_path / "arm.urdf").read_text()
+    assert text.count('<mass value="0.5"/>') == 1
+    (tmp_path / "arm.urdf").write_text(text.replace('<mass value="0.5"/>', '<mass value="0.7"/>'))
+    changed = resolve_params(str(scen), samples=2, controllers=["pd"])
+    with pytest.raises(InputError) as err:
+        run_sweep(changed, out, workers=1, progress=False)
+    msg = str(err.value)
+    assert "URDF file arm.urdf changed" in msg and "resolved robot model" in msg, msg
+    assert "scenario" not in msg.split("(")[1], msg  # the scenario's text is the same
+    assert [r["index"] for r in load_records(out)[1]] == [0, 1]
+
+
+def test_every_controller_is_built_before_the_folder_is_touched(tmp_path):
+    scen = tmp_path / "scenario.toml"
+    # The second controller has a negative gain: refused, naming it, before any sample.
+    scen.write_text(SCENARIO.format(duration=0.1).replace("k = 50.0", "k = -50.0"))
+    with pytest.raises(ScenarioError, match=r"controllers\.smc: .*gain 'k'"):
+        resolve_params(str(scen), samples=2)
+    proc = subprocess.run(
+        [sys.executable, "-m", "fsmc_pin.cli", "sweep", str(scen), "-n", "2", "--workers", "1"]
+        + ["--out", str(tmp_path / "out"), "--no-progress"],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 and "controllers.smc" in proc.stderr
+    assert not (tmp_path / "out").exists()
+
+
 def test_bad_options_are_one_line_errors(tmp_path):
     scen = _scenario(tmp_path)
     with pytest.raises(ScenarioError, match="no controller 'smx'"):

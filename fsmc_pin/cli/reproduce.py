@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import InputError
 from ..studies.reproduce import reproduce
 
 NAME = "reproduce"
@@ -45,10 +44,8 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    # Deferred: the CLI imports every command module at start-up; only this one needs the study.
-
-    if args.workers < 1:
-        raise InputError(f"--workers {args.workers}: must be >= 1")
+    # Every option (workers, duration, --out, --doc) is checked by reproduce() before
+    # any run; SIGTERM ends the pool's workers as Ctrl-C does (exit 143, see fsmc_pin.cli).
     summary = reproduce(
         args.out,
         quick=args.quick,

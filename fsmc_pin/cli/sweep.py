@@ -2,7 +2,11 @@
 
 Thin over :mod:`fsmc_pin.studies.sweep`: parses the options into the canonical
 parameters, runs the missing samples (local pool or Dask), prints the
-summary table.
+summary table. Everything (the options, ``--out``, ``--scheduler``, the
+scenario and every controller, built once) is checked before the folder is
+touched. Killing the command ends its workers with it (SIGKILL included);
+SIGTERM stops it like Ctrl-C, with exit status 143 (Ctrl-C: 130), and the
+same command resumes.
 """
 
 from __future__ import annotations
@@ -13,8 +17,9 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from ..studies.sweep import params_hash, resolve_params, run_sweep
-from ._common import format_table
+from ..io import check_output_dir, safe_name
+from ..studies.sweep import check_scheduler, params_hash, resolve_params, run_sweep
+from ._common import format_table, json_ready
 
 NAME = "sweep"
 HELP = (
@@ -86,13 +91,25 @@ def parse_perturb(items) -> dict | None:
     out = {}
     for item in items:
         key, sep, value = item.partition("=")
+        key = key.strip()
         if not sep:
             raise InputError(f"--perturb {item}: expected KEY=FRACTION, e.g. mass=0.15")
+        if key in out:
+            raise InputError(f"--perturb {item}: '{key}' is given twice")
         try:
-            out[key.strip()] = float(value)
+            out[key] = float(value)
         except ValueError:
             raise InputError(f"--perturb {item}: '{value}' is not a number") from None
     return out
+
+
+def default_out(scenario: str, params) -> Path:
+    """``sweeps/<scenario stem>-<first 8 hex digits of the parameter hash>``, flat and safe."""
+    try:
+        stem = safe_name(Path(scenario).stem, "scenario")
+    except InputError:  # nothing usable in the name: the hash alone identifies the sweep
+        stem = "sweep"
+    return Path("sweeps") / f"{stem}-{params_hash(params)[:8]}"
 
 
 def _table(summary) -> str:
@@ -118,8 +135,12 @@ def _table(summary) -> str:
 
 
 def run(args) -> int:
-    # Every command module is imported to build the parser: the sweep's modules only when run.
-
+    # Everything is checked before the folder is touched: the output folder, the
+    # scheduler's address, the scenario and every controller (built once).
+    if args.out is not None:
+        check_output_dir(args.out)
+    if args.scheduler is not None:
+        check_scheduler(args.scheduler)
     params = resolve_params(
         args.scenario,
         samples=args.samples,
@@ -128,10 +149,11 @@ def run(args) -> int:
         seed=args.seed,
         duration=args.duration,
     )
-    out = args.out
-    if out is None:
-        stem = Path(args.scenario).stem
-        out = Path("sweeps") / f"{stem}-{params_hash(params)[:8]}"
+    out = (
+        Path(args.out)
+        if args.out is not None
+        else check_output_dir(default_out(args.scenario, params))
+    )
     t0 = time.monotonic()
     summary = run_sweep(
         params,
@@ -142,7 +164,7 @@ def run(args) -> int:
     )
     wall = time.monotonic() - t0
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json.dumps(json_ready(summary), indent=2, allow_nan=False))
     else:
         print(f"sweep {params['scenario']}: {params['samples']} samples in {out}")
         print(_table(summary))

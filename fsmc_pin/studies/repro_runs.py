@@ -23,10 +23,12 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, SimulationDiverged
+from ..io import safe_name
 from ..sim import metrics
 from ..sim.simulate import simulate
 from .repro_experiment import CLAIM_THRESHOLDS, ROBOTS, URDF_PAYLOAD, RunSpec
 from .scenarios import load_scenario
+from .sweep_lifeline import die_with
 
 __all__ = [
     "settling_time",
@@ -174,7 +176,7 @@ def execute_run(spec: RunSpec, out_dir, th: dict | None = None) -> dict:
     result.metadata["reproduce"] = spec_dict(spec)
     if not spec.signals:
         result.signals = {}  # keeps the sensitivity runs' files small
-    path = Path(out_dir) / f"{spec.stem}.npz"
+    path = Path(out_dir) / f"{safe_name(spec.stem, 'run name')}.npz"
     result.save(path)
     record.update(
         diverged=None,
@@ -205,20 +207,32 @@ def spec_dict(spec: RunSpec) -> dict:
     }
 
 
-def _worker_init():
-    # Workers report through the parent; keep numba/BLAS to one thread each so
-    # two workers do not oversubscribe two cores.
+def _worker_init(main_pid: int | None = None) -> None:
+    """Set up a pool worker: end with the main process ``main_pid``, one thread each.
+
+    Workers report through the parent; numba/BLAS keep to one thread each so
+    that two workers do not oversubscribe two cores.
+    """
+    if main_pid is not None:
+        die_with(main_pid)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 def make_pool(workers: int):
-    """A process pool of ``workers`` processes, or None for ``workers == 1`` (in this process)."""
+    """A process pool of ``workers`` processes, or None for ``workers == 1`` (in this process).
+
+    Its workers end with this process however it ends, SIGKILL included
+    (:func:`.sweep_lifeline.die_with`); end them early with
+    :func:`.sweep_lifeline.stop_pool`.
+    """
     if workers <= 1:
         return None
     # spawn, not fork: forking a process that has loaded numba/pinocchio threads is unsafe.
     ctx = multiprocessing.get_context("spawn")
-    return cf.ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init)
+    return cf.ProcessPoolExecutor(
+        workers, mp_context=ctx, initializer=_worker_init, initargs=(os.getpid(),)
+    )
 
 
 @dataclass

@@ -64,13 +64,14 @@ claims, thresholds, the variants and the run plan),
 from __future__ import annotations
 
 import math
+import os
 import shutil
 import sys
 import time
 from pathlib import Path
 
 from ..errors import InputError
-from ..io import write_atomic, write_json
+from ..io import check_output_dir, check_output_file, write_atomic, write_json
 from .repro_claims import compare_boundary_layer, evaluate_claims
 from .repro_experiment import (
     CLAIM_THRESHOLDS,
@@ -103,6 +104,7 @@ from .repro_tables import (
     render_table3,
     render_vs_boundary_layer,
 )
+from .sweep_lifeline import stop_pool
 
 __all__ = [
     "reproduce",
@@ -138,11 +140,55 @@ __all__ = [
 ]
 
 
-def _check_options(workers, duration) -> None:
-    if not isinstance(workers, int) or workers < 1:
-        raise InputError(f"workers={workers!r}: must be an integer >= 1")
-    if duration is not None and not (math.isfinite(duration) and duration > 0):
-        raise InputError(f"duration={duration!r}: must be > 0 [s]")
+#: At most this many worker processes per core (more only oversubscribes).
+MAX_WORKERS_PER_CORE = 8
+#: The shortest run [s]: a few control periods of the slowest rate (1 kHz).
+MIN_DURATION = 0.01
+
+
+def _check_options(out, workers, duration, doc) -> tuple[Path, Path | None]:
+    """Check every option before any work; returns ``out`` and ``doc`` as paths.
+
+    Raises
+    ------
+    InputError
+        Naming the option: workers not an integer in [1, 8 per core], a
+        duration not a finite time >= :data:`MIN_DURATION` [s], an output
+        folder or file that cannot be written.
+    """
+    cores = os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError(f"--workers {workers!r}: must be an integer >= 1")
+    if workers > MAX_WORKERS_PER_CORE * cores:
+        raise InputError(
+            f"--workers {workers}: more than {MAX_WORKERS_PER_CORE} processes per core "
+            f"({cores} cores) only slows the study down"
+        )
+    if duration is not None:
+        if isinstance(duration, bool) or not isinstance(duration, (int, float)):
+            raise InputError(f"--duration {duration!r}: not a number [s]")
+        if not (math.isfinite(duration) and duration >= MIN_DURATION):
+            raise InputError(f"--duration {duration!r}: must be a finite time >= {MIN_DURATION} s")
+    out = check_output_dir(out)
+    check_output_dir(out / "runs")
+    if doc is not None:
+        doc = check_output_file(doc, "--doc")
+        check_output_dir(doc.parent / "img", "--doc")
+        if doc.resolve() in {(out / n).resolve() for n in _OWN_FILES}:
+            raise InputError(f"--doc {doc}: is one of the files the study writes to --out")
+    return out, doc
+
+
+#: The files the study writes to its folder (besides figures, animations and runs).
+_OWN_FILES = (
+    "report.md",
+    "summary.json",
+    "table3.md",
+    "context.md",
+    "claims.md",
+    "sensitivity.md",
+    "vs_boundary_layer.md",
+)
 
 
 def _run_and_draw(specs, out: Path, progress: Progress, *, quick, workers, html, t_begin):
@@ -156,9 +202,12 @@ def _run_and_draw(specs, out: Path, progress: Progress, *, quick, workers, html,
         t_fig = time.perf_counter()
         summary["figures"] = draw(out, records, summary, html=html, pool=pool)
         t_fig = time.perf_counter() - t_fig
-    finally:
+    except BaseException:  # an error or an interrupt (Ctrl-C, SIGTERM): end the workers now
         if pool is not None:
-            pool.shutdown(cancel_futures=True)
+            stop_pool(pool, kill=True)
+        raise
+    if pool is not None:
+        stop_pool(pool, kill=False)
     summary["timing"] = {
         "runs_s": t_runs,
         "figures_s": t_fig,
@@ -233,8 +282,7 @@ def reproduce(
     dict
         The summary also written as ``summary.json``.
     """
-    _check_options(workers, duration)
-    out = Path(out)
+    out, doc = _check_options(out, workers, duration, doc)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     t_begin = time.perf_counter()
     specs = plan_runs(quick=quick, duration=duration)

@@ -37,9 +37,11 @@ matplotlib are imported only when a sweep uses them.
 
 This module is the public entry point and :func:`run_sweep` ties the parts
 together; each part is a module of its own: :mod:`.sweep_params` (parameters,
-hash, seeds), :mod:`.sweep_worker` (one sample), :mod:`.sweep_store` (the
-folder), :mod:`.sweep_runners` (local pool, Dask, progress bar) and
-:mod:`.sweep_report` (summary, Markdown, figures).
+hash, seeds), :mod:`.sweep_inputs` (checks before any work, fingerprints
+of the URDF, meshes, robot and controller files), :mod:`.sweep_worker` (one
+sample), :mod:`.sweep_store` (the folder), :mod:`.sweep_runners` (local pool,
+Dask, progress bar), :mod:`.sweep_lifeline` (workers that die with the main
+process) and :mod:`.sweep_report` (summary, Markdown, figures).
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ import os
 from collections.abc import Callable, Mapping
 
 from ..errors import InputError
+from ..io import check_output_dir
 
 # The parts of the sweep. ``name as name``: re-exported although not in __all__, because
 # the tests and benchmarks/bench_sweep.py import them from here (the folder's file
@@ -62,9 +65,9 @@ from .sweep_params import (
     sweep_params,
 )
 from .sweep_report import summarize, summary_markdown, write_reports
+from .sweep_runners import _dask_client, _Progress, _run_dask, _run_local, check_scheduler
 from .sweep_runners import _init_worker as _init_worker
 from .sweep_runners import _pool_context as _pool_context
-from .sweep_runners import _Progress, _run_dask, _run_local
 from .sweep_store import LOCK as LOCK
 from .sweep_store import MANIFEST as MANIFEST
 from .sweep_store import SAMPLES as SAMPLES
@@ -89,7 +92,13 @@ __all__ = [
     "summary_markdown",
     "write_reports",
     "load_records",
+    "check_workers",
+    "check_scheduler",
+    "MAX_WORKERS_PER_CORE",
 ]
+
+#: At most this many local worker processes per core (more only oversubscribes).
+MAX_WORKERS_PER_CORE = 8
 
 
 def run_sweep(
@@ -129,28 +138,66 @@ def run_sweep(
     runner = runner or run_sample
     if scheduler is not None and workers is not None:
         raise InputError("give either --workers or --scheduler, not both")
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if int(workers) != workers or workers < 1:
-        raise InputError(f"--workers {workers}: must be a positive integer")
+    if scheduler is None:
+        workers = check_workers((os.cpu_count() or 1) if workers is None else workers)
+    elif isinstance(scheduler, str):
+        check_scheduler(scheduler)
+    check_output_dir(out)
     n = params["samples"]
-    with open_store(out, params) as store:
-        done = store.records()
-        missing = [i for i in range(n) if i not in done]
-        bar = _Progress(n, n - len(missing), stream=stream, enabled=progress)
-        try:
-            if missing:
-                if scheduler is not None:
-                    results = _run_dask(runner, params, missing, scheduler)
-                else:
-                    results = _run_local(runner, params, missing, min(int(workers), len(missing)))
-                for rec in results:
-                    store.append(rec)
-                    done.setdefault(int(rec["index"]), rec)
-                    bar.step()
-        finally:
-            bar.close()
-        records = [done[i] for i in range(n)]
+    # A scheduler is connected to before the folder is touched: an address
+    # that answers nothing leaves no manifest behind.
+    client, own = _dask_client(scheduler) if scheduler is not None else (None, False)
+    try:
+        with open_store(out, params) as store:
+            done = store.records()
+            missing = [i for i in range(n) if i not in done]
+            _collect(store, done, missing, runner, params, workers, client, progress, stream)
+            records = [done[i] for i in range(n)]
+    finally:
+        if own:
+            client.close()
     summary = summarize(records, params)
     write_reports(out, summary, records)
     return summary
+
+
+def check_workers(workers) -> int:
+    """``workers`` as a pool size: an integer from 1 to :data:`MAX_WORKERS_PER_CORE` per core.
+
+    Raises
+    ------
+    InputError
+        Naming ``--workers`` and the value.
+    """
+    cores = os.cpu_count() or 1
+    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
+        raise InputError(f"--workers {workers}: must be a positive integer")
+    if workers > MAX_WORKERS_PER_CORE * cores:
+        raise InputError(
+            f"--workers {workers}: more than {MAX_WORKERS_PER_CORE} processes per core "
+            f"({cores} cores) only slows the sweep down"
+        )
+    return int(workers)
+
+
+def _collect(store, done, missing, runner, params, workers, client, progress, stream) -> None:
+    """Run the ``missing`` samples, appending each record to ``store`` and ``done``."""
+    bar = _Progress(
+        params["samples"], params["samples"] - len(missing), stream=stream, enabled=progress
+    )
+    results = None
+    try:
+        if not missing:
+            return
+        if client is not None:
+            results = _run_dask(runner, params, missing, client)
+        else:
+            results = _run_local(runner, params, missing, min(workers, len(missing)))
+        for rec in results:
+            store.append(rec)
+            done.setdefault(int(rec["index"]), rec)
+            bar.step()
+    finally:
+        if results is not None:
+            results.close()  # an interrupt here ends the pool's workers at once
+        bar.close()

@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control.registry import resolve_controller
 from ..errors import InputError
 from .scenarios import _bundled_dir, bundled_scenarios, load_scenario
+from .sweep_inputs import check_buildable, input_fingerprints
 
 __all__ = [
     "FORMAT",
@@ -28,6 +28,7 @@ __all__ = [
     "sweep_params",
     "resolve_params",
     "sample_seed",
+    "MAX_SAMPLES",
 ]
 
 #: Version tag of the folder layout, kept in the manifest.
@@ -37,6 +38,10 @@ FORMAT = "fsmc-pin-sweep/1"
 DEFAULT_PERTURB = {"mass": 0.15, "friction": 0.15}
 #: The keywords of :meth:`fsmc_pin.model.robot.Robot.perturbed`.
 PERTURB_KEYS = ("mass", "friction", "inertia")
+#: The most samples one sweep takes: the summary holds every record in memory (~1 kB each).
+MAX_SAMPLES = 1_000_000
+#: Master seeds are below this (a 64-bit seed space).
+SEED_LIMIT = 2**63
 
 
 def _canonical_json(obj) -> str:
@@ -79,6 +84,7 @@ def sweep_params(
     duration: float | None = None,
     scenario_digest: str | None = None,
     extra_controllers: Mapping[str, str] | None = None,
+    inputs: Mapping | None = None,
 ) -> dict:
     """The canonical, JSON-ready parameters of a sweep (what the manifest holds).
 
@@ -100,16 +106,24 @@ def sweep_params(
     duration : float, optional
         Simulated time per run [s]; None keeps the scenario's.
     scenario_digest : str, optional
-        A hash of the scenario's content (and of the files of the controllers
-        it loads by path), so that an edited file is seen as a changed command.
+        A hash of the scenario file's content, so that an edited file is seen
+        as a changed command.
     extra_controllers : mapping, optional
         Label -> controller spec of controllers that are not in the scenario
         (``--controller file.py:Class``), run with their default parameters.
+    inputs : mapping, optional
+        Fingerprints of the other inputs (URDF, meshes, robot model,
+        controller files; :func:`.sweep_inputs.input_fingerprints`).
     """
     if isinstance(samples, bool) or int(samples) != samples or samples <= 0:
         raise InputError(f"--samples {samples}: must be a positive integer")
-    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
-        raise InputError(f"--seed {seed}: must be an integer >= 0")
+    if samples > MAX_SAMPLES:
+        raise InputError(
+            f"--samples {samples}: at most {MAX_SAMPLES} per sweep (the summary holds "
+            "every record in memory); split it into sweeps with different --seed"
+        )
+    if isinstance(seed, bool) or int(seed) != seed or not 0 <= seed < SEED_LIMIT:
+        raise InputError(f"--seed {seed}: must be an integer in [0, 2**63)")
     if duration is not None:
         duration = float(duration)
         if not (math.isfinite(duration) and duration > 0):
@@ -129,6 +143,8 @@ def sweep_params(
     }
     if extra_controllers:  # only then, so that the hash of older sweeps is unchanged
         params["extra_controllers"] = dict(extra_controllers)
+    if inputs is not None:
+        params["inputs"] = dict(inputs)
     return params
 
 
@@ -186,18 +202,7 @@ def resolve_params(
         perturb = {"mass": p["mass"], "friction": p["friction"]}
         if p["inertia"] != p["mass"]:
             perturb["inertia"] = p["inertia"]
-    dt = sc.simulation["dt"]
-    if duration is not None:
-        steps = round(float(duration) / dt)
-        if steps < 1 or abs(steps * dt - float(duration)) > 1e-9 * max(1.0, float(duration)):
-            raise InputError(f"--duration {duration}: not a whole number of samples dt={dt} s")
-    digest = hashlib.sha256(_scenario_text(str(scenario)).encode())
-    for label in labels:  # a controller loaded from a file is an input too
-        entry = sc.controllers[label]
-        info = resolve_controller(entry["controller"], base_dir=entry.get("base_dir", sc.base_dir))
-        if info.origin == "path":
-            digest.update(Path(info.source).read_bytes())
-    digest = digest.hexdigest()
+    digest = hashlib.sha256(_scenario_text(str(scenario)).encode()).hexdigest()
     params = sweep_params(
         str(scenario),
         samples=samples,
@@ -208,6 +213,17 @@ def resolve_params(
         scenario_digest=digest,
         extra_controllers=extra,
     )
+    dt = sc.simulation["dt"]
+    if duration is not None:  # finite and > 0: sweep_params checked it
+        steps = round(float(duration) / dt)
+        if steps < 1 or abs(steps * dt - float(duration)) > 1e-9 * max(1.0, float(duration)):
+            raise InputError(f"--duration {duration}: not a whole number of samples dt={dt} s")
+    # Everything a sample builds is built once here: a bad gain (of any
+    # controller) or reference is refused before the folder is touched.
+    nominal = check_buildable(
+        sc, labels, duration, params["perturb"], sample_seed(params["seed"], 0)
+    )
+    params["inputs"] = input_fingerprints(sc, labels, nominal)
     return params
 
 

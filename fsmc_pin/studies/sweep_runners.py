@@ -8,16 +8,28 @@ appends them to the store. :class:`_Progress` is the progress bar it draws.
 from __future__ import annotations
 
 import math
+import multiprocessing as mp
+import os
 import sys
+import threading
 import time
 from collections.abc import Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from ..errors import InputError
+from .sweep_lifeline import die_with, stop_pool
 from .sweep_params import params_hash
 from .sweep_worker import run_sample, warm_kernels
 
-__all__ = ["_Progress", "_pool_context", "_init_worker", "_run_local", "_run_dask"]
+__all__ = [
+    "_Progress",
+    "_pool_context",
+    "_init_worker",
+    "_run_local",
+    "_run_dask",
+    "_dask_client",
+    "check_scheduler",
+]
 
 
 class _Progress:
@@ -82,7 +94,7 @@ def _hms(seconds: float) -> str:
 
 
 def _pool_context(runner, params):
-    """The multiprocessing context of the local pool, and the worker initializer.
+    """The multiprocessing context of the local pool, and whether workers warm up themselves.
 
     A single-threaded caller (the command line) forks its workers after
     loading the scenario and the simulator's compiled loop itself: every
@@ -91,18 +103,20 @@ def _pool_context(runner, params):
     the workers come from a forkserver, a clean single-threaded process that
     imports the heavy modules once; each worker loads the compiled loop from
     numba's disk cache in its initializer.
-    """
-    import multiprocessing as mp
-    import threading
 
+    Returns
+    -------
+    (context, bool)
+        The context, and True if each worker must load the compiled loop.
+    """
     methods = mp.get_all_start_methods()
     if "fork" in methods and threading.active_count() == 1:
         _init_worker()
         if runner is run_sample:
             warm_kernels(params)
-        return mp.get_context("fork"), None
+        return mp.get_context("fork"), False
     if "forkserver" not in methods:
-        return mp.get_context("spawn"), _init_worker
+        return mp.get_context("spawn"), True
     ctx = mp.get_context("forkserver")
     ctx.set_forkserver_preload(
         [
@@ -112,11 +126,19 @@ def _pool_context(runner, params):
             "fsmc_pin.sim.compiled",
         ]
     )
-    return ctx, _init_worker
+    return ctx, True
 
 
-def _init_worker() -> None:
-    """Load the simulator's compiled loop (numba, cached on disk) before the first sample."""
+def _init_worker(main_pid: int | None = None, warm: bool = True) -> None:
+    """Set up a pool worker: die with ``main_pid``; load the compiled loop if ``warm``.
+
+    The compiled loop is numba's, cached on disk. ``main_pid`` None (a call
+    in the main process, as the benchmark makes) only warms up.
+    """
+    if main_pid is not None:
+        die_with(main_pid)
+    if not warm:
+        return
     try:
         from ..sim import compiled  # deferred on purpose: it imports numba (~0.4 s)
     except ImportError:  # pragma: no cover - numba is a dependency
@@ -125,61 +147,109 @@ def _init_worker() -> None:
 
 
 def _run_local(runner, params, indices, workers) -> Iterable[dict]:
-    """Records of ``indices`` from ``workers`` local processes (1: in this process)."""
+    """Records of ``indices`` from ``workers`` local processes (1: in this process).
+
+    The workers end with this process, however it ends (:func:`.sweep_lifeline.die_with`);
+    an exception or an interrupt here (or the generator closed early) ends
+    them at once, dropping the samples in progress.
+    """
     if workers == 1:
         for i in indices:
             yield runner(params, i)
         return
-    mp_context, initializer = _pool_context(runner, params)
-    with ProcessPoolExecutor(
-        max_workers=workers, mp_context=mp_context, initializer=initializer
-    ) as pool:
-        # Keep a bounded number of tasks in flight so that an interrupt does
-        # not leave thousands of pickled tasks behind, and results stream back.
-        pending = set()
-        it = iter(indices)
-        try:
-            for i in it:
-                pending.add(pool.submit(runner, params, i))
-                if len(pending) >= 4 * workers:
-                    break
-            while pending:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    yield fut.result()
-                    nxt = next(it, None)
-                    if nxt is not None:
-                        pending.add(pool.submit(runner, params, nxt))
-        finally:
-            for fut in pending:
-                fut.cancel()
+    mp_context, warm = _pool_context(runner, params)
+    pool = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=mp_context,
+        initializer=_init_worker,
+        initargs=(os.getpid(), warm),
+    )
+    # Keep a bounded number of tasks in flight so that an interrupt does
+    # not leave thousands of pickled tasks behind, and results stream back.
+    pending = set()
+    it = iter(indices)
+    try:
+        for i in it:
+            pending.add(pool.submit(runner, params, i))
+            if len(pending) >= 4 * workers:
+                break
+        while pending:
+            done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                yield fut.result()
+                nxt = next(it, None)
+                if nxt is not None:
+                    pending.add(pool.submit(runner, params, nxt))
+    except BaseException:  # an interrupt, an error, or the consumer stopped early
+        stop_pool(pool, kill=True)
+        raise
+    stop_pool(pool, kill=False)
 
 
-def _run_dask(runner, params, indices, scheduler) -> Iterable[dict]:
-    """Records of ``indices`` from a Dask cluster (address or Client), as they finish."""
+_SCHEMES = ("tcp", "tls", "ucx", "inproc", "ws", "wss")
+
+
+def check_scheduler(address: str) -> str:
+    """``address`` if it looks like a Dask scheduler address (``[scheme://]host:port``).
+
+    Raises
+    ------
+    InputError
+        Naming the address and the expected form.
+    """
+    text = str(address).strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    host, colon, port = rest.rpartition(":")
+    if scheme == "inproc":
+        ok = bool(rest) and not any(c.isspace() for c in rest)
+    else:
+        ok = (
+            scheme in _SCHEMES
+            and bool(host)
+            and colon == ":"
+            and port.isdigit()
+            and 0 < int(port) < 65536
+            and not any(c.isspace() or c in "/?#@" for c in host)
+        )
+    if not ok:
+        raise InputError(
+            f"--scheduler {address!r}: not a scheduler address; expected "
+            "[scheme://]host:port, e.g. tcp://10.0.0.5:8786 (schemes: " + ", ".join(_SCHEMES) + ")"
+        )
+    return text
+
+
+def _dask_client(scheduler):
+    """(client, own): ``scheduler`` itself if it is a Client, else a new client connected to it."""
     try:
         # dask is optional (the [dask] extra) and slow to import: only for --scheduler.
-        from dask.distributed import Client, as_completed
+        from dask.distributed import Client
     except ImportError:  # pragma: no cover - dask is an optional dependency
         raise InputError(
             "--scheduler needs dask.distributed: pip install 'fsmc-pin[dask]'"
         ) from None
-    own = isinstance(scheduler, str)
+    if not isinstance(scheduler, str):
+        return scheduler, False
+    address = check_scheduler(scheduler)
     try:
-        client = Client(scheduler, timeout="10s") if own else scheduler
-    except (OSError, TimeoutError) as exc:
+        return Client(address, timeout="10s"), True
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
         raise InputError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+
+
+def _run_dask(runner, params, indices, client) -> Iterable[dict]:
+    """Records of ``indices`` from the Dask cluster of ``client``, as they finish."""
+    from dask.distributed import as_completed  # optional, see _dask_client
+
     tag = params_hash(params)[:12]
+    futures = [
+        client.submit(runner, dict(params), i, key=f"fsmc-sweep-{tag}-{i}", pure=False)
+        for i in indices
+    ]
     try:
-        futures = [
-            client.submit(runner, dict(params), i, key=f"fsmc-sweep-{tag}-{i}", pure=False)
-            for i in indices
-        ]
-        try:
-            for fut in as_completed(futures):
-                yield fut.result()
-        finally:
-            client.cancel(futures)
+        for fut in as_completed(futures):
+            yield fut.result()
     finally:
-        if own:
-            client.close()
+        client.cancel(futures)

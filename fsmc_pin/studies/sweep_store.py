@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import json
 import os
+import weakref
 from collections.abc import Mapping
 from pathlib import Path
 
 from ..errors import InputError
-from ..io import write_atomic
+from ..io import check_output_dir, write_atomic
 from .sweep_params import params_hash
 
 __all__ = ["MANIFEST", "SAMPLES", "LOCK", "SweepStore", "open_store", "load_records"]
@@ -25,6 +26,63 @@ SAMPLES = "samples.jsonl"
 LOCK = ".lock"
 
 
+#: The stores open in this process: a forked child closes their locks (:func:`_forget_locks`).
+_OPEN: weakref.WeakSet = weakref.WeakSet()
+
+#: How a changed input fingerprint (``params["inputs"]``, :mod:`.sweep_inputs`) reads.
+_INPUTS = {
+    "urdf": "the robot's URDF file",
+    "meshes": "the mesh files the robot's URDF references",
+    "robot": "the resolved robot model (masses, inertias, placements, limits, friction)",
+}
+
+
+def _forget_locks() -> None:
+    """In a forked child: close the inherited lock fds, so that only the parent holds them.
+
+    An ``flock`` is held as long as any process keeps a descriptor of it
+    open: a pool worker that kept one would keep the folder locked after
+    its parent was killed.
+    """
+    for store in list(_OPEN):
+        if store._lock_fd is not None:
+            try:
+                os.close(store._lock_fd)
+            except OSError:  # pragma: no cover - already closed
+                pass
+            store._lock_fd = None
+        store._fh = None  # the parent's file object: never flushed or closed here
+
+
+if hasattr(os, "register_at_fork"):  # POSIX
+    os.register_at_fork(after_in_child=_forget_locks)
+
+
+def _diff_inputs(old, new) -> list[str]:
+    """The inputs (URDF, meshes, robot model, controller files) whose fingerprint changed."""
+    old, new = old or {}, new or {}
+    if not old:
+        return ["the folder was made by an older fsmc-pin that did not fingerprint the robot"]
+    out = []
+    order = ("urdf", "meshes", "robot", "controller_files")
+    keys = [k for k in order if k in old or k in new]
+    for key in keys + sorted((set(old) | set(new)) - set(order)):
+        a, b = old.get(key), new.get(key)
+        if a == b:
+            continue
+        if key == "controller_files":
+            for label in sorted(set(a or {}) | set(b or {})):
+                if (a or {}).get(label) != (b or {}).get(label):
+                    fa = ((a or {}).get(label) or {}).get("file", "?")
+                    out.append(f"the file of controller '{label}' ({fa}) changed")
+            continue
+        last = b or a
+        name = (last.get("file") or last.get("name")) if isinstance(last, dict) else None
+        what = _INPUTS.get(key, key)
+        out.append(f"{what}{f' {name}' if name else ''} changed")
+    return out
+
+
 def _diff(old: Mapping, new: Mapping) -> list[str]:
     """What differs between two parameter dicts, one phrase per key, for the refusal message."""
     out = []
@@ -33,6 +91,8 @@ def _diff(old: Mapping, new: Mapping) -> list[str]:
         if a != b:
             if key == "scenario_digest":
                 out.append("the scenario file's content changed")
+            elif key == "inputs":
+                out += _diff_inputs(old.get(key), new.get(key))
             else:
                 out.append(f"{key}: {json.dumps(a)} in DIR, {json.dumps(b)} now")
     return out
@@ -50,6 +110,8 @@ class SweepStore:
         self.params = dict(params)
         self._lock_fd = lock_fd
         self._fh = None
+        if lock_fd is not None:
+            _OPEN.add(self)
 
     @property
     def samples_path(self) -> Path:
@@ -129,10 +191,10 @@ def open_store(path, params: Mapping) -> SweepStore:
     """
     import fcntl  # POSIX only: deferred so that reading a sweep imports on any platform
 
-    path = Path(path)
+    path = check_output_dir(path)
     manifest = path / MANIFEST
-    if path.exists() and not path.is_dir():
-        raise InputError(f"--out {path}: exists and is not a folder")
+    # A refusal leaves the folder as it was: what this call creates, it removes then.
+    new_dir, new_lock = not path.exists(), not (path / LOCK).exists()
     path.mkdir(parents=True, exist_ok=True)
     lock_fd = os.open(path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
     try:
@@ -159,9 +221,21 @@ def open_store(path, params: Mapping) -> SweepStore:
             doc = {"params": dict(params), "hash": params_hash(params)}
             write_atomic(manifest, json.dumps(doc, indent=2, sort_keys=True) + "\n")
     except BaseException:
-        os.close(lock_fd)
+        _undo(path, lock_fd, new_dir, new_lock)
         raise
     return SweepStore(path, params, lock_fd)
+
+
+def _undo(path: Path, lock_fd: int, new_dir: bool, new_lock: bool) -> None:
+    """Release the lock of a refused :func:`open_store`; remove the lock file and folder it made."""
+    if new_lock:
+        (path / LOCK).unlink(missing_ok=True)  # while still locked: no one else holds it
+    os.close(lock_fd)
+    if new_dir:
+        try:
+            path.rmdir()
+        except OSError:  # pragma: no cover - something else appeared in it
+            pass
 
 
 def load_records(path) -> tuple[dict, list[dict]]:
