@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from ..control.registry import available_controllers, resolve_controller
-from ._common import format_table
+from ._common import format_table, json_ready
 
 NAME = "controllers"
 HELP = "list the available controllers: built-ins, plugins (entry points), or one spec"
@@ -33,7 +33,7 @@ def run(args) -> int:
     infos += [resolve_controller(s) for s in args.spec if s not in seen]
     rows = [info.describe() for info in infos]
     if args.json:
-        print(json.dumps(rows, indent=2))
+        print(json.dumps(json_ready(rows), indent=2, allow_nan=False))
         return 0
     table = [
         [

@@ -3,12 +3,20 @@
 from __future__ import annotations
 
 import json
+import math
+import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import InputError
+from ..io import check_output_dir, safe_name
+from ..sim.recording import check_memory
 from ..studies.scenarios import load_scenario
-from ._common import format_table, write_json
+from ._common import format_table, json_ready, write_json
+
+__all__ = ["NAME", "HELP", "ORDER", "add_arguments", "run", "output_names"]
 
 NAME = "run"
 HELP = "simulate the controllers of a scenario, print a metrics table, save the results"
@@ -34,7 +42,8 @@ def add_arguments(parser) -> None:
         "--out",
         default="results",
         metavar="DIR",
-        help="folder for <scenario>_<controller>.npz and summary.json (default: results)",
+        help="folder for <scenario>_<controller>.npz and <scenario>_summary.json "
+        "(default: results); names are made flat and safe (other characters become _)",
     )
     parser.add_argument(
         "--json", action="store_true", help="print a machine-readable summary instead of a table"
@@ -42,21 +51,105 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--duration", type=float, default=None, metavar="T", help="simulated time [s] (override)"
     )
+    parser.add_argument(
+        "--record-every",
+        type=int,
+        default=None,
+        metavar="N",
+        help="keep every N-th sample in the .npz files (the metrics still use every sample; "
+        "default: the scenario's simulation.record_every, else 1)",
+    )
 
 
 def _fmt(values) -> str:
     return " ".join(f"{x:.4g}" for x in values)
 
 
-def run(args) -> int:
+def output_names(scenario_name: str, labels) -> tuple[str, dict]:
+    """The flat file names ``run`` writes: (summary file, {label: result file}).
 
+    Each name is built from :func:`fsmc_pin.io.safe_name` of the scenario's
+    ``name`` and of the controller label, so it has no path separator, no
+    ``..`` and no leading dot, and it stays inside ``--out``.
+
+    Raises
+    ------
+    InputError
+        If a name has nothing usable in it, or two labels give the same file
+        name (compared case-insensitively, as some file systems do), e.g.
+        ``a/b`` and ``a_b``: they would overwrite each other, so the command
+        is refused rather than one of them renamed behind the user's back.
+    """
+    stem = safe_name(scenario_name, "scenario name")
+    files, seen = {}, {}
+    for label in labels:
+        name = f"{stem}_{safe_name(label, 'controller label')}.npz"
+        other = seen.get(name.casefold())
+        if other is not None:
+            raise InputError(
+                f"controller labels {other!r} and {label!r} both give the result file "
+                f"{name}: rename one of them"
+            )
+        seen[name.casefold()] = label
+        files[label] = name
+    return f"{stem}_summary.json", files
+
+
+def _check_duration(duration) -> None:
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise InputError(f"--duration {duration}: must be a finite number > 0 [s]")
+
+
+def _prepare(args):
+    """Everything checked before any work: (scenario, labels, out, summary name, result names).
+
+    The output folder, the duration, every selected controller (built once,
+    so that a bad parameter of the last one is found before the first runs)
+    and the output names; nothing is created.
+    """
+    _check_duration(args.duration)
+    out = check_output_dir(args.out, "--out")
     scenario = load_scenario(args.scenario)
     labels = [
         c if c in scenario.controllers else scenario.add_controller(c) for c in args.controller
     ] or list(scenario.controllers)
-    if args.duration is not None and not args.duration > 0:
-        raise InputError(f"--duration {args.duration}: must be > 0 [s]")
-    out = Path(args.out)
+    labels = list(dict.fromkeys(labels))  # a label given twice runs once
+    summary_name, files = output_names(scenario.name, labels)
+    nominal = scenario.nominal_robot()
+    options = scenario.simulate_options(nominal.nv)
+    every = options["record_every"] if args.record_every is None else args.record_every
+    duration = scenario.duration if args.duration is None else args.duration
+    n_steps = round(duration / options["dt"])
+    if isinstance(every, bool) or every < 1 or every > max(n_steps, 1):
+        raise InputError(f"--record-every {every}: must be an integer in 1..{n_steps}")
+    for label in labels:
+        controller = scenario.make_controller(label)
+        n_sig = sum(int(np.size(x)) for x in controller.signals.values())
+        check_memory(n_steps, every, nominal.nv, n_sig)  # before any run starts
+    _note_renamed(scenario.name, labels)
+    return scenario, labels, Path(out), summary_name, files
+
+
+def _record_option(args) -> dict:
+    return {} if args.record_every is None else {"record_every": args.record_every}
+
+
+def _note_renamed(scenario_name: str, labels) -> None:
+    """One note on stderr if a name had to be changed to make a safe file name."""
+    changed = [
+        f"{text!r} -> {safe_name(text)!r}"
+        for text in (scenario_name, *labels)
+        if safe_name(text) != text
+    ]
+    if changed:
+        print(
+            f"fsmc-pin run: note: names changed to stay flat in --out: {', '.join(changed)}",
+            file=sys.stderr,
+        )
+
+
+def run(args) -> int:
+    scenario, labels, out, summary_name, files = _prepare(args)
     summary = {
         "scenario": scenario.name,
         "source": scenario.source,
@@ -65,10 +158,10 @@ def run(args) -> int:
     }
     for label in labels:
         t0 = time.perf_counter()
-        result = scenario.run(label, duration=args.duration)
+        result = scenario.run(label, duration=args.duration, **_record_option(args))
         wall = time.perf_counter() - t0
         m = result.metrics()
-        path = result.save(out / f"{scenario.name}_{label}.npz")
+        path = result.save(out / files[label])
         sat = result.metadata["saturation"]
         summary["controllers"][label] = {
             "controller": result.metadata["controller"]["name"],
@@ -81,11 +174,17 @@ def run(args) -> int:
             "total_time_s": wall,
             "result_file": str(path),
         }
-    write_json(out / f"{scenario.name}_summary.json", summary)
+    write_json(out / summary_name, summary)
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(json.dumps(json_ready(summary), indent=2, allow_nan=False))
         return 0
-    joints = result.joint_names
+    _print_table(scenario, summary, result.joint_names, m["cutoff_hz"])
+    print()
+    print(f"results written to {out}/")
+    return 0
+
+
+def _print_table(scenario, summary: dict, joints, cutoff_hz: float) -> None:
     print(f"scenario {scenario.name}: {scenario.description}")
     print(f"duration {summary['duration']:g} s, joints: {', '.join(joints)}")
     print()
@@ -110,12 +209,9 @@ def run(args) -> int:
         "max|e|",
         "effort int tau^2",
         "TV(tau)/s",
-        f"share>{m['cutoff_hz']:g}Hz",
+        f"share>{cutoff_hz:g}Hz",
         "saturated",
         "engine",
         "wall s",
     ]
     print(format_table(headers, rows))
-    print()
-    print(f"results written to {out}/")
-    return 0

@@ -358,6 +358,8 @@ def make_controller(spec, robot, *, label: str | None = None, base_dir=None, **p
         raise type(exc)(f"controller '{label}': {exc}") from None
     except TypeError as exc:
         raise GainError(f"controller '{label}': {exc}") from None
+    except Exception as exc:  # a plugin's own check (ValueError, ...): name it
+        raise GainError(f"controller '{label}': {type(exc).__name__}: {exc}") from None
 
 
 # The built-ins' names, for `help(make_controller)`.

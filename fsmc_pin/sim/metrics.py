@@ -25,6 +25,8 @@ Definitions, for the error e(t) = qd(t) - q(t) of one joint on [t0, tf]:
 
 from __future__ import annotations
 
+import tempfile
+
 import numpy as np
 
 from ..errors import InputError
@@ -163,14 +165,43 @@ def summary(result, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
     }
 
 
+def _hf_share_uniform(t0: float, dt: float, y: np.ndarray, cutoff_hz: float) -> float:
+    """:func:`high_frequency_share` of one joint on the grid t0 + k dt, lean on memory.
+
+    The same definition (least-squares line removed, one-sided periodogram,
+    DC excluded), with the line fitted in closed form on one contiguous
+    column: a few temporaries of the column's length instead of the (n, 2)
+    least-squares problem, for runs of millions of samples.
+    """
+    n = y.size
+    tt = (np.arange(n) - 0.5 * (n - 1)) * dt  # t - mean(t) on the uniform grid
+    ym = y.mean()
+    r = y - ym
+    r -= (np.dot(tt, r) / np.dot(tt, tt)) * tt
+    flat = np.dot(r, r) <= 1e-20 * (np.dot(y, y) + 1e-300)
+    del tt
+    spec = np.fft.rfft(r)
+    del r
+    power = spec.real**2 + spec.imag**2
+    del spec
+    power[0] = 0.0
+    total = power.sum()
+    freq = np.fft.rfftfreq(n, dt)
+    high = power[freq > cutoff_hz].sum()
+    if flat or total <= 0:
+        return 0.0
+    return float(high / total)
+
+
 class SummaryAccumulator:
     """:func:`summary` computed chunk by chunk, on every sample of a run.
 
     Feed consecutive, non-overlapping chunks of ``(t, e, tau)`` with
     :meth:`add`; the trapezoid sums bridge the chunk boundaries, the torque
     is kept whole (the high-frequency share needs its FFT, computed one
-    joint at a time). :meth:`summary` then equals :func:`summary` of the full
-    record to rounding, whatever is recorded.
+    joint at a time; it waits in temporary files). :meth:`summary` then
+    equals :func:`summary` of the full record to rounding, whatever is
+    recorded.
 
     Parameters
     ----------
@@ -184,8 +215,11 @@ class SummaryAccumulator:
 
     def __init__(self, n_samples: int, nv: int, cutoff_hz: float = DEFAULT_CUTOFF_HZ):
         self.cutoff_hz = float(cutoff_hz)
-        self.tau = np.empty((n_samples, nv))
-        self.t = np.empty(n_samples)
+        # The torque of every sample, one column per joint, in unnamed temporary
+        # files (deleted on close): it is read back one joint at a time for the FFT,
+        # so the run's memory holds one column, not all of them.
+        self.tau = [tempfile.TemporaryFile() for _ in range(nv)]
+        self.t0 = self.t_last = None
         self.filled = 0
         self.sums = {k: np.zeros(nv) for k in ("iae", "ise", "itae", "effort", "tv")}
         self.max_abs = np.zeros(nv)
@@ -195,8 +229,11 @@ class SummaryAccumulator:
         """The next chunk: times [s] (k,), errors (k, nv), applied torques (k, nv)."""
         t, e, tau = (np.asarray(x, dtype=float) for x in (t, e, tau))
         n = t.size
-        self.t[self.filled : self.filled + n] = t
-        self.tau[self.filled : self.filled + n] = tau
+        if self.t0 is None:
+            self.t0 = float(t[0])
+        self.t_last = float(t[-1])
+        for i, fh in enumerate(self.tau):
+            np.ascontiguousarray(tau[:, i], dtype=np.float64).tofile(fh)
         self.filled += n
         ae = np.abs(e)
         if self.last is not None:
@@ -208,17 +245,23 @@ class SummaryAccumulator:
         if t.size < 2:
             return
         dt = np.diff(t)[:, None]
-        w = (t - self.t[0])[:, None]
+        w = (t - self.t0)[:, None]
         for key, y in (("iae", ae), ("ise", ae * ae), ("itae", w * ae), ("effort", tau * tau)):
             self.sums[key] += np.sum(0.5 * (y[1:] + y[:-1]) * dt, axis=0)
         self.sums["tv"] += np.sum(np.abs(np.diff(tau, axis=0)), axis=0)
 
     def summary(self) -> dict:
-        """The dict of :func:`summary`, from every sample added."""
-        t = self.t[: self.filled]
-        tau = self.tau[: self.filled]
-        span = t[-1] - t[0]
-        hf = [high_frequency_share(t, tau[:, i], self.cutoff_hz) for i in range(tau.shape[1])]
+        """The dict of :func:`summary`, from every sample added (once: it frees the torque)."""
+        span = self.t_last - self.t0
+        dt = span / (self.filled - 1)  # the simulator's grid is uniform
+        hf = []
+        while self.tau:
+            fh = self.tau.pop(0)
+            fh.seek(0)
+            column = np.fromfile(fh, dtype=np.float64)
+            fh.close()
+            hf.append(_hf_share_uniform(self.t0, dt, column, self.cutoff_hz))
+            del column
         s = self.sums
         return {
             "iae": s["iae"].tolist(),

@@ -38,6 +38,8 @@ __all__ = [
 
 #: Controller samples per chunk of precomputed grids (20 s at 1 kHz).
 CHUNK_SAMPLES = 20_000
+# Peak bytes per sample of numpy's FFT of a prime length (3600001: 520 MB, measured).
+_FFT_BYTES_PER_SAMPLE = 150
 
 
 @dataclass(frozen=True)
@@ -54,8 +56,12 @@ class Chunk:
         return self.m + (1 if self.final else 0)
 
 
-def chunks(n_steps: int, record_every: int, size: int = CHUNK_SAMPLES) -> list[Chunk]:
-    """The chunks of a run of ``n_steps`` samples; sizes are multiples of ``record_every``."""
+def chunks(n_steps: int, record_every: int, size: int | None = None) -> list[Chunk]:
+    """The chunks of a run of ``n_steps`` samples; sizes are multiples of ``record_every``.
+
+    ``size`` defaults to :data:`CHUNK_SAMPLES` (read at call time).
+    """
+    size = CHUNK_SAMPLES if size is None else size
     size = max(record_every, size // record_every * record_every)
     out = []
     for k0 in range(0, n_steps, size):
@@ -80,7 +86,7 @@ class NoiseStream:
         self.rng_v = np.random.default_rng(seed)
         left = n_rows
         while left > 0:  # advance rng_v past the whole position stream
-            step = min(left, CHUNK_SAMPLES)
+            step = min(left, 20_000)
             self.rng_v.standard_normal((step, nv))
             left -= step
 
@@ -153,13 +159,16 @@ def memory_estimate(n_steps: int, record_every: int, nv: int, n_signal_values: i
     """
     n_rec = n_steps // record_every + 1
     item = 8  # float64
+    n = n_steps + 1
     out = {
         "recorded result": n_rec * (1 + 7 * nv + n_signal_values) * item,
-        # The high-frequency share needs every torque sample (one FFT per joint).
-        "torque for the metrics": (n_steps + 1) * nv * item if record_every > 1 else 0,
-        # Detrended copy and spectrum: of one joint at a time when recording less,
-        # of every joint at once when Result.metrics() works on the full record.
-        "FFT": 4 * (n_steps + 1) * item * (1 if record_every > 1 else nv),
+        # The high-frequency share needs every torque sample: kept in temporary
+        # files and read back one joint at a time when recording less.
+        "torque for the metrics": n * item if record_every > 1 else 0,
+        # numpy's FFT of a length with a large prime factor (n_steps + 1 often is)
+        # takes Bluestein's path: about 150 bytes per sample, measured. One joint at
+        # a time when recording less, every joint at once for Result.metrics().
+        "FFT": _FFT_BYTES_PER_SAMPLE * n * (1 if record_every > 1 else nv),
         "chunk grids": min(n_steps + 1, CHUNK_SAMPLES + 1) * (14 * nv + n_signal_values) * item,
     }
     out["total"] = sum(out.values())

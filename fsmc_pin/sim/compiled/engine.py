@@ -103,10 +103,12 @@ class Plan:
         status, k = int(status), int(k)
         signals = [(name, SIG[:, r, :]) for r, name in enumerate(self.signal_names)]
         if status != 2:
-            # Leave the controller as the Python loop leaves it (k + 1 calls).
+            # Leave the controller as the Python loop leaves it: its last call was on
+            # row k (diverged) or on the chunk's last row.
             c.set_state(unpack_state(state, template, c.state_names))
+            last = min(k, T.size - 1)
             for name, buf in signals:
-                c.signals[name][:] = buf[k]
+                c.signals[name][:] = buf[last]
         return status, k, theta, v, signals
 
 

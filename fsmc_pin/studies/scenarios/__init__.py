@@ -16,7 +16,7 @@ the paper does not print are marked ASSUMED there)::
     [reference]    kind = "paper_two_link" | "paper_scara" | "multisine"
                    (offset, terms) | "quintic" (q_start, q_end, move_time, t_start)
     [initial]      q0, v0
-    [simulation]   dt, substeps, saturate, noise_q, noise_v, noise_seed
+    [simulation]   dt, substeps, saturate, noise_q, noise_v, noise_seed, record_every?
     [controllers.<label>]  controller?, then the controller's parameters
 
 Keys marked ``?`` are optional. ``controller`` defaults to the label; it is
@@ -51,22 +51,24 @@ else:  # pragma: no cover - exercised on Python 3.10 only
 __all__ = ["Scenario", "load_scenario", "bundled_scenarios"]
 
 # -- the schema -------------------------------------------------------------
-# Each entry: key -> (type, required). Types: "float" (int accepted), "int",
-# "bool", "str", "floats" (a number or a list of numbers), "seed" ("none" or
-# an int), "joints" ("all" or a list of ints), "terms" (list of 4-number lists).
+# Each entry: key -> (type, required[, rule]). Types: "float" (int accepted,
+# finite, never a boolean), "int", "bool", "str", "floats" (a finite number or
+# a non-empty list of them), "seed" ("none" or an int >= 0), "joints" ("all" or
+# a list of joint indices >= 0), "terms" (list of [joint, amplitude, omega,
+# phase] lists). Rules: ">0", ">=0", ">=1" (for every number of the value).
 
 _TOP = {
     "name": ("str", True),
     "description": ("str", True),
-    "duration": ("float", True),
+    "duration": ("float", True, ">0"),
 }
 _TABLES = {
     "robot": {
         "spec": ("str", True),
         "locked_joints": ("strs", True),
-        "coulomb_velocity_scale": ("float", True),
-        "viscous": ("floats", False),
-        "coulomb": ("floats", False),
+        "coulomb_velocity_scale": ("float", True, ">=0"),
+        "viscous": ("floats", False, ">=0"),
+        "coulomb": ("floats", False, ">=0"),
     },
     "perturbation": {
         "mass": ("floats", True),
@@ -76,12 +78,13 @@ _TABLES = {
     },
     "initial": {"q0": ("floats", True), "v0": ("floats", True)},
     "simulation": {
-        "dt": ("float", True),
-        "substeps": ("int", True),
+        "dt": ("float", True, ">0"),
+        "substeps": ("int", True, ">=1"),
         "saturate": ("bool", True),
-        "noise_q": ("floats", True),
-        "noise_v": ("floats", True),
+        "noise_q": ("floats", True, ">=0"),
+        "noise_v": ("floats", True, ">=0"),
         "noise_seed": ("seed", True),
+        "record_every": ("int", False, ">=1"),  # keep every N-th sample (metrics: all)
     },
 }
 _DISTURBANCE = {
@@ -100,8 +103,8 @@ _REFERENCE = {
     "quintic": {
         "q_start": ("floats", True),
         "q_end": ("floats", True),
-        "move_time": ("float", True),
-        "t_start": ("float", True),
+        "move_time": ("float", True, ">0"),
+        "t_start": ("float", True, ">=0"),
     },
 }
 
@@ -154,18 +157,34 @@ def _check_type(value, kind: str, key: str, where: str):
         if value == "all":
             return None
         if isinstance(value, list) and all(
-            isinstance(x, int) and not isinstance(x, bool) for x in value
+            isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in value
         ):
             return list(value)
         raise bad('"all" or a list of joint indices')
     if kind == "terms":
         ok = isinstance(value, list) and all(
-            isinstance(r, list) and len(r) == 4 and all(_is_num(x) for x in r) for r in value
+            isinstance(r, list)
+            and len(r) == 4
+            and all(_is_num(x) and math.isfinite(x) for x in r)
+            and float(r[0]).is_integer()
+            and r[0] >= 0
+            for r in value
         )
         if not ok:
-            raise bad("a list of [joint, amplitude, omega, phase] lists")
+            raise bad(
+                "a list of [joint, amplitude, omega, phase] lists of finite numbers "
+                "(joint an index >= 0)"
+            )
         return [[int(r[0]), float(r[1]), float(r[2]), float(r[3])] for r in value]
     raise AssertionError(kind)  # pragma: no cover
+
+
+def _check_rule(value, rule: str, key: str, where: str) -> None:
+    """Refuse ``value`` (a number or a list of numbers) if one of them breaks ``rule``."""
+    op, bound = rule[:-1], float(rule[-1])
+    for x in value if isinstance(value, list) else [value]:
+        if not (x > bound if op == ">" else x >= bound):
+            raise ScenarioError(f"{where}: key '{key}' must be {op} {rule[-1]}, got {x!r}")
 
 
 def _check_table(table, schema: dict, prefix: str, where: str, skip=()) -> dict:
@@ -177,12 +196,14 @@ def _check_table(table, schema: dict, prefix: str, where: str, skip=()) -> dict:
             raise ScenarioError(
                 f"{where}: unknown key '{prefix}{key}' (known: {', '.join(sorted(schema))})"
             )
-    for key, (kind, required) in schema.items():
+    for key, (kind, required, *rule) in schema.items():
         if key not in table:
             if required:
                 raise ScenarioError(f"{where}: missing key '{prefix}{key}'")
             continue
         out[key] = _check_type(table[key], kind, prefix + key, where)
+        if rule:
+            _check_rule(out[key], rule[0], prefix + key, where)
     return out
 
 
@@ -220,19 +241,43 @@ def _check_controller(label: str, table, where: str, base_dir) -> dict:
                 f"{where}: key '{prefix}{key}' must be a number, a list of numbers, "
                 f"a string or a boolean, got {value!r}"
             )
-    cls = info.cls
-    if cls is not None:
-        sig = inspect.signature(cls.__init__)
-        takes_kwargs = any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
-        accepted = [p for p in sig.parameters if p not in ("self", "robot", "dt")]
-        if not takes_kwargs:
-            for key in params:
-                if key not in accepted:
-                    raise ScenarioError(
-                        f"{where}: unknown key '{prefix}{key}' for controller '{name}' "
-                        f"(its parameters: {', '.join(accepted)})"
-                    )
+    if info.cls is not None:
+        _check_params_against(info.cls, name, params, prefix, where)
     return {"controller": name, "params": params}
+
+
+def _takes(param: inspect.Parameter, kind: type) -> bool:
+    """Whether ``param`` declares ``kind`` (bool or str) by its default or its annotation."""
+    ann = param.annotation
+    text = ann if isinstance(ann, str) else getattr(ann, "__name__", str(ann))
+    return type(param.default) is kind or (ann is not param.empty and kind.__name__ in text)
+
+
+def _check_params_against(cls, name: str, params: dict, prefix: str, where: str) -> None:
+    """Unknown keys, and a boolean or a string where the constructor expects a number.
+
+    A boolean (``kp = true``) or a string is accepted only for a parameter
+    whose default or annotation says ``bool`` or ``str``; else it would
+    silently become a number (true is 1).
+    """
+    sig = inspect.signature(cls.__init__)
+    takes_kwargs = any(p.kind is p.VAR_KEYWORD for p in sig.parameters.values())
+    accepted = {k: p for k, p in sig.parameters.items() if k not in ("self", "robot", "dt")}
+    for key, value in params.items():
+        param = accepted.get(key)
+        if param is None:
+            if takes_kwargs:
+                continue
+            raise ScenarioError(
+                f"{where}: unknown key '{prefix}{key}' for controller '{name}' "
+                f"(its parameters: {', '.join(accepted)})"
+            )
+        for kind, what in ((bool, "true or false"), (str, "a string")):
+            if isinstance(value, kind) and not _takes(param, kind):
+                raise ScenarioError(
+                    f"{where}: key '{prefix}{key}' must be a number or a list of numbers, "
+                    f"got {what} ({value!r})"
+                )
 
 
 class Scenario:
@@ -327,24 +372,40 @@ class Scenario:
                 locked_joints=self.robot["locked_joints"],
                 coulomb_velocity_scale=self.robot["coulomb_velocity_scale"],
             )
-            if "viscous" in self.robot or "coulomb" in self.robot:
+        except FsmcError as exc:
+            raise self._err(exc) from None
+        for key in ("viscous", "coulomb"):
+            value = self.robot.get(key)
+            if isinstance(value, list) and len(value) != robot.nv:
+                raise ScenarioError(
+                    f"{self.source}: key 'robot.{key}' has {len(value)} values, "
+                    f"robot '{robot.name}' has {robot.nv} joints (give 1 or {robot.nv})"
+                )
+        if "viscous" in self.robot or "coulomb" in self.robot:
+            try:
                 robot = robot.with_friction(
                     viscous=self.robot.get("viscous"), coulomb=self.robot.get("coulomb")
                 )
-        except FsmcError as exc:
-            raise self._err(exc) from None
+            except FsmcError as exc:
+                raise ScenarioError(f"{self.source}: [robot]: {exc}") from None
         return robot
 
     def plant(self, nominal=None):
         """The simulated arm: the nominal model changed by [perturbation]."""
         nominal = nominal if nominal is not None else self.nominal_robot()
         p = self.perturbation
+        for key in ("mass", "inertia", "friction"):
+            if isinstance(p[key], list) and len(p[key]) != nominal.nv:
+                raise ScenarioError(
+                    f"{self.source}: key 'perturbation.{key}' has {len(p[key])} values, "
+                    f"robot '{nominal.name}' has {nominal.nv} bodies (give 1 or {nominal.nv})"
+                )
         try:
             return nominal.perturbed(
                 mass=p["mass"], inertia=p["inertia"], friction=p["friction"], seed=p["seed"]
             )
         except FsmcError as exc:
-            raise self._err(exc) from None
+            raise ScenarioError(f"{self.source}: [perturbation]: {exc}") from None
 
     def make_reference(self):
         r = self.reference
@@ -385,9 +446,12 @@ class Scenario:
             try:
                 info = resolve_controller(spec, base_dir=base)
             except ControllerError as exc:
+                if ":" in spec:  # clearly a module:Class or file.py:Class spec
+                    raise ScenarioError(str(exc)) from None
                 raise ScenarioError(
-                    f"{self.source}: no controller '{spec}' (has: {', '.join(self.controllers)}), "
-                    f"and as a controller spec: {exc}"
+                    f"{self.source}: no controller '{spec}' (has: {', '.join(self.controllers)}) "
+                    f"and no such controller in the registry (or give 'module:Class' or "
+                    f"'file.py:Class')"
                 ) from None
             label = getattr(info.cls, "name", None) or info.cls.__name__.lower()
             if label == "controller":  # the base class's placeholder name
@@ -437,6 +501,7 @@ class Scenario:
             disturbance=self.make_disturbance(),
             noise_std=noise,
             seed=sim["noise_seed"],
+            record_every=sim.get("record_every", 1),
             q0=self._vector(self.initial["q0"], nv, "initial.q0"),
             v0=self._vector(self.initial["v0"], nv, "initial.v0"),
             scenario=self.name,
