@@ -1,5 +1,5 @@
 """Controllers: shapes on real robots, gain checks, and the control laws against
-closed-form references written from the paper and its errata."""
+closed-form references written from the paper and its corrections (docs/paper.md)."""
 
 from __future__ import annotations
 
@@ -145,7 +145,7 @@ def test_fsmc_law_on_the_first_call(robots):
     tau = c(0.0, q, v, qd, vd, ad)
     E, dE = qd - q, vd - v
     s = kp / kd * E + dE  # eq. (13)-(15), C = kd^-1 kp
-    np.testing.assert_allclose(kp * E + kd * dE, kd * s, rtol=1e-12)  # errata: = kd s
+    np.testing.assert_allclose(kp * E + kd * dE, kd * s, rtol=1e-12)  # docs/paper.md: = kd s
     table = fsmc_table(s / 0.7, 0.0)  # first call: s' = 0
     kf = supervisor_gain(s / 0.4)
     sig = c.signals
@@ -214,18 +214,18 @@ def test_fuzzy_smc_has_a_fixed_kr(robots):
     np.testing.assert_allclose(tau, 22.0 * s + np.array([25.0, 40.0]) * fsmc_table(s, ds / 3.0))
 
 
-# -- model-based controllers against the errata's closed-form two-link arm ----
+# -- model-based controllers against the corrected closed-form two-link arm ----
 M1 = M2 = 1.0
 L1 = L2 = 1.0
 LC1 = LC2 = 0.5
 I1 = I2 = 0.2
-MP = 0.5  # payload assumed in the URDF (errata sec. 2)
+MP = 0.5  # payload assumed in the URDF (docs/paper.md, U9)
 FV = FC = 0.1
 GRAV = 9.81
 
 
 def two_link(q, v):
-    """M, N, G, H of eq. (33)-(38) with the errata's corrections."""
+    """M, N, G, H of eq. (33)-(38) with the corrections E7-E9 of docs/paper.md."""
     c2, s2 = math.cos(q[1]), math.sin(q[1])
     a11 = (
         I1

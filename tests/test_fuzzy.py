@@ -1,7 +1,7 @@
-"""The fuzzy engine against pyfuzzylite (a test-only oracle) and the errata's properties.
+"""The fuzzy engine against pyfuzzylite (a test-only oracle) and docs/paper.md's properties.
 
 Oracle set-up (pyfuzzylite 7.1.1, ``import fuzzylite as fl``), built here from
-the errata, independently of fsmc_pin.control.fuzzy:
+docs/paper.md (E2, U5, U6), independently of fsmc_pin.control.fuzzy:
 
 * Table 1: two inputs with seven sets (Triangle inside, Ramp shoulders NB/PB
   that stay at 1 beyond +-1), 49 rules "if s is A and ds is B then u is C"
@@ -295,7 +295,7 @@ def test_engine_hot_path_matches_public_functions():
 
 
 def test_where_eq27_fails_are_the_two_wedges():
-    # errata: s u_f > 0 exactly where s, ds have opposite signs and |ds| > |s|
+    # docs/paper.md E3: s u_f > 0 exactly where s, ds have opposite signs and |ds| > |s|
     x = np.linspace(-1, 1, 201)
     S, D = np.meshgrid(x, x, indexing="ij")
     su = S * -fuzzy.fsmc_table(S, D)

@@ -1,6 +1,6 @@
-"""The paper's two arms in urdf/ against closed-form equations written from the errata.
+"""The paper's two arms in urdf/ against closed-form equations written from docs/paper.md.
 
-The equations below are typed from ../shared/paper/errata.md (sections 2 and 3)
+The equations below are typed from docs/paper.md (corrections E7-E15)
 and the paper's eq. (33)-(47), independently of the URDF files: the test
 passes only if Pinocchio, reading the URDF, reproduces them to 1e-12. The
 printed typos (two-link b without the payload, SCARA D11/D12 without cos q2)
@@ -21,7 +21,7 @@ M1 = M2 = 1.0
 L1 = L2 = 1.0
 LC1 = LC2 = 0.5
 I1 = I2 = 0.2
-MP = 0.5  # assumed payload (errata sec. 2)
+MP = 0.5  # assumed payload (docs/paper.md, U9)
 V_VISC = 0.1
 P_COUL = 0.1
 
@@ -52,7 +52,7 @@ def two_link_G(q):
 
 # --- three-link RRP SCARA, Sec. 5.2 --------------------------------------------
 SM1, SM2, SM3 = 1.0, 0.8, 0.5
-SL1 = SL2 = 1.0  # assumed (errata sec. 3)
+SL1 = SL2 = 1.0  # assumed (docs/paper.md, U11)
 
 
 def scara_D(q, *, printed=False):

@@ -1,7 +1,7 @@
-"""Tests of fsmc_pin.analysis.properties against references typed from the paper and errata.
+"""Tests of fsmc_pin.analysis.properties against references typed from the paper and docs/paper.md.
 
 The closed-form models below are written from the paper's printed equations
-(Sec. 5.1, eq. 33-38; Sec. 5.2, eq. 41-47) and the errata, independently of
+(Sec. 5.1, eq. 33-38; Sec. 5.2, eq. 41-47) and docs/paper.md, independently of
 the URDF files and of Pinocchio.
 """
 
@@ -26,7 +26,7 @@ m1 = m2 = 1.0
 l1 = l2 = 1.0
 lc1 = lc2 = 0.5
 I1 = I2 = 0.2
-mp = 0.5  # errata: assumed payload
+mp = 0.5  # docs/paper.md U9: assumed payload
 fv2, fc2 = 0.1, 0.1
 
 
@@ -49,7 +49,7 @@ def two_link_N_printed(q, v):
 
 
 def two_link_N_corrected(q, v):
-    b = (m2 * lc2 + mp * l2) * l1 * np.sin(q[1])  # errata
+    b = (m2 * lc2 + mp * l2) * l1 * np.sin(q[1])  # docs/paper.md E8
     return _two_link_N(b, v)
 
 
@@ -65,13 +65,13 @@ def two_link_H(v):
 
 # -- three-link SCARA (Sec. 5.2) --------------------------------------------
 sm1, sm2, sm3 = 1.0, 0.8, 0.5
-sl1 = sl2 = 1.0  # errata: assumed lengths
+sl1 = sl2 = 1.0  # docs/paper.md U11: assumed lengths
 
 
 def scara_D(q):
     c2 = np.cos(q[1])
     D11 = sl1**2 * sm1 / 3 + (sl1**2 + sl1 * sl2 * c2 + sl2**2 / 3) * sm2
-    D11 += (sl1**2 + 2 * sl1 * sl2 * c2 + sl2**2) * sm3  # errata: cos q2 restored
+    D11 += (sl1**2 + 2 * sl1 * sl2 * c2 + sl2**2) * sm3  # docs/paper.md E11: cos q2 restored
     D12 = -(0.5 * sl1 * sl2 * c2 + sl2**2 / 3) * sm2 - (sl1 * sl2 * c2 + sl2**2) * sm3
     D22 = sl2**2 * sm2 / 3 + sl2**2 * sm3
     return np.array([[D11, D12, 0.0], [D12, D22, 0.0], [0.0, 0.0, sm3]])
@@ -86,7 +86,7 @@ def scara_C_printed(q, v):
 
 
 def scara_C_corrected(q, v):
-    beta = (sm2 / 2 + sm3) * sl1 * sl2 * np.sin(q[1])  # errata, Christoffel form
+    beta = (sm2 / 2 + sm3) * sl1 * sl2 * np.sin(q[1])  # docs/paper.md E14, Christoffel form
     return np.array(
         [[-beta * v[1], -beta * (v[0] - v[1]), 0.0], [beta * v[0], 0.0, 0.0], [0.0, 0.0, 0.0]]
     )

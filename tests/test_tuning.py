@@ -84,7 +84,7 @@ def test_phi_rule_is_rho_k_dt_over_m_min():
 
 
 def _two_link_m_min(q2):
-    # Closed form of M(q) for the two-link arm with payload (errata sec. 2, see
+    # Closed form of M(q) for the two-link arm with payload (docs/paper.md E7, see
     # tests/test_paper_arms.py): only cos(q2) enters.
     c2 = np.cos(q2)
     a11 = 0.2 + 0.2 + 0.25 + (1 + 0.25 + c2) + 0.5 * (2 + 2 * c2)

@@ -1,12 +1,13 @@
 <?xml version="1.0"?>
 <!--
-  Three-link RRP SCARA of Sec. 5.2 of the paper (eq. 41-50), read with the
-  errata in the project's paper notes (Schilling's textbook form):
+  Three-link RRP SCARA of Sec. 5.2 of the paper (eq. 41-50), with the
+  corrections E11-E15 and assumptions U10-U12, U14 of docs/paper.md
+  (Schilling's textbook form):
     links 1 and 2 are uniform thin rods, m1 = 1 kg, m2 = 0.8 kg;
     joint 3 is a vertical prismatic joint carrying m3 = 0.5 kg as a point
     mass at the tip of link 2;
     viscous friction 0.2, Coulomb friction 12 on every joint (as printed;
-    suspiciously large, the reproduction also reports 1.2).
+    suspiciously large, the reproduction also reports 1.2: docs/paper.md U12).
   ASSUMED (not printed): l1 = l2 = 1 m.
   Joint 2 rotates about -z: this is the frame convention behind the
   paper's negative D12.

@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
-  Two-link arm with payload of Sec. 5.1 of the paper (eq. 33-40), read with
-  the errata in the project's paper notes:
+  Two-link arm with payload of Sec. 5.1 of the paper (eq. 33-40), with the
+  corrections E7-E10 and assumptions U9, U10, U14 of docs/paper.md:
     m1 = m2 = 1 kg, l1 = l2 = 1 m, lc1 = lc2 = 0.5 m,
     I1 = I2 = 0.2 kg m^2 about the centre of mass, about the joint axis,
     viscous friction v1 = v2 = 0.1 N m s/rad, Coulomb friction p1 = p2 = 0.1 N m.

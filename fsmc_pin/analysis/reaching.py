@@ -16,7 +16,7 @@ from .report import PropertyResult
 __all__ = ["KF_MIN", "check_reaching_gain", "reaching_gain_margin"]
 
 #: Smallest output of the kr supervisor: centroid defuzzification of four
-#: evenly spaced triangles on [0, 1] gives kf in [1/9, 8/9] (errata, Sec. 1),
+#: evenly spaced triangles on [0, 1] gives kf in [1/9, 8/9] (docs/paper.md, E4, U6),
 #: so kr_min = k_min / 9 (the paper prints 0.1 k_min, eq. 28).
 KF_MIN = 1.0 / 9.0
 

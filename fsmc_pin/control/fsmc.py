@@ -4,7 +4,7 @@ With ``E = qd - q`` and ``C = kd^-1 kp`` (eq. 25):
 
     s     = C E + E'                                   (eq. 13-15)
     u_eq  = kp E + kd E'          (= kd s exactly)     (eq. 9)
-    u_f   = -fsmc_table(s / s_scale, s' / ds_scale)    (eq. 12, sign: errata sec. 1)
+    u_f   = -fsmc_table(s / s_scale, s' / ds_scale)    (eq. 12, sign: docs/paper.md E1)
     kr    = k * supervisor_gain(s / s_sup_scale)       (supervisor, kr = k kf)
     tau   = u_eq - kr u_f                              (eq. 8, 10)
 
@@ -171,7 +171,7 @@ class _FuzzySliding(Controller):
 
     def _finish(self, e, de, s, kr):
         u_eq = self.kp * e + self.kd * de  # eq. (9); equals kd s
-        u_f = -self._table  # errata: u_f = -table, so that s u_f <= 0 on s' = 0
+        u_f = -self._table  # docs/paper.md E1: u_f = -table, so s u_f <= 0 on s' = 0
         u_r = kr * u_f  # eq. (10)
         sig = self.signals
         sig["s"][:] = s

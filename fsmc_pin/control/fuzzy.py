@@ -1,4 +1,4 @@
-"""The fuzzy engine of the adaptive FSMC (Sec. 3 of the paper, read with the errata).
+"""The fuzzy engine of the adaptive FSMC (Sec. 3 of the paper, corrected: docs/paper.md).
 
 Two fuzzy systems, both on normalized inputs:
 
@@ -9,10 +9,10 @@ Two fuzzy systems, both on normalized inputs:
   saturating (shoulders) outside [-1, 1]. Rule (i, j) (set indices -3..3)
   concludes the output set of index ``clamp(i + j, -3, 3)`` (the
   anti-diagonal, MacVicar-Whelan table; the printed row PL, column NE is a
-  typo). Inference: min; defuzzification: center average over the 49 rules,
+  typo: docs/paper.md, E2). Inference: min; defuzzification: center average over the 49 rules,
   ``y = sum_r w_r c_r / sum_r w_r`` with the output set centres
   ``c = -1, -2/3, ..., 1``. The output has the sign of the table as printed,
-  i.e. of ``s + ds``; the controller applies ``u_f = -table`` (errata, sec. 1).
+  i.e. of ``s + ds``; the controller applies ``u_f = -table`` (docs/paper.md, E1).
 * :func:`supervisor_gain` -- the supervisor that scales the reaching gain,
   ``kr = k * kf``. Input: normalized ``s`` with the same seven sets; output
   ``kf`` on the universe [0, 1] with four triangles Z, S, M, B (peaks 0,

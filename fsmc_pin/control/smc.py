@@ -1,4 +1,4 @@
-"""Conventional sliding-mode control on a nominal model (the paper's baseline, errata sec. 4).
+"""Conventional sliding-mode control on a nominal model (the paper's baseline, docs/paper.md U8).
 
 With ``E = qd - q``, ``E' = qd' - q'``, ``C = kd^-1 kp`` and the reference
 velocity ``qr' = qd' + C E`` (eq. 19), ``qr'' = qd'' + C E'``:
@@ -9,7 +9,8 @@ velocity ``qr' = qd' + C E`` (eq. 19), ``qr'' = qd'' + C E'``:
 where M, N, G and H are those of the controller's *nominal* robot (never the
 plant's object: model error is the difference). ``sgn(0) = 0``. The
 boundary-layer variant replaces ``sgn(s)`` by ``sat(s / phi)``. The paper
-does not print its SMC; this textbook form is the errata's assumption.
+does not print its SMC; this textbook form is the project's assumption
+(docs/paper.md, U8).
 """
 
 from __future__ import annotations
