@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import plots
+from .markdown import md_table
 from .repro_experiment import (
     CLAIMS,
     COULOMB_ALT,
@@ -114,12 +115,8 @@ def render_report(summary, *, fig_dir: str, md: dict, for_doc: bool = False) -> 
     parts.append(md["sensitivity"])
     parts += _figure_parts(summary, fig_dir, for_doc)
     parts.append("## Assumptions\n")
-    parts.append("| assumption | value | where |\n|---|---|---|\n")
-    parts.append(
-        "".join(
-            f"| {a['assumption']} | {a['value']} | {a['where']} |\n" for a in summary["assumptions"]
-        )
-    )
+    rows = [[a["assumption"], a["value"], a["where"]] for a in summary["assumptions"]]
+    parts.append(md_table(["assumption", "value", "where"], rows) + "\n")
     parts.append("\n## Discussion\n")
     parts.append(discussion(summary))
     return "\n".join(parts)

@@ -6,6 +6,7 @@ Each ``render_*`` returns one table with its legend, as written to
 
 from __future__ import annotations
 
+from .markdown import md_table
 from .repro_experiment import (
     CLAIMS,
     CONTEXT_CONTROLLERS,
@@ -46,26 +47,40 @@ def _unit(joint_type) -> str:
 
 def render_table3(summary) -> str:
     """Table 3 rebuilt: IAE [rad s or m s] per joint of FSMC and SMC, chattering index, effort."""
-    lines = [
-        "| robot | joint | IAE FSMC | IAE SMC | FSMC / SMC | chattering index FSMC | "
-        "chattering index SMC | effort FSMC | effort SMC |",
-        "|---|---|---|---|---|---|---|---|---|",
+    head = [
+        "robot",
+        "joint",
+        "IAE FSMC",
+        "IAE SMC",
+        "FSMC / SMC",
+        "chattering index FSMC",
+        "chattering index SMC",
+        "effort FSMC",
+        "effort SMC",
     ]
+    rows = []
     for key, rob in summary["robots"].items():
         f, s = rob["controllers"]["fsmc"], rob["controllers"]["smc"]
         names = rob["joint_names"] or []
         types = rob["joint_types"] or [None] * len(names)
         for j, name in enumerate(names):
             if "iae" not in f or "iae" not in s:
-                lines.append(f"| {key} | {name} | diverged | | | | | | |")
+                rows.append([key, name, "diverged"])
                 continue
-            lines.append(
-                f"| {short_title(key)} | {name} | {f['iae'][j]:.4g} {_unit(types[j])}"
-                f" | {s['iae'][j]:.4g} {_unit(types[j])} | {f['iae'][j] / s['iae'][j]:.3g} | "
-                f"{f['chattering_index'][j]:.3g} | {s['chattering_index'][j]:.3g} | "
-                f"{f['effort'][j]:.4g} | {s['effort'][j]:.4g} |"
+            rows.append(
+                [
+                    short_title(key),
+                    name,
+                    f"{f['iae'][j]:.4g} {_unit(types[j])}",
+                    f"{s['iae'][j]:.4g} {_unit(types[j])}",
+                    f"{f['iae'][j] / s['iae'][j]:.3g}",
+                    f"{f['chattering_index'][j]:.3g}",
+                    f"{s['chattering_index'][j]:.3g}",
+                    f"{f['effort'][j]:.4g}",
+                    f"{s['effort'][j]:.4g}",
+                ]
             )
-    lines.append("")
+    lines = [md_table(head, rows), ""]
     lines.append(
         "IAE = int |qd - q| dt (eq. 32); chattering index = total variation of the applied "
         "torque per second [N m/s]; effort = int tau^2 dt [N^2 m^2 s]."
@@ -75,25 +90,35 @@ def render_table3(summary) -> str:
 
 def render_context(summary) -> str:
     """Every controller's IAE, chattering index, high-frequency share, effort, settling time."""
-    lines = [
-        "| robot | controller | IAE per joint | chattering index [N m/s] | "
-        "share > 10 Hz | effort per joint | settling (s) |",
-        "|---|---|---|---|---|---|---|",
+    head = [
+        "robot",
+        "controller",
+        "IAE per joint",
+        "chattering index [N m/s]",
+        "share > 10 Hz",
+        "effort per joint",
+        "settling (s)",
     ]
+    rows = []
     for key, rob in summary["robots"].items():
         for label in MAIN_CONTROLLERS + CONTEXT_CONTROLLERS:
             c = rob["controllers"][label]
             name = short_title(key)
             if "iae" not in c:
-                lines.append(f"| {name} | {LABELS.get(label, label)} | diverged | | | | |")
+                rows.append([name, LABELS.get(label, label), "diverged"])
                 continue
-            lines.append(
-                f"| {name} | {LABELS.get(label, label)} | {fmt_joints(c['iae'])} | "
-                f"{fmt_joints(c['chattering_index'], '{:.3g}')} | "
-                f"{fmt_joints(c['hf_power_share'], '{:.2f}')} | {fmt_joints(c['effort'])} | "
-                f"{fmt_joints(c['settling_time'], '{:.2f}')} |"
+            rows.append(
+                [
+                    name,
+                    LABELS.get(label, label),
+                    fmt_joints(c["iae"]),
+                    fmt_joints(c["chattering_index"], "{:.3g}"),
+                    fmt_joints(c["hf_power_share"], "{:.2f}"),
+                    fmt_joints(c["effort"]),
+                    fmt_joints(c["settling_time"], "{:.2f}"),
+                ]
             )
-    lines.append("")
+    lines = [md_table(head, rows), ""]
     lines.append(
         f"Per-joint values separated by ' / '. Settling: |e| < {summary['thresholds']['band']:g} "
         "rad (m) from then on; never = still outside the band at the end."
@@ -103,18 +128,16 @@ def render_context(summary) -> str:
 
 def render_claims(summary) -> str:
     """Per claim: our number and whether it holds on each robot, and its verdict."""
-    lines = [
-        "| claim | two-link: our number | holds | SCARA: our number | holds | verdict |",
-        "|---|---|---|---|---|---|",
-    ]
+    head = ["claim", "two-link: our number", "holds", "SCARA: our number", "holds", "verdict"]
+    rows = []
     for c in summary["claims"].values():
         pr = c["per_robot"]
-        cells = []
+        cells = [c["claim"]]
         for key in ROBOTS:
             p = pr.get(key, {"value": "-", "holds": None})
             cells += [p["value"], yes_no(p["holds"])]
-        lines.append(f"| {c['claim']} | " + " | ".join(cells) + f" | **{c['verdict']}** |")
-    lines.append("")
+        rows.append([*cells, f"**{c['verdict']}**"])
+    lines = [md_table(head, rows), ""]
     for c in summary["claims"].values():
         if c["changes_under"]:
             lines.append(
@@ -131,28 +154,34 @@ def render_claims(summary) -> str:
 def render_vs_boundary_layer(summary) -> str:
     """The FSMC against the boundary-layer SMC (tuned phi), one row per robot."""
     th = summary["thresholds"]
-    lines = [
-        "| robot | IAE ratio FSMC : SMC-BL per joint | "
-        "share > 10 Hz after the start: FSMC; SMC-BL | "
-        "TV(tau)/s after the start: FSMC; SMC-BL | effort FSMC / SMC-BL after the start | "
-        "FSMC tracks better | both chattering-free |",
-        "|---|---|---|---|---|---|---|",
+    head = [
+        "robot",
+        "IAE ratio FSMC : SMC-BL per joint",
+        "share > 10 Hz after the start: FSMC; SMC-BL",
+        "TV(tau)/s after the start: FSMC; SMC-BL",
+        "effort FSMC / SMC-BL after the start",
+        "FSMC tracks better",
+        "both chattering-free",
     ]
+    rows = []
     for key, c in summary["vs_boundary_layer"].items():
         name = short_title(key)
         if c is None:
-            lines.append(f"| {name} | diverged | | | | | |")
+            rows.append([name, "diverged"])
             continue
-        lines.append(
-            f"| {name} | {fmt_joints(c['iae_ratio'], '{:.2f}')} | "
-            f"{fmt_joints(c['hf_fsmc'], '{:.2f}')}; {fmt_joints(c['hf_bl'], '{:.2f}')} | "
-            f"{fmt_joints(c['ci_fsmc'], '{:.3g}')}; {fmt_joints(c['ci_bl'], '{:.3g}')} | "
-            f"{fmt_joints(c['effort_ratio_late'], '{:.2f}')} | "
-            f"{yes_no(c['fsmc_better_iae'])} | "
-            f"{yes_no(c['fsmc_chattering_free'] and c['bl_chattering_free'])} |"
+        rows.append(
+            [
+                name,
+                fmt_joints(c["iae_ratio"], "{:.2f}"),
+                f"{fmt_joints(c['hf_fsmc'], '{:.2f}')}; {fmt_joints(c['hf_bl'], '{:.2f}')}",
+                f"{fmt_joints(c['ci_fsmc'], '{:.3g}')}; {fmt_joints(c['ci_bl'], '{:.3g}')}",
+                fmt_joints(c["effort_ratio_late"], "{:.2f}"),
+                yes_no(c["fsmc_better_iae"]),
+                yes_no(c["fsmc_chattering_free"] and c["bl_chattering_free"]),
+            ]
         )
     phi = summary.get("smc_bl_phi", {})
-    lines.append("")
+    lines = [md_table(head, rows), ""]
     lines.append(
         "Not a claim of the paper: is the FSMC's freedom from chattering better than the "
         "textbook fix, SMC with sgn(s) replaced by sat(s / phi)? phi = "
@@ -167,19 +196,17 @@ def render_vs_boundary_layer(summary) -> str:
 def render_sensitivity(summary) -> str:
     """Per variant and robot: the IAE of FSMC and SMC and whether each claim holds."""
     keys = list(CLAIMS)
-    lines = [
-        "| variant | robot | IAE FSMC | IAE SMC | " + " | ".join(keys) + " |",
-        "|---|---|---|---|" + "---|" * len(keys),
+    rows = [
+        [
+            row["variant"],
+            short_title(row["robot"]),
+            fmt_joints(row["iae_fsmc"], "{:.3g}"),
+            fmt_joints(row["iae_smc"], "{:.3g}"),
+            *(yes_no(row["claims"][k]["holds"]) for k in keys),
+        ]
+        for row in summary["sensitivity"]
     ]
-    for row in summary["sensitivity"]:
-        cl = row["claims"]
-        lines.append(
-            f"| {row['variant']} | {short_title(row['robot'])} | "
-            f"{fmt_joints(row['iae_fsmc'], '{:.3g}')} | {fmt_joints(row['iae_smc'], '{:.3g}')} | "
-            + " | ".join(yes_no(cl[k]["holds"]) for k in keys)
-            + " |"
-        )
-    lines.append("")
+    lines = [md_table(["variant", "robot", "IAE FSMC", "IAE SMC", *keys], rows), ""]
     lines.append(
         "Columns iae .. robust: does the claim hold for that robot under that variant "
         "(definitions above). Variants: mp = payload mass [kg]; Fc = SCARA Coulomb "

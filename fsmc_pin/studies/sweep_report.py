@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..io import write_atomic, write_json
+from .markdown import md_table
 from .sweep_params import params_hash
 
 __all__ = ["summarize", "summary_markdown", "write_reports"]
@@ -83,6 +84,15 @@ def _g(x) -> str:
     return "-" if x is None else f"{x:.4g}"
 
 
+_SUMMARY_HEAD = ("metric", "mean", "std", "p5", "p50", "p95", "worst", "worst sample")
+
+
+def _summary_row(key: str, s: Mapping) -> list[str]:
+    """One metric's row of a controller's table (cells under :data:`_SUMMARY_HEAD`)."""
+    stats = [_g(s[k]) for k in ("mean", "std", "p5", "p50", "p95", "worst")]
+    return [key, *stats, str(s["worst_index"])]
+
+
 def summary_markdown(summary: Mapping) -> str:
     """The summary as Markdown: one table per controller."""
     p = summary["params"]
@@ -101,14 +111,8 @@ def summary_markdown(summary: Mapping) -> str:
             "",
             f"{c['samples']} runs, **{c['failures']} diverged**.",
             "",
-            "| metric | mean | std | p5 | p50 | p95 | worst | worst sample |",
-            "| --- | --- | --- | --- | --- | --- | --- | --- |",
+            md_table(_SUMMARY_HEAD, [_summary_row(k, s) for k, s in c["metrics"].items()]),
         ]
-        for key, s in c["metrics"].items():
-            lines.append(
-                f"| {key} | {_g(s['mean'])} | {_g(s['std'])} | {_g(s['p5'])} | {_g(s['p50'])} "
-                f"| {_g(s['p95'])} | {_g(s['worst'])} | {s['worst_index']} |"
-            )
         if c["diverged"]:
             lines += ["", "Diverged samples:", ""]
             for f in c["diverged"][:20]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import math
 
+from .markdown import md_table
 from .tuning_common import TV_RATIO_MAX, _key
 from .tuning_rule import phi_rule
 
@@ -54,7 +55,7 @@ def _point_rows(points, arms, lines):
             f"{_short(arm)} HF",
         ]
     head += ["worst nIAE", "ok"]
-    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    rows = []
     for p in points:
         row = [_fmt_point(p["point"])]
         for arm in arms:
@@ -66,25 +67,33 @@ def _point_rows(points, arms, lines):
                 f"{e['hf_max']:.2f}",
             ]
         row += [f"{p['worst_nIAE']:.3f}", "yes" if p["admissible"] else "no"]
-        lines.append("| " + " | ".join(row) + " |")
+        rows.append(row)
+    lines.append(md_table(head, rows))
 
 
 def _pd_table(study: dict, arms) -> list[str]:
     """Markdown lines: the PD reference runs of a study (grid and full duration)."""
-    lines = [
-        "PD reference (same kp, kd):",
-        "",
-        "| arm | duration [s] | IAE per joint | chattering index per joint [N m/s] | HF share |",
-        "|---|---|---|---|---|",
+    head = [
+        "arm",
+        "duration [s]",
+        "IAE per joint",
+        "chattering index per joint [N m/s]",
+        "HF share",
     ]
+    rows = []
     for which in ("study", "full"):
         for arm in arms:
             r = study["pd"][which][arm]
-            lines.append(
-                f"| {arm} | {r['duration']:g} | {_vals(r['iae'])} | "
-                f"{_vals(r['chattering_index'])} | {_vals(r['hf_power_share'], '{:.2f}')} |"
+            rows.append(
+                [
+                    arm,
+                    f"{r['duration']:g}",
+                    _vals(r["iae"]),
+                    _vals(r["chattering_index"]),
+                    _vals(r["hf_power_share"], "{:.2f}"),
+                ]
             )
-    return lines
+    return ["PD reference (same kp, kd):", "", md_table(head, rows)]
 
 
 def markdown_report(study: dict) -> str:
@@ -130,25 +139,40 @@ def markdown_report(study: dict) -> str:
         "",
         "## The choices at full duration",
         "",
-        "| point | arm | duration [s] | IAE per joint | chattering index [N m/s] | "
-        "HF share | max abs tau | nIAE | TV ratio | ok |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        _final_table(study),
+        "",
     ]
+    return "\n".join(lines)
+
+
+def _final_table(study: dict) -> str:
+    """The table of the chosen points at each arm's full duration (FSMC study)."""
+    head = ["point", "arm", "duration [s]", "IAE per joint", "chattering index [N m/s]"]
+    head += ["HF share", "max abs tau", "nIAE", "TV ratio", "ok"]
     recs = {(_key(r["point"]), r["arm"]): r for r in study["records"] if r.get("stage") == "full"}
+    rows = []
     for p in study["final"]:
-        for arm in arms:
+        for arm in study["arms"]:
             r, e = recs[(_key(p["point"]), arm)], p["per_arm"][arm]
             if r["diverged"]:
-                lines.append(f"| {_fmt_point(p['point'])} | {arm} | diverged: {r['reason']} |")
+                rows.append([_fmt_point(p["point"]), arm, f"diverged: {r['reason']}"])
                 continue
-            lines.append(
-                f"| {_fmt_point(p['point'])} | {arm} | {r['duration']:g} | {_vals(r['iae'])} | "
-                f"{_vals(r['chattering_index'])} | {_vals(r['hf_power_share'], '{:.2f}')} | "
-                f"{_vals(r['max_abs_tau'])} | {e['nIAE']:.3f} | {e['tv_ratio']:.3g} | "
-                f"{'yes' if e['admissible'] else 'no'} |"
-            )
-    lines.append("")
-    return "\n".join(lines)
+            rows.append([_fmt_point(p["point"]), arm, *_full_cells(r, e)])
+    return md_table(head, rows)
+
+
+def _full_cells(r: dict, e: dict) -> list[str]:
+    """Cells from "duration" to "ok" of a full-duration run ``r`` judged as ``e``."""
+    return [
+        f"{r['duration']:g}",
+        _vals(r["iae"]),
+        _vals(r["chattering_index"]),
+        _vals(r["hf_power_share"], "{:.2f}"),
+        _vals(r["max_abs_tau"]),
+        f"{e['nIAE']:.3f}",
+        f"{e['tv_ratio']:.3g}",
+        "yes" if e["admissible"] else "no",
+    ]
 
 
 def _figure_png(study: dict) -> bytes:
@@ -222,20 +246,25 @@ def _smc_bl_setup_lines(study: dict) -> list[str]:
         f"{study['normalization']['phi']}. Admissible: {crit['admissible']}. "
         f"Choice: {crit['choice']}. nIAE: {crit['nIAE']}.",
         "",
-        "| arm | K | dt [s] | m_min = min eig M along the run | K dt / m_min [rad/s] |",
-        "|---|---|---|---|---|",
     ]
+    head = ["arm", "K", "dt [s]", "m_min = min eig M along the run", "K dt / m_min [rad/s]"]
+    rows = []
     for arm in arms:
         st = study["setup"][arm]
-        lines.append(
-            f"| {arm} | {_fmt_phi(st['k'])} | {st['dt']:g} | {st['m_min']:.4g} | "
-            f"{_fmt_phi(phi_rule(1.0, st['k'], st['dt'], st['m_min']))} |"
+        rows.append(
+            [
+                arm,
+                _fmt_phi(st["k"]),
+                f"{st['dt']:g}",
+                f"{st['m_min']:.4g}",
+                _fmt_phi(phi_rule(1.0, st["k"], st["dt"], st["m_min"])),
+            ]
         )
-    return [*lines, "", *_pd_table(study, arms)]
+    return [*lines, md_table(head, rows), "", *_pd_table(study, arms)]
 
 
-def _smc_bl_row(study: dict, label: str, p: dict) -> str:
-    """One row of the grid table: point ``p`` (labelled ``label``) on every arm."""
+def _smc_bl_row(study: dict, label: str, p: dict) -> list[str]:
+    """The cells of one row of the grid table: point ``p`` (labelled ``label``) on every arm."""
     cells = [label]
     for arm in study["arms"]:
         e = p["per_arm"][arm]
@@ -249,7 +278,7 @@ def _smc_bl_row(study: dict, label: str, p: dict) -> str:
             f"{e['hf_max']:.2f}",
         ]
     cells += [f"{p['worst_nIAE']:.3f}", "yes" if p["admissible"] else "no"]
-    return "| " + " | ".join(cells) + " |"
+    return cells
 
 
 def _smc_bl_grid_lines(study: dict) -> list[str]:
@@ -259,11 +288,12 @@ def _smc_bl_grid_lines(study: dict) -> list[str]:
         s = _short(arm)
         head += [f"{s} phi", f"{s} IAE", f"{s} nIAE", f"{s} TV/TV_PD", f"{s} HF"]
     head += ["worst nIAE", "ok"]
-    lines = ["", "## Grid", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    for p in study["points"]:
-        lines.append(_smc_bl_row(study, f"{p['point']['rho']:g}", p))
-    for p in study["previous"]:
-        lines.append(_smc_bl_row(study, f"(previous: phi = {p['point']['phi']:g} on both)", p))
+    rows = [_smc_bl_row(study, f"{p['point']['rho']:g}", p) for p in study["points"]]
+    rows += [
+        _smc_bl_row(study, f"(previous: phi = {p['point']['phi']:g} on both)", p)
+        for p in study["previous"]
+    ]
+    lines = ["", "## Grid", "", md_table(head, rows)]
     lines += [
         "",
         f"**Chosen:** rho = {study['chosen']['rho']:g}; phi = "
@@ -283,25 +313,20 @@ def _smc_bl_final_lines(study: dict) -> list[str]:
         "",
         "## The choice at full duration",
         "",
-        "| arm | duration [s] | phi | IAE per joint | chattering index [N m/s] | HF share | "
-        "max abs tau | nIAE | TV ratio | ok |",
-        "|---|---|---|---|---|---|---|---|---|---|",
     ]
+    head = ["arm", "duration [s]", "phi", "IAE per joint", "chattering index [N m/s]"]
+    head += ["HF share", "max abs tau", "nIAE", "TV ratio", "ok"]
+    rows = []
     for p in study["final"]:
         for arm in study["arms"]:
             r = [x for x in study["records"] if x["stage"] == "smc_bl_full" and x["arm"] == arm][0]
             e = p["per_arm"][arm]
             if r["diverged"]:
-                lines.append(f"| {arm} | diverged: {r['reason']} |")
+                rows.append([arm, f"diverged: {r['reason']}"])
                 continue
-            lines.append(
-                f"| {arm} | {r['duration']:g} | {_fmt_phi(r['params']['phi'])} | "
-                f"{_vals(r['iae'])} | "
-                f"{_vals(r['chattering_index'])} | {_vals(r['hf_power_share'], '{:.2f}')} | "
-                f"{_vals(r['max_abs_tau'])} | {e['nIAE']:.3f} | {e['tv_ratio']:.3g} | "
-                f"{'yes' if e['admissible'] else 'no'} |"
-            )
-    return lines
+            cells = _full_cells(r, e)
+            rows.append([arm, cells[0], _fmt_phi(r["params"]["phi"]), *cells[1:]])
+    return [*lines, md_table(head, rows)]
 
 
 def _smc_bl_rule_lines(study: dict) -> list[str]:
@@ -310,15 +335,12 @@ def _smc_bl_rule_lines(study: dict) -> list[str]:
         "",
         f"## phi by the rule (rho = {study['chosen']['rho']:g}) for every bundled scenario",
         "",
-        "| scenario | K | dt [s] | m_min | phi |",
-        "|---|---|---|---|---|",
     ]
-    for name, r in study["rule"].items():
-        lines.append(
-            f"| {name} | {_fmt_phi(r['k'])} | {r['dt']:g} | {r['m_min']:.4g} | "
-            f"{_fmt_phi(r['phi'])} |"
-        )
-    return lines
+    rows = [
+        [name, _fmt_phi(r["k"]), f"{r['dt']:g}", f"{r['m_min']:.4g}", _fmt_phi(r["phi"])]
+        for name, r in study["rule"].items()
+    ]
+    return [*lines, md_table(["scenario", "K", "dt [s]", "m_min", "phi"], rows)]
 
 
 def smc_bl_report(study: dict) -> str:
