@@ -39,7 +39,15 @@ class SineDisturbance:
             raise InputError("disturbance: amplitude and omega must be finite")
 
     def sample(self, t, n: int) -> np.ndarray:
-        """tau_d at the times t [s], shape (len(t), n)."""
+        """tau_d at the times t [s], shape (len(t), n) [N m or N].
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times [s].
+        n : int
+            Joint count.
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         amp = np.broadcast_to(self.amplitude, (n,)).copy()
         if self.joints is not None:
@@ -52,10 +60,12 @@ class SineDisturbance:
         return np.sin(self.omega * t + self.phase)[:, None] * amp[None, :]
 
     def __call__(self, t: float) -> np.ndarray:
+        """tau_d at one time ``t`` [s] [N m or N]."""
         n = self.amplitude.size if self.amplitude.ndim else 1
         return self.sample([t], n)[0]
 
     def describe(self) -> dict:
+        """JSON-ready kind and parameters, recorded in a result's metadata."""
         return {
             "kind": "sine",
             "amplitude": self.amplitude.tolist(),
@@ -90,7 +100,20 @@ class _FunctionDisturbance:
 
 
 def as_disturbance(obj):
-    """None, an object with ``sample(t, n)``, or a callable ``t -> tau_d`` (scalar or nv)."""
+    """None, an object with ``sample(t, n)``, or a callable ``t -> tau_d`` (scalar or nv).
+
+    Parameters
+    ----------
+    obj : None, disturbance or callable
+        None (no disturbance), an object with ``sample(t, n)`` (returned as
+        is) or a callable of the time [s] returning tau_d [N m or N]: one
+        number for every joint, or one per joint.
+
+    Raises
+    ------
+    InputError
+        If ``obj`` is neither.
+    """
     if obj is None or hasattr(obj, "sample"):
         return obj
     if callable(obj):
@@ -99,7 +122,26 @@ def as_disturbance(obj):
 
 
 def noise_levels(noise_std, nv):
-    """(position std, velocity std) as nv-vectors, or None."""
+    """(position std, velocity std) as nv-vectors, or None.
+
+    Parameters
+    ----------
+    noise_std : float, (float, float), {'q': .., 'v': ..} or None
+        Standard deviations of the position [rad or m] and velocity
+        [rad/s or m/s] noise; one value for both; each a scalar or nv values.
+    nv : int
+        Joint count.
+
+    Returns
+    -------
+    list of two ndarray or None
+        None when there is no noise (every std 0).
+
+    Raises
+    ------
+    InputError
+        On unknown keys, a wrong count, or a negative or non-finite std.
+    """
     if noise_std is None:
         return None
     if isinstance(noise_std, dict):

@@ -76,6 +76,19 @@ class MultiSine:
         self._p = np.array([r[3] for r in rows])
 
     def sample(self, t):
+        """The reference and its exact derivatives at the times ``t``.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times [s].
+
+        Returns
+        -------
+        qd, vd, ad : ndarray, shape (N, n)
+            Position [rad or m], velocity [rad/s or m/s] and acceleration
+            [rad/s^2 or m/s^2].
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         qd = np.tile(self.offset, (t.size, 1))
         vd = np.zeros_like(qd)
@@ -89,10 +102,12 @@ class MultiSine:
         return qd, vd, ad
 
     def __call__(self, t: float):
+        """``(qd, qd', qd'')`` at one time ``t`` [s], each of shape (n,)."""
         qd, vd, ad = self.sample(np.array([t]))
         return qd[0], vd[0], ad[0]
 
     def describe(self) -> dict:
+        """JSON-ready kind and parameters, recorded in a result's metadata."""
         return {
             "kind": "multisine",
             "name": self.name,
@@ -166,6 +181,19 @@ class Quintic:
         self.n = self.q_start.size
 
     def sample(self, t):
+        """The reference and its exact derivatives at the times ``t``.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times [s].
+
+        Returns
+        -------
+        qd, vd, ad : ndarray, shape (N, n)
+            Position [rad or m], velocity [rad/s or m/s] and acceleration
+            [rad/s^2 or m/s^2].
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         T = self.move_time
         u = np.clip((t - self.t_start) / T, 0.0, 1.0)
@@ -181,10 +209,12 @@ class Quintic:
         )
 
     def __call__(self, t: float):
+        """``(qd, qd', qd'')`` at one time ``t`` [s], each of shape (n,)."""
         qd, vd, ad = self.sample(np.array([t]))
         return qd[0], vd[0], ad[0]
 
     def describe(self) -> dict:
+        """JSON-ready kind and parameters, recorded in a result's metadata."""
         return {
             "kind": "quintic",
             "q_start": self.q_start.tolist(),
@@ -232,6 +262,19 @@ class FunctionReference:
         return qd, vd, ad
 
     def sample(self, t):
+        """The reference and its exact derivatives at the times ``t``.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times [s].
+
+        Returns
+        -------
+        qd, vd, ad : ndarray, shape (N, n)
+            Position [rad or m], velocity [rad/s or m/s] and acceleration
+            [rad/s^2 or m/s^2].
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.empty((3, t.size, self.n))
         for k, tk in enumerate(t):
@@ -245,14 +288,29 @@ class FunctionReference:
         return out[0], out[1], out[2]
 
     def __call__(self, t: float):
+        """``(qd, qd', qd'')`` at one time ``t`` [s], each of shape (n,)."""
         return self._eval(t)
 
     def describe(self) -> dict:
+        """JSON-ready kind and parameters, recorded in a result's metadata."""
         return {"kind": "function", "name": self.name}
 
 
 def as_reference(obj, n: int | None = None):
-    """Return ``obj`` if it is a reference (has ``sample``), else wrap a callable."""
+    """Return ``obj`` if it is a reference (has ``sample``), else wrap a callable.
+
+    Parameters
+    ----------
+    obj : reference or callable
+        A reference (``sample``, ``n``) or a callable ``t -> (qd, qd', qd'')``.
+    n : int, optional
+        The robot's joint count, checked against the reference's.
+
+    Raises
+    ------
+    InputError
+        If the joint counts differ or the callable does not return three vectors.
+    """
     if hasattr(obj, "sample") and hasattr(obj, "n"):
         if n is not None and obj.n != n:
             raise InputError(f"reference has {obj.n} joints, the robot has {n}")
@@ -270,6 +328,17 @@ def check_limits(reference, robot, duration: float, *, dt: float = 1e-3) -> None
     that are infinite (continuous joints) or empty (lower == upper, a URDF
     without them) and velocity limits that are zero
     or infinite (not given in the URDF) are not checked.
+
+    Parameters
+    ----------
+    reference : reference or callable
+        See :func:`as_reference`.
+    robot : Robot
+        The arm whose limits apply.
+    duration : float
+        The checked time span [s], > 0.
+    dt : float
+        Sampling step of the check [s].
 
     Raises
     ------
