@@ -71,7 +71,17 @@ def run(args) -> int:
     ]
     print(format_table(headers, rows))
     print()
-    print("M(q) at the neutral pose [kg m^2 / kg]:")
+    outside = desc["neutral_outside_limits"]
     with np.printoptions(precision=4, suppress=True, linewidth=120):
-        print(np.array(desc["mass_matrix_neutral"]))
+        if not outside:
+            print("M(q) at the neutral pose [kg m^2 / kg]:")
+            print(np.array(desc["mass_matrix_neutral"]))
+            return 0
+        print(
+            "the neutral pose (every joint coordinate 0) is outside the joint limits of "
+            + ", ".join(outside)
+            + ": a simulation needs q0 inside them"
+        )
+        print(f"M(q) at a pose inside the limits, q = {np.array(desc['pose_inside_limits'])}:")
+        print(np.array(desc["mass_matrix_inside"]))
     return 0

@@ -511,6 +511,24 @@ class Robot:
             "total_mass": self.total_mass,
             "gravity": self.model.gravity.linear.tolist(),
             "mass_matrix_neutral": self.mass_matrix(self._neutral).tolist(),
+            **self._pose_inside_limits(lo, hi),
+        }
+
+    def _pose_inside_limits(self, lo, hi) -> dict:
+        """Joints whose neutral coordinate is outside their limits, and a pose inside them.
+
+        The pose keeps the neutral coordinate where it is inside and takes the
+        middle of the range elsewhere; ``mass_matrix_inside`` is M there.
+        """
+        limited = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+        outside = limited & ((lo > 0.0) | (hi < 0.0))
+        pose = np.where(
+            outside, 0.5 * (np.where(limited, lo, 0.0) + np.where(limited, hi, 0.0)), 0.0
+        )
+        return {
+            "neutral_outside_limits": [n for n, o in zip(self.joint_names, outside) if o],
+            "pose_inside_limits": pose.tolist(),
+            "mass_matrix_inside": self.mass_matrix(self.configuration(pose)).tolist(),
         }
 
     def __repr__(self) -> str:

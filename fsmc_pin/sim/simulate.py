@@ -149,7 +149,7 @@ def simulate(
     """
     dt, substeps, duration, n_steps = _check_timing(dt, substeps, duration)
     record_every = _check_record_every(record_every, n_steps)
-    _check_controller(controller, dt, plant.nv)
+    _check_controller(controller, dt, plant.nv, plant)
     if not (math.isfinite(divergence_factor) and divergence_factor > 1):
         raise InputError(f"divergence_factor={divergence_factor}: must be > 1")
     ref = as_reference(reference, plant.nv)
@@ -311,7 +311,7 @@ def _controller_name(controller) -> str:
     return getattr(controller, "name", type(controller).__name__)
 
 
-def _check_controller(controller, dt, nv):
+def _check_controller(controller, dt, nv, plant=None):
     cdt = getattr(controller, "dt", dt)
     if abs(float(cdt) - dt) > 1e-12 * dt:
         raise InputError(
@@ -322,6 +322,14 @@ def _check_controller(controller, dt, nv):
         raise InputError(
             f"controller '{_controller_name(controller)}' is built for {controller.n} joints, "
             f"the plant has {nv}"
+        )
+    if plant is not None and getattr(controller, "robot", None) is plant:
+        # Model error is the difference between the nominal model and the plant: the
+        # controller must hold its own Robot, never the object being simulated.
+        raise InputError(
+            f"controller '{_controller_name(controller)}': its nominal model is the plant "
+            "object itself; give it its own Robot (load_robot(...) again, or simulate "
+            "nominal.perturbed(...))"
         )
 
 
@@ -337,7 +345,26 @@ def _initial_state(plant, q0, v0):
         else:
             theta = _state_vector(arr, nv, "q0", plant)
     v = np.zeros(nv) if v0 is None else _state_vector(v0, nv, "v0", plant)
+    _check_start_in_limits(plant, theta, given=q0 is not None)
     return theta, v
+
+
+def _check_start_in_limits(plant, theta, *, given: bool) -> None:
+    """Refuse a start outside the joint limits (the run would be reported as divergence)."""
+    lo, hi = plant.position_limits
+    # A URDF without <limit lower/upper> gives lo == hi (Pinocchio reads 0, 0): no limit.
+    limited = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+    slack = 1e-9 * np.maximum(1.0, np.abs(hi - lo))
+    outside = limited & ((theta < lo - slack) | (theta > hi + slack))
+    if outside.any():
+        j = int(np.flatnonzero(outside)[0])
+        unit = "m" if plant.joint_types[j] == "prismatic" else "rad"
+        where = "q0" if given else "the neutral pose (q0 not given)"
+        raise InputError(
+            f"initial state outside the joint limits: joint '{plant.joint_names[j]}' starts at "
+            f"{theta[j]:.4g} {unit} ({where}), its limits are [{lo[j]:.4g}, {hi[j]:.4g}] {unit}: "
+            "give q0 inside them"
+        )
 
 
 def _plant_bounds(plant, saturate, divergence_factor) -> dict:
