@@ -242,17 +242,25 @@ def test_perturbation_changes_the_plant_not_the_controller_model(tmp_path, monke
     assert plant.model is not ctrl.robot.model
 
 
+# The claim of docs/simulation.md and paper_scara.toml, over the run it speaks of
+# (the scenario's whole duration): relative IAE difference between the default RK4
+# step and a 4x finer one, per joint. The sgn-switching SMC chatters at the sample
+# rate, so its IAE is a statistic of a limit cycle and moves more.
+STEP_BOUNDS = {"paper_two_link": 1e-5, "paper_scara": 3e-3}
+SMC_STEP_BOUND = 2e-2
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper_two_link", "paper_scara"])
-def test_default_step_gives_iae_to_three_digits(name):
-    # Same closed loop (controller at 1 kHz), plant integrated with the
-    # scenario's default RK4 step and with a 4x finer one: IAE agrees to 3
-    # significant digits (relative 5e-4) on every joint.
+def test_default_step_keeps_iae_over_the_whole_run(name):
     sc = load_scenario(name)
     n = sc.simulation["substeps"]
-    coarse = sc.run("pd", duration=2.0)
-    fine = sc.run("pd", duration=2.0, substeps=4 * n)
-    a, b = iae(coarse.t, coarse.error), iae(fine.t, fine.error)
-    np.testing.assert_allclose(a, b, rtol=5e-4)
+    for label in sc.controllers:
+        coarse = sc.run(label)
+        fine = sc.run(label, substeps=4 * n)
+        a, b = iae(coarse.t, coarse.error), iae(fine.t, fine.error)
+        bound = SMC_STEP_BOUND if label == "smc" else STEP_BOUNDS[name]
+        np.testing.assert_allclose(a, b, rtol=bound, err_msg=f"{name} {label}")
 
 
 def test_sine_disturbance_selects_joints():
