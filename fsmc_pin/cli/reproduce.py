@@ -26,9 +26,10 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--workers",
         type=int,
-        default=2,
+        default=None,
         metavar="K",
-        help="worker processes for the independent runs (default: 2; 1: no pool)",
+        help="worker processes for the independent runs (default: the usable cores, as "
+        "every command; 1: no pool)",
     )
     parser.add_argument(
         "--doc",

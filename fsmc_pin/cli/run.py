@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import InputError
 from ..io import check_output_dir, safe_name
 from ..sim.recording import check_memory
-from ..studies.scenarios import load_scenario
+from ..studies.scenarios import bundled_scenarios, load_scenario
 from ._common import format_table, json_ready, write_json
 
 __all__ = ["NAME", "HELP", "ORDER", "add_arguments", "run", "output_names"]
@@ -27,7 +27,9 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "scenario",
         metavar="SCENARIO",
-        help="a bundled scenario name (paper_two_link, paper_scara) or a scenario .toml file",
+        help="a bundled scenario name ("
+        + ", ".join(bundled_scenarios())
+        + ") or a scenario .toml file",
     )
     parser.add_argument(
         "--controller",

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io import check_output_dir, safe_name
+from ..studies.scenarios import bundled_scenarios
 from ..studies.sweep import check_scheduler, params_hash, resolve_params, run_sweep
 from ._common import format_table, json_ready
 
@@ -30,7 +31,11 @@ ORDER = 40
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("scenario", metavar="SCENARIO", help="bundled scenario name or .toml path")
+    parser.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        help="a bundled scenario name (" + ", ".join(bundled_scenarios()) + ") or a .toml file",
+    )
     parser.add_argument(
         "--samples", "-n", type=int, required=True, metavar="N", help="number of perturbed plants"
     )
@@ -72,7 +77,7 @@ def add_arguments(parser) -> None:
         type=int,
         default=None,
         metavar="K",
-        help="local processes (default: cores)",
+        help="local processes (default: the usable cores, as every command)",
     )
     where.add_argument(
         "--scheduler",

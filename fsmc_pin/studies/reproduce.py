@@ -105,6 +105,7 @@ from .repro_tables import (
     render_vs_boundary_layer,
 )
 from .sweep_lifeline import stop_pool
+from .sweep_runners import default_workers
 
 __all__ = [
     "reproduce",
@@ -251,7 +252,7 @@ def reproduce(
     out="reproduction",
     *,
     quick: bool = False,
-    workers: int = 2,
+    workers: int | None = None,
     doc=None,
     html: bool = True,
     duration: float | None = None,
@@ -282,6 +283,7 @@ def reproduce(
     dict
         The summary also written as ``summary.json``.
     """
+    workers = default_workers() if workers is None else workers
     out, doc = _check_options(out, workers, duration, doc)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     t_begin = time.perf_counter()

@@ -65,7 +65,14 @@ from .sweep_params import (
     sweep_params,
 )
 from .sweep_report import summarize, summary_markdown, write_reports
-from .sweep_runners import _dask_client, _Progress, _run_dask, _run_local, check_scheduler
+from .sweep_runners import (
+    _dask_client,
+    _Progress,
+    _run_dask,
+    _run_local,
+    check_scheduler,
+    default_workers,
+)
 from .sweep_runners import _init_worker as _init_worker
 from .sweep_runners import _pool_context as _pool_context
 from .sweep_store import LOCK as LOCK
@@ -120,7 +127,7 @@ def run_sweep(
     out : path
         The sweep folder (created if missing).
     workers : int, optional
-        Local process pool size (default ``os.cpu_count()``); 1 runs in this
+        Local process pool size (default :func:`default_workers`: the usable cores); 1 runs in this
         process.
     scheduler : str or dask.distributed.Client, optional
         Run on this Dask cluster instead of the local pool.
@@ -139,7 +146,7 @@ def run_sweep(
     if scheduler is not None and workers is not None:
         raise InputError("give either --workers or --scheduler, not both")
     if scheduler is None:
-        workers = check_workers((os.cpu_count() or 1) if workers is None else workers)
+        workers = check_workers(default_workers() if workers is None else workers)
     elif isinstance(scheduler, str):
         check_scheduler(scheduler)
     check_output_dir(out)

@@ -22,6 +22,7 @@ from .sweep_params import params_hash
 from .sweep_worker import run_sample, warm_kernels
 
 __all__ = [
+    "default_workers",
     "_Progress",
     "_pool_context",
     "_init_worker",
@@ -83,6 +84,14 @@ class _Progress:
         if self.enabled and self.tty:
             self.stream.write("\n")
             self.stream.flush()
+
+
+def default_workers() -> int:
+    """The default number of worker processes of every command: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
 
 
 def _hms(seconds: float) -> str:

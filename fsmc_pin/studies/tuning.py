@@ -66,6 +66,7 @@ from ..errors import FsmcError
 
 # The parts of the study. ``name as name``: re-exported although not in __all__, because
 # the tests and earlier callers use them from here.
+from .sweep_runners import default_workers
 from .tuning_common import (
     ARMS,
     HF_SHARE_MAX,
@@ -123,7 +124,13 @@ def main(argv=None) -> int:
     )
     ap.add_argument("--out", default="results/tuning", metavar="DIR", help="output folder")
     ap.add_argument("--quick", action="store_true", help="tiny grid at 2 s (smoke run)")
-    ap.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes")
+    ap.add_argument(
+        "--jobs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="worker processes (default: the usable cores, as every command)",
+    )
     ap.add_argument("--figure", default=None, metavar="PNG", help="figure path (default in DIR)")
     ap.add_argument(
         "--stage",
@@ -133,11 +140,12 @@ def main(argv=None) -> int:
         "boundary-layer width of the smc_bl baseline",
     )
     args = ap.parse_args(argv)
+    jobs = default_workers() if args.jobs is None else args.jobs
     try:
         if args.stage == "smc_bl":
-            study = run_smc_bl_study(args.out, quick=args.quick, jobs=args.jobs)
+            study = run_smc_bl_study(args.out, quick=args.quick, jobs=jobs)
         else:
-            study = run_study(args.out, quick=args.quick, jobs=args.jobs, figure=args.figure)
+            study = run_study(args.out, quick=args.quick, jobs=jobs, figure=args.figure)
     except FsmcError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
