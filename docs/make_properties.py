@@ -27,7 +27,7 @@ from fsmc_pin.io import write_atomic
 DOC = Path(__file__).with_name("properties.md")
 g0 = 9.81
 
-# The paper's printed equations (Sec. 5.1 and 5.2) with the errata's
+# The paper's printed equations (Sec. 5.1 and 5.2) with the corrections of docs/paper.md
 # corrections of M / D, as typed in tests/test_properties.py.
 m1 = m2 = 1.0
 l1 = l2 = 1.0
@@ -101,7 +101,7 @@ def closed_form_table() -> str:
             ),
         ),
         (
-            "two-link, errata b = (m2 lc2 + mp l2) l1 sin q2",
+            "two-link, corrected b = (m2 lc2 + mp l2) l1 sin q2 (docs/paper.md)",
             ClosedFormModel(
                 two_link_M,
                 two_link_N(lambda q: (m2 * lc2 + mp * l2) * l1 * np.sin(q[1])),
@@ -114,7 +114,7 @@ def closed_form_table() -> str:
             ClosedFormModel(scara_D, scara_C_printed, scara_G, **sc),
         ),
         (
-            "SCARA, errata C (Christoffel form)",
+            "SCARA, corrected C (Christoffel form, docs/paper.md)",
             ClosedFormModel(scara_D, scara_C_errata, scara_G, **sc),
         ),
     ]

@@ -2,6 +2,7 @@
 
 from importlib.resources import files
 
+import numpy as np
 import pytest
 
 from fsmc_pin import ScenarioError, load_robot
@@ -30,8 +31,12 @@ def test_bundled_scenarios_hold_the_paper_setup():
     assert two.controllers["smc"]["params"] == paper
     fsmc = two.controllers["fsmc"]["params"]
     assert {k: fsmc[k] for k in paper} == paper
-    # The normalization the paper does not give is a named key, not a hidden default.
-    assert {"s_scale", "ds_scale", "ds_cutoff_hz"} <= set(fsmc)
+    # The normalizations are the controller's gain rule (set nowhere, docs/paper.md U1), so
+    # the scenario's FSMC is the one make_controller builds from the paper's gains.
+    assert "ds_cutoff_hz" in fsmc and not {"s_scale", "ds_scale"} & set(fsmc)
+    built = two.make_controller("fsmc")
+    np.testing.assert_allclose(built.s_scale, 0.2 * 50.0 / 22.0, rtol=1e-15)
+    np.testing.assert_allclose(built.ds_scale, 1000 * 50.0 * 55.0 / 22.0**2, rtol=1e-15)
     assert set(two.controllers) >= {"smc_bl", "fuzzy_smc", "pd", "pd_gravity", "ctc"}
     assert two.make_reference().describe() == paper_two_link_reference().describe()
     scara = load_scenario("paper_scara")

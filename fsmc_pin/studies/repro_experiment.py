@@ -8,11 +8,11 @@ and :func:`plan_runs`, the list of every closed-loop run as :class:`RunSpec`.
 
 from __future__ import annotations
 
-import inspect
 import math
 from dataclasses import dataclass
 
-from ..control import fsmc as fsmc_module
+import numpy as np
+
 from .scenarios import load_scenario
 
 __all__ = [
@@ -195,14 +195,14 @@ class RunSpec:
 
 
 def fsmc_value(scenario, name: str):
-    """The value of an FSMC parameter in use: the scenario's, else the controller default."""
-    params = scenario.controllers["fsmc"]["params"]
-    if name in params:
-        return params[name]
-    sig = inspect.signature(fsmc_module.AdaptiveFSMC.__init__).parameters
-    if name in sig and sig[name].default is not inspect.Parameter.empty:
-        return sig[name].default
-    return getattr(fsmc_module, "DEFAULT_" + name.upper(), None)
+    """The value of an FSMC parameter in use: the built controller's (scenario or default).
+
+    A per-joint array with one value is returned as that number, else as a list.
+    """
+    value = getattr(scenario.make_controller("fsmc"), name)
+    if isinstance(value, np.ndarray):
+        return float(value[0]) if np.all(value == value[0]) else value.tolist()
+    return value
 
 
 def _scaled(value, factor):

@@ -217,9 +217,14 @@ def _setup_assumptions(two, sca) -> list[tuple]:
         (
             "conventional SMC",
             "textbook SMC on the nominal model, K = k sgn(s), C = kd^-1 kp",
-            "errata Sec. 4",
+            "docs/paper.md U8",
         ),
     ]
+
+
+def _short(value):
+    """A number to 5 significant digits (the values in use are computed from the gains)."""
+    return f"{value:.5g}" if isinstance(value, float) else value
 
 
 def _controller_assumptions(two, sca) -> list[tuple]:
@@ -227,9 +232,11 @@ def _controller_assumptions(two, sca) -> list[tuple]:
     out = []
     for key, sc in (("two-link", two), ("SCARA", sca)):
         vals = ", ".join(
-            f"{n} = {fsmc_value(sc, n)}" for n in ("s_scale", "ds_scale", "ds_cutoff_hz", "ds_init")
+            f"{n} = {_short(fsmc_value(sc, n))}"
+            for n in ("s_scale", "ds_scale", "ds_cutoff_hz", "ds_init")
         )
-        out.append((f"FSMC normalization and s' filter ({key})", vals, "[controllers.fsmc]"))
+        where = "[controllers.fsmc] (unset: 0.2 k / kd, 1000 k kp / kd^2)"
+        out.append((f"FSMC normalization and s' filter ({key})", vals, where))
     out.append(
         (
             "context controllers",

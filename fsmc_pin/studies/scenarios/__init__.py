@@ -408,6 +408,7 @@ class Scenario:
             raise ScenarioError(f"{self.source}: [perturbation]: {exc}") from None
 
     def make_reference(self):
+        """The [reference] table as a reference object (:mod:`fsmc_pin.sim.trajectories`)."""
         r = self.reference
         try:
             if r["kind"] == "paper_two_link":
@@ -421,6 +422,7 @@ class Scenario:
             raise self._err(exc) from None
 
     def make_disturbance(self):
+        """The [disturbance] table as a :class:`SineDisturbance`, or None for kind "none"."""
         d = self.disturbance
         if d["kind"] == "none":
             return None
