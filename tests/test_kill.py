@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import pytest
+from two_link_scenario import two_link_scenario
 
 pytestmark = pytest.mark.skipif(
     not Path("/proc/self/stat").exists(), reason="finds the workers through /proc (Linux)"
@@ -29,51 +30,12 @@ GRACE = 5.0
 
 # A two-link scenario whose runs are long enough (2 s simulated, about 10 ms
 # of wall time each) for the kill to come part-way through the sweep.
-SCENARIO = """
-name = "kill_test"
-description = "two-link arm, one controller"
-duration = 2.0
-
-[robot]
-spec = "two_link_payload"
-locked_joints = []
-coulomb_velocity_scale = 0.0
-viscous = 0.1
-coulomb = 0.1
-
-[perturbation]
-mass = 0.15
-inertia = 0.15
-friction = 0.15
-seed = "none"
-
-[disturbance]
-kind = "sine"
-amplitude = 5.0
-omega = 3.0
-phase = 0.0
-joints = "all"
-
-[reference]
-kind = "paper_two_link"
-
-[initial]
-q0 = [0.0, 0.0]
-v0 = [0.0, 0.0]
-
-[simulation]
-dt = 0.001
-substeps = 1
-saturate = false
-noise_q = 0.0
-noise_v = 0.0
-noise_seed = "none"
-
-[controllers.smc]
-kp = 55.0
-kd = 22.0
-k = 50.0
-"""
+SCENARIO = two_link_scenario(
+    name="kill_test",
+    description="two-link arm, one controller",
+    duration=2.0,
+    controllers="[controllers.smc]\nkp = 55.0\nkd = 22.0\nk = 50.0",
+)
 SAMPLES = 300
 
 

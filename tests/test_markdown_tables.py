@@ -21,6 +21,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from two_link_scenario import two_link_scenario
 
 from fsmc_pin.studies import tuning
 from fsmc_pin.studies.markdown import md_cell, md_table
@@ -40,42 +41,12 @@ _BLOCK_START = re.compile(r"^ {0,3}([#>]|<|[-*+] |\d+[.)] |`{3}|~{3})")
 
 # Two controllers on the two-link arm: a sane PD and one whose damping blows
 # up at 1 kHz, so that the summary lists diverged samples too.
-SWEEP_SCENARIO = """
-name = "markdown_tables"
-description = "two-link arm, 0.2 s runs"
-duration = 0.2
-
-[robot]
-spec = "two_link_payload"
-locked_joints = []
-coulomb_velocity_scale = 0.0
-viscous = 0.1
-coulomb = 0.1
-
-[perturbation]
-mass = 0.15
-inertia = 0.15
-friction = 0.15
-seed = "none"
-
-[disturbance]
-kind = "none"
-
-[reference]
-kind = "paper_two_link"
-
-[initial]
-q0 = [0.0, 0.0]
-v0 = [0.0, 0.0]
-
-[simulation]
-dt = 0.001
-substeps = 1
-saturate = false
-noise_q = 0.0
-noise_v = 0.0
-noise_seed = "none"
-
+SWEEP_SCENARIO = two_link_scenario(
+    name="markdown_tables",
+    description="two-link arm, 0.2 s runs",
+    duration=0.2,
+    disturbance="none",
+    controllers="""
 [controllers.pd]
 kp = 55.0
 kd = 22.0
@@ -84,7 +55,8 @@ kd = 22.0
 controller = "pd"
 kp = 55.0
 kd = 20000.0
-"""
+""",
+)
 
 
 def split_cells(line: str) -> list[str]:

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from two_link_scenario import two_link_scenario
 
 from fsmc_pin import InputError, ScenarioError, load_robot
 from fsmc_pin.studies.sweep import (
@@ -27,46 +28,11 @@ from fsmc_pin.studies.sweep import (
 # far beyond what a 1 kHz zero-order hold can take (kd dt / M >> 2), so that
 # every one of its runs blows up numerically while the sane one tracks; and the
 # paper's SMC.
-SCENARIO = """
-name = "sweep_test"
-description = "two-link arm, short runs, one sane and one unstable controller"
-duration = {duration}
-
-[robot]
-spec = "two_link_payload"
-locked_joints = []
-coulomb_velocity_scale = 0.0
-viscous = 0.1
-coulomb = 0.1
-
-[perturbation]
-mass = 0.15
-inertia = 0.15
-friction = 0.15
-seed = "none"
-
-[disturbance]
-kind = "sine"
-amplitude = 5.0
-omega = 3.0
-phase = 0.0
-joints = "all"
-
-[reference]
-kind = "paper_two_link"
-
-[initial]
-q0 = [0.0, 0.0]
-v0 = [0.0, 0.0]
-
-[simulation]
-dt = 0.001
-substeps = 1
-saturate = false
-noise_q = 0.0
-noise_v = 0.0
-noise_seed = "none"
-
+SCENARIO = two_link_scenario(
+    name="sweep_test",
+    description="two-link arm, short runs, one sane and one unstable controller",
+    duration="{duration}",
+    controllers="""
 [controllers.pd]
 kp = 55.0
 kd = 22.0
@@ -80,7 +46,8 @@ kd = 20000.0
 kp = 55.0
 kd = 22.0
 k = 50.0
-"""
+""",
+)
 
 
 def _scenario(tmp_path, duration=0.5, name="scenario.toml"):

@@ -8,6 +8,7 @@ must leave ``o`` uncreated.
 """
 
 import numpy as np
+from two_link_scenario import two_link_scenario
 
 from fsmc_pin import load_robot
 from fsmc_pin.analysis.properties import check_properties
@@ -315,42 +316,13 @@ CHECK_CASES = [
 ]
 
 
-SCENARIO = """name = "bad"
-description = "a scenario with one fault"
-duration = 0.01
-[robot]
-spec = "two_link_payload"
-locked_joints = []
-coulomb_velocity_scale = 0.0
-viscous = 0.1
-coulomb = 0.1
-[perturbation]
-mass = 0.15
-inertia = 0.15
-friction = 0.15
-seed = "none"
-[disturbance]
-kind = "sine"
-amplitude = 5.0
-omega = 3.0
-phase = 0.0
-joints = "all"
-[reference]
-kind = "paper_two_link"
-[initial]
-q0 = [0.0, 0.0]
-v0 = [0.0, 0.0]
-[simulation]
-dt = 0.001
-substeps = 1
-saturate = true
-noise_q = 0.0
-noise_v = 0.0
-noise_seed = "none"
-[controllers.pd]
-kp = 55.0
-kd = 22.0
-"""
+SCENARIO = two_link_scenario(
+    name="bad",
+    description="a scenario with one fault",
+    duration=0.01,
+    saturate=True,
+    controllers="[controllers.pd]\nkp = 55.0\nkd = 22.0",
+)
 
 
 def _scen(id_, old, new, match, extra_files=()):

@@ -12,6 +12,8 @@ import fcntl
 import os
 from pathlib import Path
 
+from two_link_scenario import two_link_scenario
+
 from fsmc_pin import load_robot
 from fsmc_pin.studies.sweep import resolve_params, run_sweep
 
@@ -19,49 +21,14 @@ from .case import Case
 
 __all__ = ["CASES"]
 
-SCENARIO = """
-name = "bad_inputs_sweep"
-description = "two-link arm, short runs"
-duration = 0.05
-
-[robot]
-spec = "{robot}"
-locked_joints = []
-coulomb_velocity_scale = 0.0
-viscous = 0.1
-coulomb = 0.1
-
-[perturbation]
-mass = 0.15
-inertia = 0.15
-friction = 0.15
-seed = "none"
-
-[disturbance]
-kind = "none"
-
-[reference]
-kind = "paper_two_link"
-
-[initial]
-q0 = [0.0, 0.0]
-v0 = [0.0, 0.0]
-
-[simulation]
-dt = 0.001
-substeps = 1
-saturate = false
-noise_q = 0.0
-noise_v = 0.0
-noise_seed = "none"
-
-[controllers.pd]
-kp = 55.0
-kd = 22.0
-
-[controllers.smc]
-{smc}
-"""
+SCENARIO = two_link_scenario(
+    name="bad_inputs_sweep",
+    description="two-link arm, short runs",
+    duration=0.05,
+    robot="{robot}",
+    disturbance="none",
+    controllers="[controllers.pd]\nkp = 55.0\nkd = 22.0\n\n[controllers.smc]\n{smc}",
+)
 SMC = "kp = 55.0\nkd = 22.0\nk = 50.0"
 
 # Lock fds held for the "another sweep is writing" case (closed at exit).
