@@ -127,19 +127,11 @@ def high_frequency_share(t, tau, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> np.nda
     if not cutoff_hz > 0:
         raise InputError(f"cutoff_hz={cutoff_hz}: must be > 0 [Hz]")
     y = tau.reshape(t.size, -1)
-    # Remove the least-squares line a + b t of every column.
-    A = np.column_stack([np.ones_like(t), t - t.mean()])
-    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
-    r = y - A @ coef
-    spec = np.abs(np.fft.rfft(r, axis=0)) ** 2
-    freq = np.fft.rfftfreq(t.size, d.mean())
-    spec[0] = 0.0
-    total = spec.sum(axis=0)
-    high = spec[freq > cutoff_hz].sum(axis=0)
-    # A residual at rounding level is no signal: report 0, not noise / noise.
-    flat = np.sum(r * r, axis=0) <= 1e-20 * (np.sum(y * y, axis=0) + 1e-300)
-    out = np.where(flat | (total <= 0), 0.0, high / np.where(total > 0, total, 1.0))
-    return out.reshape(tau.shape[1:])
+    out = [
+        _hf_share_uniform(d.mean(), np.ascontiguousarray(y[:, i]), cutoff_hz)
+        for i in range(y.shape[1])
+    ]
+    return np.array(out).reshape(tau.shape[1:])
 
 
 def chattering_index(t, tau) -> np.ndarray:
@@ -165,13 +157,12 @@ def summary(result, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
     }
 
 
-def _hf_share_uniform(t0: float, dt: float, y: np.ndarray, cutoff_hz: float) -> float:
-    """:func:`high_frequency_share` of one joint on the grid t0 + k dt, lean on memory.
+def _hf_share_uniform(dt: float, y: np.ndarray, cutoff_hz: float) -> float:
+    """:func:`high_frequency_share` of one joint sampled every ``dt`` [s] (the one computation).
 
-    The same definition (least-squares line removed, one-sided periodogram,
-    DC excluded), with the line fitted in closed form on one contiguous
-    column: a few temporaries of the column's length instead of the (n, 2)
-    least-squares problem, for runs of millions of samples.
+    The least-squares line is fitted in closed form on the uniform grid, one
+    contiguous column at a time: a few temporaries of the column's length,
+    which keeps runs of millions of samples within memory.
     """
     n = y.size
     tt = (np.arange(n) - 0.5 * (n - 1)) * dt  # t - mean(t) on the uniform grid
@@ -260,7 +251,7 @@ class SummaryAccumulator:
             fh.seek(0)
             column = np.fromfile(fh, dtype=np.float64)
             fh.close()
-            hf.append(_hf_share_uniform(self.t0, dt, column, self.cutoff_hz))
+            hf.append(_hf_share_uniform(dt, column, self.cutoff_hz))
             del column
         s = self.sums
         return {

@@ -166,9 +166,9 @@ def memory_estimate(n_steps: int, record_every: int, nv: int, n_signal_values: i
         # files and read back one joint at a time when recording less.
         "torque for the metrics": n * item if record_every > 1 else 0,
         # numpy's FFT of a length with a large prime factor (n_steps + 1 often is)
-        # takes Bluestein's path: about 150 bytes per sample, measured. One joint at
-        # a time when recording less, every joint at once for Result.metrics().
-        "FFT": _FFT_BYTES_PER_SAMPLE * n * (1 if record_every > 1 else nv),
+        # takes Bluestein's path: about 150 bytes per sample, measured; the metrics
+        # take it one joint at a time (metrics.high_frequency_share).
+        "FFT": _FFT_BYTES_PER_SAMPLE * n,
         "chunk grids": min(n_steps + 1, CHUNK_SAMPLES + 1) * (14 * nv + n_signal_values) * item,
     }
     out["total"] = sum(out.values())
