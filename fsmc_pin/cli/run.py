@@ -8,11 +8,9 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import InputError
 from ..io import check_output_dir, safe_name
-from ..sim.recording import check_memory
+from ..sim.recording import check_record_every, check_run_memory
 from ..studies.scenarios import bundled_scenarios, load_scenario
 from ._common import format_table, json_ready, write_json
 
@@ -122,12 +120,12 @@ def _prepare(args):
     every = options["record_every"] if args.record_every is None else args.record_every
     duration = scenario.duration if args.duration is None else args.duration
     n_steps = round(duration / options["dt"])
-    if isinstance(every, bool) or every < 1 or every > max(n_steps, 1):
-        raise InputError(f"--record-every {every}: must be an integer in 1..{n_steps}")
-    for label in labels:
-        controller = scenario.make_controller(label)
-        n_sig = sum(int(np.size(x)) for x in controller.signals.values())
-        check_memory(n_steps, every, nominal.nv, n_sig)  # before any run starts
+    try:
+        every = check_record_every(every, n_steps)
+    except InputError as exc:
+        raise InputError(f"--record-every: {exc}") from None
+    for label in labels:  # every controller built, and its memory checked, before any run
+        check_run_memory(scenario.make_controller(label), n_steps, every, nominal.nv)
     _note_renamed(scenario.name, labels)
     return scenario, labels, Path(out), summary_name, files
 

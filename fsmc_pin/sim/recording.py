@@ -34,6 +34,8 @@ __all__ = [
     "memory_estimate",
     "available_memory",
     "check_memory",
+    "check_record_every",
+    "check_run_memory",
 ]
 
 #: Controller samples per chunk of precomputed grids (20 s at 1 kHz).
@@ -234,3 +236,21 @@ def check_memory(n_steps, record_every, nv, n_sig, available=None) -> dict:
         f"({n_steps + 1} samples, recording every {record_every}), more than the "
         f"{_gb(avail)} of memory available: use {hint}"
     )
+
+
+def check_record_every(record_every, n_steps: int) -> int:
+    """``record_every`` as an integer in 1..n_steps; raises InputError naming it."""
+    if isinstance(record_every, bool) or int(record_every) != record_every or record_every < 1:
+        raise InputError(f"record_every={record_every!r}: must be an integer >= 1")
+    record_every = int(record_every)
+    if record_every > n_steps:
+        raise InputError(
+            f"record_every={record_every}: the run has only {n_steps} samples after the first"
+        )
+    return record_every
+
+
+def check_run_memory(controller, n_steps: int, record_every: int, nv: int) -> dict:
+    """:func:`check_memory` for a run of ``controller`` (its signals are recorded too)."""
+    n_sig = sum(int(np.size(x)) for x in getattr(controller, "signals", {}).values())
+    return check_memory(n_steps, record_every, nv, n_sig)

@@ -39,7 +39,8 @@ from .recording import (
     NoiseStream,
     Recording,
     SaturationCount,
-    check_memory,
+    check_record_every,
+    check_run_memory,
     chunks,
 )
 from .result import Result
@@ -148,7 +149,7 @@ def simulate(
         When the controller's compiled kernel is malformed or does not compile.
     """
     dt, substeps, duration, n_steps = _check_timing(dt, substeps, duration)
-    record_every = _check_record_every(record_every, n_steps)
+    record_every = check_record_every(record_every, n_steps)
     _check_controller(controller, dt, plant.nv, plant)
     if not (math.isfinite(divergence_factor) and divergence_factor > 1):
         raise InputError(f"divergence_factor={divergence_factor}: must be > 1")
@@ -158,8 +159,7 @@ def simulate(
     levels = noise_levels(noise_std, plant.nv)
     if levels is not None and seed is None:
         seed = int(np.random.SeedSequence().entropy % (2**32))
-    n_sig = sum(int(np.size(x)) for x in getattr(controller, "signals", {}).values())
-    check_memory(n_steps, record_every, plant.nv, n_sig)
+    check_run_memory(controller, n_steps, record_every, plant.nv)
     if check_reference:
         check_limits(ref, plant, duration, dt=dt)
     bounds = _plant_bounds(plant, saturate, divergence_factor)
@@ -278,17 +278,6 @@ class _Run:
 
     def _diverged(self, k_next, theta, v, li):
         return _diverged(k_next * self.dt, theta, v, li, self.plant, self.controller)
-
-
-def _check_record_every(record_every, n_steps) -> int:
-    if isinstance(record_every, bool) or int(record_every) != record_every or record_every < 1:
-        raise InputError(f"record_every={record_every!r}: must be an integer >= 1")
-    record_every = int(record_every)
-    if record_every > n_steps:
-        raise InputError(
-            f"record_every={record_every}: the run has only {n_steps} samples after the first"
-        )
-    return record_every
 
 
 def _check_timing(dt, substeps, duration):

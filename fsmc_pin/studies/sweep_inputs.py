@@ -23,7 +23,7 @@ import numpy as np
 
 from ..control.registry import resolve_controller
 from ..errors import FsmcError, ScenarioError
-from ..sim.recording import check_memory
+from ..sim.recording import check_run_memory
 from ..sim.trajectories import check_limits
 
 __all__ = ["check_buildable", "input_fingerprints", "mesh_files", "robot_fingerprint"]
@@ -56,9 +56,8 @@ def check_buildable(sc, labels: Sequence[str], duration: float | None, perturb: 
         n_steps = round((duration or sc.duration) / float(sc.simulation["dt"]))
         for label in labels:
             controller = sc.make_controller(label, nominal)  # a bad gain fails here, named
-            n_sig = sum(int(np.size(x)) for x in controller.signals.values())
             # A run that cannot fit is refused now, before the (long) limit check.
-            check_memory(n_steps, options["record_every"], nominal.nv, n_sig)
+            check_run_memory(controller, n_steps, options["record_every"], nominal.nv)
         reference = sc.make_reference()
         check_limits(reference, nominal, duration or sc.duration, dt=float(sc.simulation["dt"]))
         nominal.perturbed(**dict(perturb), seed=int(seed))
