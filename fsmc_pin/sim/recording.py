@@ -40,6 +40,8 @@ __all__ = [
 
 #: Controller samples per chunk of precomputed grids (20 s at 1 kHz).
 CHUNK_SAMPLES = 20_000
+# Rows drawn at a time while skipping the position noise (bounded memory).
+_SKIP_ROWS = 20_000
 # Peak bytes per sample of numpy's FFT of a prime length (3600001: 520 MB, measured).
 _FFT_BYTES_PER_SAMPLE = 150
 
@@ -88,7 +90,7 @@ class NoiseStream:
         self.rng_v = np.random.default_rng(seed)
         left = n_rows
         while left > 0:  # advance rng_v past the whole position stream
-            step = min(left, 20_000)
+            step = min(left, _SKIP_ROWS)
             self.rng_v.standard_normal((step, nv))
             left -= step
 
@@ -115,7 +117,6 @@ class Recording:
         first = (-chunk.k0) % self.r
         rows = np.arange(first, chunk.count, self.r)
         dest = (chunk.k0 + rows) // self.r
-        rows, dest = rows[dest < self.n_rec], dest[dest < self.n_rec]
         self.t[dest] = t[rows]
         for name, arr in series.items():
             self.arrays[name][dest] = arr[rows]

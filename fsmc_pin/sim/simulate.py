@@ -228,7 +228,6 @@ class _Run:
             Q, V, TAU, TAU_CMD = (np.empty(shape) for _ in range(4))
             if plan is not None:
                 theta, v, sigs = self._compiled_chunk(plan, li, chunk, theta, v, Q, V, TAU, TAU_CMD)
-                q = plant.configuration(theta)
             else:
                 k, q, theta, v, sigs = run_python_loop(
                     plant, controller, li, q, theta, v, Q, V, TAU, TAU_CMD
