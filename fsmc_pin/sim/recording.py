@@ -112,14 +112,27 @@ class Recording:
         self.arrays = {k: np.empty(shape) for k in ("q", "v", "qd", "vd", "ad", "tau", "tau_cmd")}
         self.signals: dict[str, np.ndarray] = {}
 
+    def buffers(self, chunk: Chunk, nv: int):
+        """(Q, V, TAU, TAU_CMD) for the engine to fill over ``chunk``.
+
+        When every sample is kept they are views of the record itself, so the
+        engine writes the result in place and :meth:`store` copies nothing.
+        """
+        if self.r == 1:
+            rows = slice(chunk.k0, chunk.k0 + chunk.count)
+            return tuple(self.arrays[k][rows] for k in ("q", "v", "tau", "tau_cmd"))
+        return tuple(np.empty((chunk.count, nv)) for _ in range(4))
+
     def store(self, chunk: Chunk, t, series: dict, signals) -> None:
         """Keep the rows of this chunk whose global index is a multiple of ``record_every``."""
         first = (-chunk.k0) % self.r
-        rows = np.arange(first, chunk.count, self.r)
-        dest = (chunk.k0 + rows) // self.r
+        rows = slice(first, chunk.count, self.r)
+        d0 = (chunk.k0 + first) // self.r
+        dest = slice(d0, d0 + len(range(first, chunk.count, self.r)))
         self.t[dest] = t[rows]
         for name, arr in series.items():
-            self.arrays[name][dest] = arr[rows]
+            if arr.base is not self.arrays[name]:  # not already written in place
+                self.arrays[name][dest] = arr[rows]
         for name, buf in signals:
             if name not in self.signals:
                 self.signals[name] = np.zeros((self.n_rec, *buf.shape[1:]))

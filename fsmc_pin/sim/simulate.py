@@ -224,8 +224,7 @@ class _Run:
         q = plant.configuration(theta)
         for chunk in chunks(n_steps, record_every):
             li = self._inputs(chunk, noise)
-            shape = (chunk.count, plant.nv)
-            Q, V, TAU, TAU_CMD = (np.empty(shape) for _ in range(4))
+            Q, V, TAU, TAU_CMD = rec.buffers(chunk, plant.nv)
             if plan is not None:
                 theta, v, sigs = self._compiled_chunk(plan, li, chunk, theta, v, Q, V, TAU, TAU_CMD)
             else:
