@@ -23,6 +23,7 @@ import re
 import sys
 from pathlib import Path
 
+from fsmc_pin import log as log_module
 from fsmc_pin.control import registry
 from fsmc_pin.io import write_atomic
 from fsmc_pin.model import robot as robot_module
@@ -607,6 +608,13 @@ def _robots() -> list[str]:
     return out + function_doc(robot_module.load_robot, "load_robot")
 
 
+def _logging() -> list[str]:
+    """The logging section: the module docstring of fsmc_pin.log and its helpers."""
+    out = ["## Logging", "", rst_to_md(inspect.getdoc(log_module).split("\n", 1)[1].strip()), ""]
+    out += function_doc(log_module.progress_wanted, "fsmc_pin.log.progress_wanted")
+    return out
+
+
 def api_markdown() -> str:
     """The text of docs/api.md."""
     parts = [
@@ -617,6 +625,7 @@ def api_markdown() -> str:
         ("Simulation", _simulate),
         ("Result", _result),
         ("Scenarios", _scenarios),
+        ("Logging", _logging),
     ]
     out = [
         "# API reference",

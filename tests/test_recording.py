@@ -86,3 +86,24 @@ def test_memory_guard_refuses_with_the_fix(monkeypatch):
 def test_one_hour_estimate_fits_in_one_gigabyte():
     est = recording.memory_estimate(3_600_000, 100, 6, 7 * 6)
     assert est["total"] < 1e9, est
+
+
+def test_thinned_is_what_record_every_records(monkeypatch, tmp_path):
+    # A run recorded whole, then thinned, equals the same run simulated with
+    # record_every: the same samples, the whole run's metrics, through a file too.
+    whole = _run(monkeypatch, 10**9, duration=1.0)
+    direct = _run(monkeypatch, 10**9, duration=1.0, record_every=10)
+    thin = recording.thinned(whole, 10)
+    for name in ("t", "q", "v", "tau", "tau_cmd"):
+        np.testing.assert_array_equal(getattr(thin, name), getattr(direct, name), err_msg=name)
+    for name in direct.signals:
+        np.testing.assert_array_equal(thin.signals[name], direct.signals[name], err_msg=name)
+    assert thin.metadata["simulate"]["record_every"] == 10
+    back = fsmc_pin.load_result(thin.save(tmp_path / "thin.npz"))
+    exact, stored = summary(whole), direct.metrics()
+    for key, value in back.metrics().items():
+        np.testing.assert_allclose(value, exact[key], rtol=1e-12, err_msg=key)
+        np.testing.assert_allclose(value, stored[key], rtol=1e-12, err_msg=key)
+    assert recording.thinned(whole, 1) is whole
+    with pytest.raises(InputError, match="every = 0"):
+        recording.thinned(whole, 0)

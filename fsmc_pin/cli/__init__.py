@@ -24,6 +24,7 @@ import threading
 
 from .._version import __version__
 from ..errors import FsmcError
+from ._common import configure_logging
 
 __all__ = ["main", "build_parser", "EXIT_CODES"]
 
@@ -72,6 +73,23 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--debug", action="store_true", help="show the traceback of any error (for bug reports)"
     )
+    talk = parser.add_mutually_exclusive_group()
+    talk.add_argument(
+        "-v",
+        "--verbose",
+        action="count",
+        default=0,
+        help="say more on stderr: progress and notes (-vv: debug messages)",
+    )
+    talk.add_argument(
+        "-q", "--quiet", action="store_true", help="errors only on stderr (no progress, no notes)"
+    )
+    parser.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress on stderr (default: only when stderr is a terminal)",
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     parser.commands = {}
@@ -98,6 +116,9 @@ def main(argv=None) -> int:
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    undo_logging = configure_logging(
+        args.command, verbose=args.verbose, quiet=args.quiet, progress=args.progress
+    )
     try:
         return int(args._run(args) or 0)
     except FsmcError as exc:
@@ -124,6 +145,7 @@ def main(argv=None) -> int:
         )
         return 3
     finally:
+        undo_logging()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import logging
 import math
+import sys
 
 from ..errors import InputError
 
 # Re-exported for the subcommands; the library imports them from fsmc_pin.io.
 from ..io import json_ready, write_atomic, write_json
+from ..log import PROGRESS, progress_wanted
 from ..model.robot import load_robot
 
 __all__ = [
     "add_robot_arguments",
+    "configure_logging",
     "format_table",
     "json_ready",
     "parse_locks",
@@ -82,3 +86,56 @@ def format_table(headers, rows) -> str:
     lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in cells]
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines)
+
+
+class _StderrHandler(logging.Handler):
+    """Log records to the *current* ``sys.stderr`` (tests and pipes may replace it)."""
+
+    def __init__(self, command: str):
+        super().__init__()
+        self.command = command
+
+    def format(self, record: logging.LogRecord) -> str:
+        text = record.getMessage()
+        if record.name == PROGRESS.name and record.levelno == logging.INFO:
+            return text
+        return f"fsmc-pin {self.command}: {record.levelname.lower()}: {text}"
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            sys.stderr.write(self.format(record) + "\n")
+            sys.stderr.flush()
+        except Exception:  # noqa: BLE001 - logging must never take the command down
+            self.handleError(record)
+
+
+def configure_logging(command: str, *, verbose: int = 0, quiet: bool = False, progress=None):
+    """Route the library's logging to stderr for one command; returns a function that undoes it.
+
+    ``quiet``: errors only, no progress. Default: warnings, and progress
+    (``fsmc_pin.progress``) when ``progress`` is true, or is None and stderr
+    is a terminal or ``verbose`` is set. ``verbose`` 1: every INFO message
+    too; 2: DEBUG.
+    """
+    root = logging.getLogger("fsmc_pin")
+    if progress is None and verbose > 0:
+        progress = True
+    show_progress = not quiet and progress_wanted(progress, sys.stderr)
+    handler = _StderrHandler(command)
+    saved = (root.level, root.propagate, PROGRESS.level)
+    if quiet:
+        level = logging.ERROR
+    else:
+        level = {0: logging.WARNING, 1: logging.INFO}.get(verbose, logging.DEBUG)
+    root.setLevel(level)
+    PROGRESS.setLevel(logging.INFO if show_progress else max(level, logging.WARNING))
+    root.addHandler(handler)
+    root.propagate = False  # one line per message, even if the caller configured the root logger
+
+    def undo() -> None:
+        root.removeHandler(handler)
+        root.setLevel(saved[0])
+        root.propagate = saved[1]
+        PROGRESS.setLevel(saved[2])
+
+    return undo

@@ -12,12 +12,12 @@ same command resumes.
 from __future__ import annotations
 
 import json
-import sys
 import time
 from pathlib import Path
 
 from ..errors import InputError
 from ..io import check_output_dir, safe_name
+from ..log import PROGRESS
 from ..studies.scenarios import bundled_scenarios
 from ..studies.sweep import check_scheduler, params_hash, resolve_params, run_sweep
 from ._common import format_table, json_ready
@@ -85,7 +85,9 @@ def add_arguments(parser) -> None:
         metavar="ADDRESS",
         help="run on this dask.distributed scheduler (e.g. tcp://host:8786)",
     )
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bar (as the global --no-progress)"
+    )
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
@@ -165,7 +167,7 @@ def run(args) -> int:
         out,
         workers=args.workers,
         scheduler=args.scheduler,
-        progress=not args.no_progress,
+        progress=False if args.no_progress else args.progress,
     )
     wall = time.monotonic() - t0
     if args.json:
@@ -174,5 +176,5 @@ def run(args) -> int:
         print(f"sweep {params['scenario']}: {params['samples']} samples in {out}")
         print(_table(summary))
         print(f"reports: {out}/summary.md, summary.json, boxplots.png, histograms.png")
-    print(f"wall time {wall:.1f} s", file=sys.stderr)
+    PROGRESS.info("wall time %.1f s", wall)
     return 0

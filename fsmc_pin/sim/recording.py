@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from .result import _ARRAYS as _RESULT_ARRAYS
 
 __all__ = [
     "CHUNK_SAMPLES",
@@ -36,6 +37,7 @@ __all__ = [
     "check_memory",
     "check_record_every",
     "check_run_memory",
+    "thinned",
 ]
 
 #: Controller samples per chunk of precomputed grids (20 s at 1 kHz).
@@ -268,3 +270,30 @@ def check_run_memory(controller, n_steps: int, record_every: int, nv: int) -> di
     """:func:`check_memory` for a run of ``controller`` (its signals are recorded too)."""
     n_sig = sum(int(np.size(x)) for x in getattr(controller, "signals", {}).values())
     return check_memory(n_steps, record_every, nv, n_sig)
+
+
+def thinned(result, every: int):
+    """A copy of ``result`` that keeps every ``every``-th sample, as ``record_every`` would.
+
+    For a run recorded whole, then stored small: its metrics
+    (``Result.metrics()``) are those of *every* sample, computed before
+    thinning and kept in ``metadata["metrics"]``, exactly as a run
+    simulated with ``record_every`` carries them.
+
+    Raises
+    ------
+    InputError
+        If ``every`` is not a positive integer.
+    """
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise InputError(f"thinned: every = {every!r} must be a positive integer")
+    if every == 1:
+        return result
+    metadata = dict(result.metadata)
+    metadata["metrics"] = result.metrics()
+    sim = dict(metadata.get("simulate", {}))
+    sim["record_every"] = int(sim.get("record_every", 1)) * every
+    metadata["simulate"] = sim
+    arrays = {k: getattr(result, k)[::every].copy() for k in _RESULT_ARRAYS}
+    signals = {k: v[::every].copy() for k, v in result.signals.items()}
+    return type(result)(**arrays, signals=signals, metadata=metadata)

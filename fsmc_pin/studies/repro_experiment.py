@@ -116,6 +116,10 @@ COULOMB_ALT = 1.2
 #: The paper prints no control rate and most likely simulated in continuous time;
 #: 10 kHz shows which verdicts the assumed 1 kHz decides.
 FAST_DT = 1e-4
+#: Sample time [s] at which the runs the figures do not draw are stored
+#: (``runs/*.npz``, 100 Hz, no signals): their metrics come from every
+#: simulated sample all the same (:func:`fsmc_pin.sim.recording.thinned`).
+STORE_DT = 0.01
 #: Controllers of the sample-rate variant (the paper's comparison).
 FAST_CONTROLLERS = ("fsmc", "smc")
 

@@ -15,18 +15,18 @@ import inspect
 import math
 import multiprocessing
 import os
-import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError, SimulationDiverged
 from ..io import safe_name
+from ..log import ElapsedLog
 from ..sim import metrics
+from ..sim.recording import thinned
 from ..sim.simulate import simulate
-from .repro_experiment import CLAIM_THRESHOLDS, ROBOTS, URDF_PAYLOAD, RunSpec
+from .repro_experiment import CLAIM_THRESHOLDS, ROBOTS, STORE_DT, URDF_PAYLOAD, RunSpec
 from .scenarios import load_scenario
 from .sweep_lifeline import die_with
 
@@ -174,13 +174,18 @@ def execute_run(spec: RunSpec, out_dir, th: dict | None = None) -> dict:
         )
         return record
     result.metadata["reproduce"] = spec_dict(spec)
+    metrics_ = run_metrics(result, band=th["band"], t_start=th["t_start"])  # on every sample
+    stored = result
     if not spec.signals:
-        result.signals = {}  # keeps the sensitivity runs' files small
+        # Only the figures' runs are kept whole: the others are stored at
+        # STORE_DT without signals, their metrics those of the whole run.
+        stored.signals = {}
+        stored = thinned(result, max(1, round(STORE_DT / float(sc.simulation["dt"]))))
     path = Path(out_dir) / f"{safe_name(spec.stem, 'run name')}.npz"
-    result.save(path)
+    stored.save(path)
     record.update(
         diverged=None,
-        metrics=run_metrics(result, band=th["band"], t_start=th["t_start"]),
+        metrics=metrics_,
         file=path.name,
         joint_names=result.joint_names,
         joint_types=result.metadata.get("joint_types"),
@@ -235,21 +240,49 @@ def make_pool(workers: int):
     )
 
 
-@dataclass
-class Progress:
-    """Progress messages with the elapsed time [s]: ``say`` a line, ``step`` one run done."""
+class Progress(ElapsedLog):
+    """The study's progress (:data:`fsmc_pin.log.PROGRESS`): ``say`` a line, ``step`` a run."""
 
-    total: int
-    stream: object = field(default_factory=lambda: sys.stderr)
-    t0: float = field(default_factory=time.perf_counter)
-    done: int = 0
-
-    def say(self, text: str) -> None:
-        print(f"[{time.perf_counter() - self.t0:6.1f} s] {text}", file=self.stream, flush=True)
+    def __init__(self, total: int):
+        super().__init__()
+        self.total = total
+        self.done = 0
 
     def step(self, text: str) -> None:
         self.done += 1
         self.say(f"{self.done:3d}/{self.total} {text}")
+
+
+def compile_kernels(progress: Progress) -> float:
+    """Compile (or load from the disk cache) the loop and every kernel of the study, here.
+
+    Done once in the main process, with a progress line per kernel, before
+    any worker starts: on a machine that never compiled them (the first
+    run) this is the longest silent step otherwise, and each spawned worker
+    would compile the same code again. Workers then load the machine code
+    from the disk cache. Returns the seconds taken.
+    """
+    from ..sim import compiled  # numba: imported only when something is compiled
+
+    t0 = time.perf_counter()
+    progress.say("compiling the closed loop (first run on this machine only; cached on disk)")
+    compiled.warm_up()
+    done = set()
+    for scen_name, _ in ROBOTS.values():
+        sc = load_scenario(scen_name)
+        nominal = sc.nominal_robot()
+        for label in sc.controllers:
+            kernel = sc.make_controller(label, nominal).kernel()
+            if kernel is None or kernel.step.py_func in done:
+                continue
+            t_k = time.perf_counter()
+            kernel.step.compile(owner=label)
+            done.add(kernel.step.py_func)
+            if time.perf_counter() - t_k > 0.2:
+                progress.say(f"compiled the kernel of {label}")
+    seconds = time.perf_counter() - t0
+    progress.say(f"closed loop and {len(done)} kernels ready in {seconds:.1f} s")
+    return seconds
 
 
 def run_all(specs, runs_dir, pool, progress: Progress, th: dict) -> dict:

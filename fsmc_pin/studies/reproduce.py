@@ -66,7 +66,6 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import sys
 import time
 from pathlib import Path
 
@@ -92,7 +91,15 @@ from .repro_experiment import (
 )
 from .repro_figures import draw
 from .repro_report import discussion, render_report
-from .repro_runs import Progress, execute_run, make_pool, run_all, run_metrics, settling_time
+from .repro_runs import (
+    Progress,
+    compile_kernels,
+    execute_run,
+    make_pool,
+    run_all,
+    run_metrics,
+    settling_time,
+)
 
 # tests/test_reproduce.py builds variant plants through the old private name.
 from .repro_runs import scenario_for as _scenario_for  # noqa: F401
@@ -256,7 +263,6 @@ def reproduce(
     doc=None,
     html: bool = True,
     duration: float | None = None,
-    stream=None,
 ) -> dict:
     """Run the whole study and write its tables, figures, runs and report to ``out``.
 
@@ -275,21 +281,25 @@ def reproduce(
         Write one HTML animation per robot (FSMC and SMC side by side).
     duration : float, optional
         Simulated time of every run [s] (overrides the scenarios' and quick's).
-    stream : file, optional
-        Progress messages (default: stderr).
 
     Returns
     -------
     dict
         The summary also written as ``summary.json``.
+
+    Notes
+    -----
+    Progress goes to the ``fsmc_pin.progress`` logger at INFO
+    (:mod:`fsmc_pin.log`); ``fsmc-pin reproduce`` shows it on a terminal.
     """
     workers = default_workers() if workers is None else workers
     out, doc = _check_options(out, workers, duration, doc)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     t_begin = time.perf_counter()
     specs = plan_runs(quick=quick, duration=duration)
-    progress = Progress(total=len(specs), stream=stream or sys.stderr)
+    progress = Progress(total=len(specs))
     progress.say(f"{len(specs)} runs on {workers} worker(s) -> {out}/")
+    compile_kernels(progress)
     _, summary = _run_and_draw(
         specs, out, progress, quick=quick, workers=workers, html=html, t_begin=t_begin
     )

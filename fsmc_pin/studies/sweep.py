@@ -47,10 +47,12 @@ process) and :mod:`.sweep_report` (summary, Markdown, figures).
 from __future__ import annotations
 
 import os
+import sys
 from collections.abc import Callable, Mapping
 
 from ..errors import InputError
 from ..io import check_output_dir
+from ..log import progress_wanted
 
 # The parts of the sweep. ``name as name``: re-exported although not in __all__, because
 # the tests and benchmarks/bench_sweep.py import them from here (the folder's file
@@ -115,7 +117,7 @@ def run_sweep(
     workers: int | None = None,
     scheduler=None,
     runner: Callable[[Mapping, int], dict] | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
     stream=None,
 ) -> dict:
     """Run the samples missing from ``out``, then write the reports.
@@ -134,8 +136,12 @@ def run_sweep(
     runner : callable, optional
         ``runner(params, index) -> record``, a picklable module-level
         function; default :func:`run_sample`.
-    progress : bool
-        Draw the progress bar on ``stream`` (default stderr).
+    progress : bool, optional
+        Show progress: a bar redrawn on ``stream`` (default stderr) when it
+        is a terminal, else lines to the ``fsmc_pin.progress`` logger
+        (:mod:`fsmc_pin.log`). Default: only on a terminal.
+    stream : file, optional
+        The terminal of the bar (default ``sys.stderr``).
 
     Returns
     -------
@@ -189,8 +195,12 @@ def check_workers(workers) -> int:
 
 def _collect(store, done, missing, runner, params, workers, client, progress, stream) -> None:
     """Run the ``missing`` samples, appending each record to ``store`` and ``done``."""
+    stream = sys.stderr if stream is None else stream
     bar = _Progress(
-        params["samples"], params["samples"] - len(missing), stream=stream, enabled=progress
+        params["samples"],
+        params["samples"] - len(missing),
+        stream=stream,
+        enabled=progress_wanted(progress, stream),
     )
     results = None
     try:

@@ -17,6 +17,7 @@ from collections.abc import Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from ..errors import InputError
+from ..log import PROGRESS
 from .sweep_lifeline import die_with, stop_pool
 from .sweep_params import params_hash
 from .sweep_worker import run_sample, warm_kernels
@@ -34,7 +35,12 @@ __all__ = [
 
 
 class _Progress:
-    """A one-line text progress bar on stderr: done/total, rate, time left."""
+    """Progress of a sweep: done/total, rate, time left.
+
+    On a terminal ``stream`` a one-line bar redrawn in place (at most 10
+    times a second); otherwise a line every 2 s to the
+    :data:`fsmc_pin.log.PROGRESS` logger, so that a log file stays readable.
+    """
 
     def __init__(self, total: int, done: int, stream=None, enabled: bool = True):
         self.total = total
@@ -65,14 +71,14 @@ class _Progress:
         if not self.enabled:
             return
         now = time.monotonic()
-        # A terminal is redrawn in place at most 10 times a second; a log
-        # file gets a line every 2 s so that it stays readable.
         if not force and now - self._last < (0.1 if self.tty else 2.0):
             return
         self._last = now
-        end = "\r" if self.tty else "\n"
-        self.stream.write(self._line() + end)
-        self.stream.flush()
+        if self.tty:
+            self.stream.write(self._line() + "\r")
+            self.stream.flush()
+        else:
+            PROGRESS.info("%s", self._line())
 
     def step(self) -> None:
         """Count one finished sample."""

@@ -60,6 +60,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 
 from ..errors import FsmcError
@@ -85,6 +86,8 @@ from .tuning_rule import mass_scale, phi_rule, smallest_mass_eigenvalue
 from .tuning_smc_bl import QUICK_SMC_BL_RHOS as QUICK_SMC_BL_RHOS
 from .tuning_smc_bl import SMC_BL_PREVIOUS_PHI as SMC_BL_PREVIOUS_PHI
 from .tuning_smc_bl import SMC_BL_RHO, SMC_BL_RHOS, run_smc_bl_study
+
+_log = logging.getLogger(__name__)
 
 __all__ = [
     "ARMS",
@@ -140,6 +143,7 @@ def main(argv=None) -> int:
         "boundary-layer width of the smc_bl baseline",
     )
     args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")  # the study's progress
     jobs = default_workers() if args.jobs is None else args.jobs
     try:
         if args.stage == "smc_bl":
@@ -147,14 +151,12 @@ def main(argv=None) -> int:
         else:
             study = run_study(args.out, quick=args.quick, jobs=jobs, figure=args.figure)
     except FsmcError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        _log.error("error: %s", exc)
         return 2
-    if args.stage == "smc_bl":
-        print(smc_bl_report(study))
-        print(f"chosen: {json.dumps(study['chosen'])}; wall {study['wall_time_s']:.0f} s")
-        return 0
-    print(markdown_report(study))
-    print(f"chosen: {json.dumps(study['chosen'])}; wall {study['wall_time_s']:.0f} s")
+    report = smc_bl_report(study) if args.stage == "smc_bl" else markdown_report(study)
+    sys.stdout.write(
+        f"{report}\nchosen: {json.dumps(study['chosen'])}; wall {study['wall_time_s']:.0f} s\n"
+    )
     return 0
 
 

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from ..errors import InputError, SimulationDiverged
+from ..log import PROGRESS
 from .scenarios import load_scenario
 
 __all__ = [
@@ -177,8 +177,8 @@ def _round3(x: float) -> float:
 
 
 def _stderr_log(msg: str) -> None:
-    """The studies' default log: one line on stderr, flushed (progress of a long run)."""
-    print(msg, file=sys.stderr, flush=True)
+    """The studies' default log: progress of a long run (:data:`fsmc_pin.log.PROGRESS`, INFO)."""
+    PROGRESS.info("%s", msg)
 
 
 def _check_jobs(jobs: int) -> None:
