@@ -37,6 +37,11 @@ PARAMS = {
     "pd": dict(kp=55.0, kd=22.0),
     "pd_gravity": dict(kp=55.0, kd=22.0),
     "ctc": dict(kp=55.0, kd=22.0),
+    "sta": dict(kp=55.0, kd=22.0, k1=10.0, k2=50.0),
+    "tdc": dict(mbar=0.5, kp=55.0, kd=22.0),
+    "ismc": dict(kp=55.0, kd=22.0, k=50.0),
+    "fsmc_i": dict(kp=55.0, kd=22.0, k=50.0),
+    "slotine_li": dict(lam=2.5, kd=22.0, gamma=0.1),
 }
 
 
@@ -86,11 +91,17 @@ def test_model_free_controllers_read_no_model(name):
     assert tau.shape == (3,)
 
 
+# Gains for which 0 is meaningful: Slotine-Li's adaptation gain 0 freezes the estimate.
+ZERO_ALLOWED = {("slotine_li", "gamma")}
+
+
 @pytest.mark.parametrize("name", sorted(PARAMS))
 def test_bad_gains_name_the_gain(robots, name):
     robot = robots["scara3"]  # n = 3
     for gain in [g for g in PARAMS[name]]:
         for bad in ([1.0, 2.0], 0.0, -1.0, math.nan, [1.0, math.inf, 1.0], "x"):
+            if bad == 0.0 and (name, gain) in ZERO_ALLOWED:
+                continue
             p = dict(PARAMS[name], **{gain: bad})
             with pytest.raises(GainError, match=f"'{gain}'"):
                 make_controller(name, robot, **p)

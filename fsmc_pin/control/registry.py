@@ -33,8 +33,13 @@ from ..errors import ControllerError, FsmcError, GainError
 from .base import Controller, as_gain
 from .classic import PD, ComputedTorque, PDGravity
 from .fsmc import AdaptiveFSMC, FuzzySMC
+from .fsmc_i import IntegralFSMC
+from .ismc import IntegralSMC
 from .kernel import Kernel, kernel_status, kernel_step
+from .slotine_li import SlotineLi
 from .smc import BoundaryLayerSMC, SlidingModeController
+from .sta import SuperTwistingController
+from .tdc import TimeDelayController
 
 __all__ = [
     "Controller",
@@ -48,6 +53,11 @@ __all__ = [
     "PD",
     "PDGravity",
     "ComputedTorque",
+    "SuperTwistingController",
+    "TimeDelayController",
+    "IntegralSMC",
+    "IntegralFSMC",
+    "SlotineLi",
     "CONTROLLERS",
     "ENTRY_POINT_GROUP",
     "ControllerInfo",
@@ -72,6 +82,11 @@ CONTROLLERS: dict[str, type[Controller]] = {
         PD,
         PDGravity,
         ComputedTorque,
+        SuperTwistingController,
+        TimeDelayController,
+        IntegralSMC,
+        IntegralFSMC,
+        SlotineLi,
     )
 }
 _BUILTIN = frozenset(CONTROLLERS)

@@ -1,0 +1,168 @@
+"""What a blind gain rule knows about an arm: :class:`GainScales`, and the shared rule.
+
+The gain rule (``fsmc_pin.suggest_gains``, docs/tuning.md "The blind gain
+rule") gives every controller family its gains from the same few numbers of
+the arm, measured on the arm's own model (the bounds ``fsmc-pin check``
+estimates), and one closed-loop bandwidth. A controller class takes part by
+defining the classmethod ``suggest_params(scales) -> dict`` (parameter name
+-> value, in the units of its constructor, ``dt`` excluded); a controller
+without it is run with its scenario gains only.
+
+The helpers below are the rule's pieces, so that every family states its
+``suggest_params`` in the same terms:
+
+* :func:`error_gains`: ``kp = omega^2``, ``kd = 2 omega`` [1/s^2, 1/s], for
+  gains of the error dynamics ``E'' + kd E' + kp E = 0`` (computed torque);
+* :func:`torque_gains`: ``kp = I_max omega^2``, ``kd = 2 I_max omega``
+  [N m/rad, N m s/rad], the same error dynamics on the largest inertia a
+  joint sees, for gains that multiply the error into a torque (PD, the
+  FSMC, the SMC whose ``C = kp / kd`` is then ``omega / 2`` [1/s]);
+* :func:`model_free_bound` and :func:`model_based_bound`: the switching
+  gain, a bound on what the controller does not model;
+* :func:`boundary_layer`: a boundary-layer width from the sample time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "GainScales",
+    "DEFAULT_BANDWIDTH_HZ",
+    "OMEGA_DT_MAX",
+    "MODEL_ERROR",
+    "BOUNDARY_LAYER_RHO",
+    "error_gains",
+    "torque_gains",
+    "model_free_bound",
+    "model_based_bound",
+    "boundary_layer",
+]
+
+#: The default closed-loop bandwidth [Hz], chosen by the study of
+#: ``python -m fsmc_pin.studies.gain_rule_study`` (docs/tuning.md): the largest
+#: bandwidth of its grid that is well resolved at 1 kHz and keeps the PD's and
+#: the computed torque's torque within the effort limits of the paper's arms
+#: and the ur5.
+DEFAULT_BANDWIDTH_HZ = 3.0
+#: The largest omega dt at which the sampled (zero-order hold) critically damped
+#: loop keeps the poles it was designed for (docs/tuning.md, the study's first part).
+OMEGA_DT_MAX = 0.1
+#: The fraction of the rigid-body terms (gravity, Coriolis) a model-based
+#: controller's switching gain covers: the paper's "changed by 15 %".
+MODEL_ERROR = 0.15
+#: phi = rho k dt / inertia_min with this rho: the smc_bl study's choice (docs/tuning.md).
+BOUNDARY_LAYER_RHO = 0.7
+
+
+@dataclass(frozen=True)
+class GainScales:
+    """The arm's scales that a blind gain rule may use, one entry per joint.
+
+    Attributes
+    ----------
+    bandwidth : float
+        The closed-loop bandwidth asked for, omega [rad/s] (``2 pi`` times
+        the ``--bandwidth`` in Hz).
+    inertia_max, inertia_min : ndarray, shape (nv,)
+        Largest and smallest diagonal entry M_ii(q) over the sampled
+        workspace [kg m^2 or kg].
+    gravity_max : ndarray, shape (nv,)
+        Largest |G_i(q)| over the sampled workspace [N m or N].
+    friction_max : ndarray, shape (nv,)
+        Largest |H_i(q')| over the sampled velocities [N m or N].
+    coriolis_max : ndarray, shape (nv,)
+        Largest |(N(q, q') q')_i| over the sampled states [N m or N].
+    dt : float
+        Controller sample time [s].
+    effort_limit : ndarray or None, shape (nv,)
+        The joints' effort limits [N m or N] (inf: none), if known.
+    velocity_limit : ndarray or None, shape (nv,)
+        The velocity box the scales were sampled over [rad/s or m/s].
+    model_error : float
+        Fraction of the rigid-body terms a model-based switching gain covers
+        (:data:`MODEL_ERROR`).
+    eig_min : float or None
+        Smallest eigenvalue of M(q) over the sampled workspace [kg m^2 or
+        kg]: the lightest direction of the arm, which the sampled loop of a
+        boundary layer sees (at most ``min(inertia_min)``).
+    """
+
+    bandwidth: float
+    inertia_max: np.ndarray
+    inertia_min: np.ndarray
+    gravity_max: np.ndarray
+    friction_max: np.ndarray
+    coriolis_max: np.ndarray
+    dt: float
+    effort_limit: np.ndarray | None = None
+    velocity_limit: np.ndarray | None = None
+    model_error: float = MODEL_ERROR
+    eig_min: float | None = None
+
+    @property
+    def nv(self) -> int:
+        """The joint count."""
+        return int(np.size(self.inertia_max))
+
+
+def error_gains(scales: GainScales) -> tuple[np.ndarray, np.ndarray]:
+    """``(kp, kd) = (omega^2, 2 omega)`` per joint [1/s^2, 1/s]: critically damped at omega."""
+    w = float(scales.bandwidth)
+    ones = np.ones(scales.nv)
+    return w * w * ones, 2.0 * w * ones
+
+
+def torque_gains(scales: GainScales) -> tuple[np.ndarray, np.ndarray]:
+    """``(kp, kd) = (I_max omega^2, 2 I_max omega)`` per joint [N m/rad, N m s/rad].
+
+    On a joint of inertia I the loop ``I E'' + kd E' + kp E = 0`` has its
+    poles at ``-omega (I_max / I)^(1/2)`` with damping ``(I_max / I)^(1/2)
+    >= 1``: the bandwidth asked for at the joint's largest inertia, never
+    underdamped elsewhere.
+    """
+    kp, kd = error_gains(scales)
+    inertia = np.asarray(scales.inertia_max, dtype=float)
+    return inertia * kp, inertia * kd
+
+
+def model_free_bound(scales: GainScales) -> np.ndarray:
+    """Switching gain of a model-free controller: ``gravity_max + friction_max + coriolis_max``.
+
+    It models none of G, H, N q', so its robust term must be able to
+    overcome all three [N m or N].
+    """
+    return (
+        np.asarray(scales.gravity_max, dtype=float)
+        + np.asarray(scales.friction_max, dtype=float)
+        + np.asarray(scales.coriolis_max, dtype=float)
+    )
+
+
+def model_based_bound(scales: GainScales) -> np.ndarray:
+    """A model-based controller's switching gain: ``friction_max + e (gravity_max + coriolis_max)``.
+
+    The nominal rigid-body terms are trusted to the fraction ``e =
+    scales.model_error``; friction (Coulomb's switch at every velocity
+    reversal, coefficients rarely known) is covered whole [N m or N].
+    """
+    e = float(scales.model_error)
+    return np.asarray(scales.friction_max, dtype=float) + e * (
+        np.asarray(scales.gravity_max, dtype=float) + np.asarray(scales.coriolis_max, dtype=float)
+    )
+
+
+def boundary_layer(k, scales: GainScales, rho: float = BOUNDARY_LAYER_RHO) -> np.ndarray:
+    """Boundary-layer width ``phi = rho k dt / m_min`` per joint [rad/s or m/s].
+
+    Inside the layer ``k sat(s / phi)`` is a gain ``k / phi`` on ``s``; one
+    sample changes ``s`` by about ``dt k / (m phi)`` of itself, so ``rho``
+    below 1 over-corrects each sample in the lightest direction ``m_min``
+    (docs/tuning.md). ``m_min`` is ``scales.eig_min``, the smallest
+    eigenvalue of M as in the smc_bl study, else the joint's ``inertia_min``
+    (a diagonal entry is never below it: a thinner layer).
+    """
+    m_min = scales.inertia_min if scales.eig_min is None else scales.eig_min
+    return rho * np.asarray(k, dtype=float) * float(scales.dt) / np.asarray(m_min, dtype=float)

@@ -1,0 +1,166 @@
+"""Time-delay control (model-free): the unknown dynamics estimated from the last sample.
+
+K. Youcef-Toumi and O. Ito, "A time delay controller for systems with
+unknown dynamics", ASME J. Dyn. Syst. Meas. Control 112(1), 1990, 133-142;
+T. C. Hsia and L. S. Gao, "Robot manipulator control using decentralized
+linear time-invariant time-delayed joint controllers", IEEE ICRA 1990,
+2070-2075. Write the arm as ``Mbar q'' + h = tau`` with a constant diagonal
+inertia estimate ``Mbar`` and ``h`` everything else (the rest of M q'',
+Coriolis, gravity, friction, disturbance). One sample earlier
+``h ~ tau_prev - Mbar q''_prev``, so with ``E = qd - q``:
+
+    a        = qd'' + kd E' + kp E
+    q''_prev = (q'_k - q'_{k-1}) / dt          (backward difference of the measured velocity)
+    tau      = Mbar a + tau_prev - Mbar q''_prev
+
+and, where the estimate is exact, ``E'' + kd E' + kp E = 0``. The estimate
+lags by one sample, so the error it leaves is O(dt) (tested). ``tau_prev``
+is the controller's own previous output (the commanded torque: if the
+actuator saturates, the estimate is off, the known limitation of TDC).
+The loop is stable when ``0 < Mbar < 2 M`` in the sense
+``||I - M(q)^-1 Mbar|| < 1`` (Youcef-Toumi and Ito 1990): prefer an
+``Mbar`` at or below the smallest inertia.
+
+First sample (after construction or :meth:`reset`): no previous velocity
+or torque exists; the arm is taken as at rest under zero torque before
+t = 0 (``tau_prev = 0``, ``q''_prev = 0``), so the first torque is
+``Mbar a``. The estimate is in force from the second sample on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Controller, as_gain, state_vector
+from .gain_rule import error_gains
+from .kernel import Kernel, kernel_step
+
+__all__ = ["TimeDelayController", "tdc_step"]
+
+
+@kernel_step
+def tdc_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+    """Kernel of :class:`TimeDelayController`.
+
+    Parameters: ``mbar, kp, kd`` (nv each), then ``dt``. State: ``v_prev``,
+    ``tau_prev`` (nv each), ``samples``. Signals: a, qdd_est, u_tde.
+    """
+    n = q.size
+    dt = params[3 * n]
+    first = state[2 * n] == 0
+    for i in range(n):
+        e = qd[i] - q[i]
+        de = vd[i] - v[i]
+        a = ad[i] + params[2 * n + i] * de + params[n + i] * e
+        qdd = 0.0 if first else (v[i] - state[i]) / dt
+        u_tde = state[n + i] - params[i] * qdd
+        sig[0, i] = a
+        sig[1, i] = qdd
+        sig[2, i] = u_tde
+        tau[i] = params[i] * a + u_tde
+        state[i] = v[i]
+        state[n + i] = tau[i]
+    state[2 * n] += 1.0
+    return 0
+
+
+class TimeDelayController(Controller):
+    """Time-delay control: ``tau = Mbar (qd'' + kd E' + kp E) + tau_prev - Mbar q''_prev``.
+
+    Model-free (reads the joint count only). Equations, first sample and
+    stability condition: module docstring.
+
+    Parameters
+    ----------
+    robot : Robot
+        Read for the joint count and names only.
+    mbar : float or array_like
+        Constant diagonal inertia estimate ``Mbar`` [kg m^2 or kg], scalar
+        or one per joint; stable for ``0 < Mbar < 2 M`` (module docstring).
+    kp : float or array_like
+        Stiffness of the error dynamics ``E'' + kd E' + kp E = 0`` [1/s^2].
+    kd : float or array_like
+        Damping of the error dynamics [1/s].
+    dt : float
+        Sample time [s] (the delay of the estimate).
+
+    Notes
+    -----
+    Signals: ``a`` (the desired acceleration), ``qdd_est`` (``q''_prev``),
+    ``u_tde`` (``tau_prev - Mbar q''_prev``, the estimate of ``h``). State:
+    ``v_prev`` [rad/s or m/s], ``tau_prev`` [N m or N], ``samples``.
+    """
+
+    name = "tdc"
+    signal_names = ("a", "qdd_est", "u_tde")
+    #: v_prev: the velocity measured at the previous sample; tau_prev: the torque
+    #: commanded there; samples: how many samples since reset (0: the first).
+    state_names = ("v_prev", "tau_prev", "samples")
+
+    def __init__(self, robot, mbar, kp, kd, dt: float = 1e-3):
+        super().__init__(robot, dt)
+        n = self.n
+        self.mbar = as_gain(mbar, n, "mbar")
+        self.kp = as_gain(kp, n, "kp")
+        self.kd = as_gain(kd, n, "kd")
+        self.reset()
+
+    def reset(self) -> None:
+        super().reset()
+        self.v_prev = np.zeros(self.n)
+        self.tau_prev = np.zeros(self.n)
+        self.samples = 0
+
+    def _compute(self, t, q, v, qd, vd, ad):
+        n = self.n
+        v = state_vector(v, n, "q'")
+        e = state_vector(qd, n, "qd") - state_vector(q, n, "q")
+        de = state_vector(vd, n, "qd'") - v
+        a = state_vector(ad, n, "qd''") + self.kd * de + self.kp * e
+        qdd = np.zeros(n) if self.samples == 0 else (v - self.v_prev) / self.dt
+        u_tde = self.tau_prev - self.mbar * qdd
+        tau = self.mbar * a + u_tde
+        self.signals["a"][:] = a
+        self.signals["qdd_est"][:] = qdd
+        self.signals["u_tde"][:] = u_tde
+        self.v_prev[:] = v
+        self.tau_prev[:] = tau
+        self.samples += 1
+        return tau
+
+    def kernel(self) -> Kernel:
+        params = np.concatenate([self.mbar, self.kp, self.kd, [self.dt]])
+        return Kernel(tdc_step, params)
+
+    def params(self) -> dict:
+        return {
+            "dt": self.dt,
+            "mbar": self.mbar.tolist(),
+            "kp": self.kp.tolist(),
+            "kd": self.kd.tolist(),
+        }
+
+    @classmethod
+    def suggest_params(cls, scales) -> dict:
+        """Parameters from the arm's scales (:class:`~fsmc_pin.control.gain_rule.GainScales`).
+
+        The blind gain rule (docs/tuning.md), with ``w = scales.bandwidth`` [rad/s]:
+
+        * ``kp = w^2``, ``kd = 2 w`` [1/s^2, 1/s]: error dynamics critically
+          damped at w (:func:`~fsmc_pin.control.gain_rule.error_gains`);
+        * ``mbar = scales.eig_min`` on every joint [kg m^2 or kg], the smallest
+          eigenvalue of M over the sampled workspace: then ``I - M^-1 Mbar``
+          has its eigenvalues in ``[0, 1)`` everywhere, the stability
+          condition with its upper margin whole. Without ``eig_min``, the
+          joints' ``inertia_min``, which satisfies only the diagonal reading
+          ``0 < Mbar < 2 M_ii`` (on ``paper_two_link``, whose M couples
+          strongly, that reading is not enough: spectral radius 5.3).
+
+        TDC has no switching gain: it needs no bound on what it does not model.
+        """
+        kp, kd = error_gains(scales)
+        if scales.eig_min is None:
+            mbar = np.asarray(scales.inertia_min, dtype=float)
+        else:
+            mbar = np.full(scales.nv, float(scales.eig_min))
+        return {"mbar": mbar, "kp": kp, "kd": kd}
