@@ -34,7 +34,6 @@ ALIASES = {
     "fsmc_pin.sweep": "fsmc_pin.studies.sweep",
     "fsmc_pin.reproduce": "fsmc_pin.studies.reproduce",
     "fsmc_pin.tuning": "fsmc_pin.studies.tuning",
-    "fsmc_pin.plots": "fsmc_pin.studies.plots",
     "fsmc_pin.commands": "fsmc_pin.cli",
     "fsmc_pin.commands._common": "fsmc_pin.cli._common",
 }

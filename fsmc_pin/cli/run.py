@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import json
+import logging
 import math
-import sys
 import time
 from pathlib import Path
 
 from ..errors import InputError
 from ..io import check_output_dir, safe_name
+from ..sim.plotting import joint_unit
 from ..sim.recording import check_record_every, check_run_memory
 from ..studies.scenarios import bundled_scenarios, load_scenario
 from ._common import format_table, json_ready, write_json
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["NAME", "HELP", "ORDER", "add_arguments", "run", "output_names"]
 
@@ -142,10 +145,7 @@ def _note_renamed(scenario_name: str, labels) -> None:
         if safe_name(text) != text
     ]
     if changed:
-        print(
-            f"fsmc-pin run: note: names changed to stay flat in --out: {', '.join(changed)}",
-            file=sys.stderr,
-        )
+        _log.warning("names changed to stay flat in --out: %s", ", ".join(changed))
 
 
 def run(args) -> int:
@@ -178,13 +178,21 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(json_ready(summary), indent=2, allow_nan=False))
         return 0
-    _print_table(scenario, summary, result.joint_names, m["cutoff_hz"])
+    _print_table(scenario, summary, result, m["cutoff_hz"])
     print()
     print(f"results written to {out}/")
     return 0
 
 
-def _print_table(scenario, summary: dict, joints, cutoff_hz: float) -> None:
+def _unit(quantity: str, types) -> str:
+    """`` [unit]`` of ``quantity`` for the joints ``types``, one unit per joint if they differ."""
+    units = [joint_unit(quantity, t) for t in types]
+    return f" [{units[0]}]" if len(set(units)) == 1 else f" [{' / '.join(units)}]"
+
+
+def _print_table(scenario, summary: dict, result, cutoff_hz: float) -> None:
+    joints = result.joint_names
+    types = result.metadata.get("joint_types") or [None] * len(joints)
     print(f"scenario {scenario.name}: {scenario.description}")
     print(f"duration {summary['duration']:g} s, joints: {', '.join(joints)}")
     print()
@@ -205,10 +213,10 @@ def _print_table(scenario, summary: dict, joints, cutoff_hz: float) -> None:
         )
     headers = [
         "controller",
-        "IAE [per joint]",
-        "max|e|",
-        "effort int tau^2",
-        "TV(tau)/s",
+        "IAE" + _unit("iae", types),
+        "max|e|" + _unit("max_abs_error", types),
+        "effort int tau^2" + _unit("effort", types),
+        "TV(tau)/s" + _unit("chattering_index", types),
         f"share>{cutoff_hz:g}Hz",
         "saturated",
         "engine",

@@ -112,6 +112,17 @@ class Result:
             )
         return dict(stored)
 
+    def plot(self, joints=None, signals=(), **kwargs):
+        """A figure of this result: position vs reference, error, torque, ``signals``.
+
+        See :func:`fsmc_pin.sim.plotting.plot_result` (``joints``: indices from 0
+        or names; ``signals``: the controller's signal names, e.g. ``("s", "kr")``).
+        Returns a :class:`matplotlib.figure.Figure`; nothing is saved or shown.
+        """
+        from .plotting import plot_result  # matplotlib only when a figure is drawn
+
+        return plot_result(self, joints, signals, **kwargs)
+
     # -- files ---------------------------------------------------------------
     def _arrays(self) -> dict:
         out = {k: getattr(self, k) for k in _ARRAYS}

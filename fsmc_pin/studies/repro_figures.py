@@ -1,8 +1,10 @@
 """The reproduction's figures and animations, from its saved runs.
 
-:func:`draw` writes the figures of every robot (:func:`~.plots.robot_figures`,
-on the pool if there is one), the IAE bar chart and one HTML animation per
-robot (FSMC and SMC side by side).
+:func:`draw` writes the figures of every robot (:func:`robot_figures`, on
+the pool if there is one), the IAE bar chart and one HTML animation per
+robot (FSMC and SMC side by side). The figures are drawn by
+:mod:`~fsmc_pin.studies.plots` and saved here, each as a PNG at
+:data:`~fsmc_pin.studies.plots.DPI` dpi with an SVG of the same name beside it.
 """
 
 from __future__ import annotations
@@ -10,12 +12,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from .. import viz
+from ..sim.plotting import save_figure
 from ..sim.result import load_result
 from . import plots
 from .repro_experiment import CONTEXT_CONTROLLERS, LABELS, MAIN_CONTROLLERS, ROBOTS
 from .repro_runs import lookup
 
-__all__ = ["draw", "html_job"]
+__all__ = ["draw", "html_job", "robot_figures"]
 
 
 def _jobs(out: Path, records) -> list[tuple]:
@@ -33,10 +36,54 @@ def _jobs(out: Path, records) -> list[tuple]:
     return jobs
 
 
+def _save(fig, path) -> None:
+    """``path`` (.png) at :data:`~.plots.DPI` dpi, and the SVG beside it."""
+    save_figure(fig, path, dpi=plots.DPI, svg=True)
+
+
 def _bar_chart(summary, out: Path) -> list[str]:
-    return plots.iae_bar_chart(
-        summary, str(out), controllers=MAIN_CONTROLLERS + CONTEXT_CONTROLLERS, labels=LABELS
+    fig = plots.iae_bar_chart(
+        summary, controllers=MAIN_CONTROLLERS + CONTEXT_CONTROLLERS, labels=LABELS
     )
+    _save(fig, out / "fig_iae.png")
+    return ["fig_iae.png"]
+
+
+def robot_figures(key: str, title: str, files: dict, out, labels: dict | None = None) -> tuple:
+    """All figures of one robot from its saved runs (label -> .npz); returns ("png", names).
+
+    Module-level so that a worker process can run it. ``labels`` maps a
+    controller label to its legend text; colours follow the order of
+    ``files``. Each PNG has its SVG beside it (same name, ``.svg``).
+    """
+    results = {label: load_result(path) for label, path in files.items()}
+    first = next(iter(results.values()))
+    n = first.q.shape[1]
+    names = plots.figure_names(key, n)
+    out = Path(out)
+    short = title.split(" (")[0]
+    colors = plots.controller_colors(results)
+    for j in range(n):
+        fig_no = f"Figure {4 + j}: " if key == "two_link" else ""
+        fig = plots.joint_figure(
+            results,
+            j,
+            f"{fig_no}{short}, {first.joint_names[j]}: FSMC vs SMC",
+            labels=labels,
+            colors=colors,
+        )
+        _save(fig, out / names[j])
+    written = list(names)
+    if "fsmc" in results and "kr" in results["fsmc"].signals:
+        name = f"fig_kr_{key}.png"
+        fig = plots.kr_figure(
+            results["fsmc"],
+            f"{short}: reaching gain kr(t) of the FSMC supervisor",
+            color=colors["fsmc"],
+        )
+        _save(fig, out / name)
+        written.append(name)
+    return "png", written
 
 
 def draw(out: Path, records, summary, *, html: bool, pool) -> dict:
@@ -58,12 +105,12 @@ def draw(out: Path, records, summary, *, html: bool, pool) -> dict:
     Returns
     -------
     dict
-        ``{"png": sorted file names, "html": file names}``.
+        ``{"png": sorted file names, "svg": the SVG beside each, "html": file names}``.
     """
     png, html_files = [], []
     calls = []
     for key, title, files in _jobs(out, records):
-        calls.append((plots.robot_figures, (key, title, files, str(out), LABELS)))
+        calls.append((robot_figures, (key, title, files, str(out), LABELS)))
         if html:
             calls.append((html_job, (key, title, files, str(out))))
     if pool is None:
@@ -75,7 +122,8 @@ def draw(out: Path, records, summary, *, html: bool, pool) -> dict:
         results = [f.result() for f in futs]
     for kind, names in results:
         (png if kind == "png" else html_files).extend(names)
-    return {"png": sorted(png), "html": html_files}
+    png = sorted(png)
+    return {"png": png, "svg": [p[: -len(".png")] + ".svg" for p in png], "html": html_files}
 
 
 def html_job(key, title, files, out) -> tuple:

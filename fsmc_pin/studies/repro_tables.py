@@ -1,11 +1,14 @@
 """The Markdown tables of the reproduction, from its summary (:func:`~.repro_summary.summarize`).
 
 Each ``render_*`` returns one table with its legend, as written to
-``<name>.md`` and included in ``report.md``.
+``<name>.md`` and included in ``report.md``. Every dimensional cell carries
+its unit, per joint (:func:`~fsmc_pin.sim.plotting.joint_unit`): rad and N m
+for a revolute joint, m and N for a prismatic one (the SCARA's joint 3).
 """
 
 from __future__ import annotations
 
+from ..sim.plotting import joint_unit
 from .markdown import md_table
 from .repro_experiment import (
     CLAIMS,
@@ -28,11 +31,27 @@ __all__ = [
 ]
 
 
-def fmt_joints(values, fmt="{:.4g}") -> str:
-    """Per-joint values joined by " / " (None: "never"; no values: "-")."""
+def fmt_joints(values, fmt="{:.4g}", units=None) -> str:
+    """Per-joint values joined by " / " (None: "never"; no values: "-").
+
+    ``units``: one unit per joint written after each value (``0.1 rad s / 0.02 m s``).
+    """
     if values is None:
         return "-"
-    return " / ".join("never" if v is None else fmt.format(v) for v in values)
+    units = list(units or ())
+    if len(units) != len(values):
+        units = [""] * len(values)
+    return " / ".join(
+        "never" if v is None else (fmt.format(v) + (f" {u}" if u else ""))
+        for v, u in zip(values, units)
+    )
+
+
+def _units(rob, quantity: str) -> list[str]:
+    """The unit of ``quantity`` on each joint of a robot of the summary."""
+    names = rob["joint_names"] or []
+    types = rob["joint_types"] or [None] * len(names)
+    return [joint_unit(quantity, t) for t in types]
 
 
 def yes_no(h) -> str:
@@ -40,13 +59,8 @@ def yes_no(h) -> str:
     return "n/a" if h is None else ("yes" if h else "no")
 
 
-def _unit(joint_type) -> str:
-    """Unit of a joint's IAE."""
-    return "m s" if joint_type and "prismatic" in str(joint_type).lower() else "rad s"
-
-
 def render_table3(summary) -> str:
-    """Table 3 rebuilt: IAE [rad s or m s] per joint of FSMC and SMC, chattering index, effort."""
+    """Table 3 rebuilt: IAE, chattering index, effort per joint of FSMC and SMC, with units."""
     head = [
         "robot",
         "joint",
@@ -62,7 +76,7 @@ def render_table3(summary) -> str:
     for key, rob in summary["robots"].items():
         f, s = rob["controllers"]["fsmc"], rob["controllers"]["smc"]
         names = rob["joint_names"] or []
-        types = rob["joint_types"] or [None] * len(names)
+        iae_u, ci_u, eff_u = (_units(rob, q) for q in ("iae", "chattering_index", "effort"))
         for j, name in enumerate(names):
             if "iae" not in f or "iae" not in s:
                 rows.append([key, name, "diverged"])
@@ -71,19 +85,20 @@ def render_table3(summary) -> str:
                 [
                     short_title(key),
                     name,
-                    f"{f['iae'][j]:.4g} {_unit(types[j])}",
-                    f"{s['iae'][j]:.4g} {_unit(types[j])}",
+                    f"{f['iae'][j]:.4g} {iae_u[j]}",
+                    f"{s['iae'][j]:.4g} {iae_u[j]}",
                     f"{f['iae'][j] / s['iae'][j]:.3g}",
-                    f"{f['chattering_index'][j]:.3g}",
-                    f"{s['chattering_index'][j]:.3g}",
-                    f"{f['effort'][j]:.4g}",
-                    f"{s['effort'][j]:.4g}",
+                    f"{f['chattering_index'][j]:.3g} {ci_u[j]}",
+                    f"{s['chattering_index'][j]:.3g} {ci_u[j]}",
+                    f"{f['effort'][j]:.4g} {eff_u[j]}",
+                    f"{s['effort'][j]:.4g} {eff_u[j]}",
                 ]
             )
     lines = [md_table(head, rows), ""]
     lines.append(
-        "IAE = int |qd - q| dt (eq. 32); chattering index = total variation of the applied "
-        "torque per second [N m/s]; effort = int tau^2 dt [N^2 m^2 s]."
+        "IAE = int |qd - q| dt (eq. 32) [rad s; m s for a prismatic joint]; chattering "
+        "index = total variation of the applied torque per second [N m/s; N/s]; effort = "
+        "int tau^2 dt [N^2 m^2 s; N^2 s]."
     )
     return "\n".join(lines) + "\n"
 
@@ -94,10 +109,10 @@ def render_context(summary) -> str:
         "robot",
         "controller",
         "IAE per joint",
-        "chattering index [N m/s]",
+        "chattering index per joint",
         "share > 10 Hz",
         "effort per joint",
-        "settling (s)",
+        "settling [s]",
     ]
     rows = []
     for key, rob in summary["robots"].items():
@@ -111,16 +126,18 @@ def render_context(summary) -> str:
                 [
                     name,
                     LABELS.get(label, label),
-                    fmt_joints(c["iae"]),
-                    fmt_joints(c["chattering_index"], "{:.3g}"),
+                    fmt_joints(c["iae"], units=_units(rob, "iae")),
+                    fmt_joints(c["chattering_index"], "{:.3g}", _units(rob, "chattering_index")),
                     fmt_joints(c["hf_power_share"], "{:.2f}"),
-                    fmt_joints(c["effort"]),
+                    fmt_joints(c["effort"], units=_units(rob, "effort")),
                     fmt_joints(c["settling_time"], "{:.2f}"),
                 ]
             )
     lines = [md_table(head, rows), ""]
     lines.append(
-        f"Per-joint values separated by ' / '. Settling: |e| < {summary['thresholds']['band']:g} "
+        "Per-joint values separated by ' / ' (N, not N m, for a prismatic joint); share "
+        "> 10 Hz is a fraction of the torque's power. Settling: |e| < "
+        f"{summary['thresholds']['band']:g} "
         "rad (m) from then on; never = still outside the band at the end."
     )
     return "\n".join(lines) + "\n"
@@ -166,6 +183,8 @@ def render_vs_boundary_layer(summary) -> str:
     rows = []
     for key, c in summary["vs_boundary_layer"].items():
         name = short_title(key)
+        rob = summary.get("robots", {}).get(key)
+        ci_u = _units(rob, "chattering_index") if rob else None
         if c is None:
             rows.append([name, "diverged"])
             continue
@@ -174,7 +193,8 @@ def render_vs_boundary_layer(summary) -> str:
                 name,
                 fmt_joints(c["iae_ratio"], "{:.2f}"),
                 f"{fmt_joints(c['hf_fsmc'], '{:.2f}')}; {fmt_joints(c['hf_bl'], '{:.2f}')}",
-                f"{fmt_joints(c['ci_fsmc'], '{:.3g}')}; {fmt_joints(c['ci_bl'], '{:.3g}')}",
+                f"{fmt_joints(c['ci_fsmc'], '{:.3g}', ci_u)}; "
+                f"{fmt_joints(c['ci_bl'], '{:.3g}', ci_u)}",
                 fmt_joints(c["effort_ratio_late"], "{:.2f}"),
                 yes_no(c["fsmc_better_iae"]),
                 yes_no(c["fsmc_chattering_free"] and c["bl_chattering_free"]),
@@ -193,6 +213,11 @@ def render_vs_boundary_layer(summary) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _iae_units(summary, key: str):
+    rob = summary.get("robots", {}).get(key)
+    return _units(rob, "iae") if rob else None
+
+
 def render_sensitivity(summary) -> str:
     """Per variant and robot: the IAE of FSMC and SMC and whether each claim holds."""
     keys = list(CLAIMS)
@@ -200,8 +225,8 @@ def render_sensitivity(summary) -> str:
         [
             row["variant"],
             short_title(row["robot"]),
-            fmt_joints(row["iae_fsmc"], "{:.3g}"),
-            fmt_joints(row["iae_smc"], "{:.3g}"),
+            fmt_joints(row["iae_fsmc"], "{:.3g}", _iae_units(summary, row["robot"])),
+            fmt_joints(row["iae_smc"], "{:.3g}", _iae_units(summary, row["robot"])),
             *(yes_no(row["claims"][k]["holds"]) for k in keys),
         ]
         for row in summary["sensitivity"]

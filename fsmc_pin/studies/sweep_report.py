@@ -1,23 +1,29 @@
 """The reports of a sweep: statistics per controller and metric, Markdown, figures.
 
 Computed from the records sorted by sample index, so they do not depend on
-the order the samples finished in or on interruptions.
+the order the samples finished in or on interruptions. Every metric carries
+its unit (``summary["units"]``, from the scenario's joint types: N, not N m,
+for a prismatic joint), shown in the Markdown table and on the figures'
+axes (:func:`~fsmc_pin.studies.plots.sweep_boxplots`,
+:func:`~fsmc_pin.studies.plots.sweep_histograms`).
 """
 
 from __future__ import annotations
 
-import io
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from ..errors import FsmcError
 from ..io import write_atomic, write_json
+from ..sim.plotting import joint_unit, save_figure
+from . import plots
 from .markdown import md_table
+from .scenarios import load_scenario
 from .sweep_params import params_hash
 
-__all__ = ["summarize", "summary_markdown", "write_reports"]
+__all__ = ["summarize", "summary_markdown", "write_reports", "metric_unit"]
 
 _PERCENTILES = (5, 50, 95)
 
@@ -39,6 +45,28 @@ def _stats(values: list[float], indices: list[int]) -> dict:
     out["worst"] = float(arr[k])
     out["worst_index"] = int(indices[k])
     return out
+
+
+def _joint_types(params: Mapping) -> dict | None:
+    """joint name -> type of the sweep's robot (None if its scenario no longer loads)."""
+    try:
+        robot = load_scenario(params["scenario"]).nominal_robot()
+    except (FsmcError, OSError, KeyError):
+        return None
+    return dict(zip(robot.joint_names, robot.joint_types))
+
+
+def metric_unit(key: str, joint_types: Mapping | None) -> str:
+    """Unit of a sweep metric ``<metric>.<joint>`` or ``<metric>.total``; "" if not known.
+
+    A total over joints of different types has both units (``rad s + m s``).
+    """
+    base, _, joint = key.partition(".")
+    types = joint_types or {}
+    if joint == "total" and types:
+        units = list(dict.fromkeys(joint_unit(base, t) for t in types.values()))
+        return " + ".join(units)
+    return joint_unit(base, types.get(joint))
 
 
 def summarize(records: Sequence[Mapping], params: Mapping) -> dict:
@@ -76,6 +104,10 @@ def summarize(records: Sequence[Mapping], params: Mapping) -> dict:
             "diverged": failures,
             "metrics": {k: _stats(values[k], idx[k]) for k in sorted(values)},
         }
+    types = _joint_types(params)
+    keys = {k for c in out["controllers"].values() for k in c["metrics"]}
+    out["joint_types"] = types
+    out["units"] = {k: metric_unit(k, types) for k in sorted(keys)}
     return out
 
 
@@ -87,15 +119,16 @@ def _g(x) -> str:
 _SUMMARY_HEAD = ("metric", "mean", "std", "p5", "p50", "p95", "worst", "worst sample")
 
 
-def _summary_row(key: str, s: Mapping) -> list[str]:
+def _summary_row(key: str, s: Mapping, unit: str) -> list[str]:
     """One metric's row of a controller's table (cells under :data:`_SUMMARY_HEAD`)."""
     stats = [_g(s[k]) for k in ("mean", "std", "p5", "p50", "p95", "worst")]
-    return [key, *stats, str(s["worst_index"])]
+    return [f"{key} [{unit}]" if unit else key, *stats, str(s["worst_index"])]
 
 
 def summary_markdown(summary: Mapping) -> str:
     """The summary as Markdown: one table per controller."""
     p = summary["params"]
+    units = summary.get("units") or {}
     pert = ", ".join(f"{k} ±{v}" for k, v in p["perturb"].items()) or "none"
     lines = [
         f"# Sweep of `{p['scenario']}`",
@@ -111,7 +144,10 @@ def summary_markdown(summary: Mapping) -> str:
             "",
             f"{c['samples']} runs, **{c['failures']} diverged**.",
             "",
-            md_table(_SUMMARY_HEAD, [_summary_row(k, s) for k, s in c["metrics"].items()]),
+            md_table(
+                _SUMMARY_HEAD,
+                [_summary_row(k, s, units.get(k, "")) for k, s in c["metrics"].items()],
+            ),
         ]
         if c["diverged"]:
             lines += ["", "Diverged samples:", ""]
@@ -136,58 +172,14 @@ def _plot_keys(summary: Mapping) -> list[str]:
 
 def _figures(out: Path, summary: Mapping, records: Sequence[Mapping]) -> None:
     """Write ``boxplots.png`` and ``histograms.png`` (totals and scalar indices) into ``out``."""
-    # Deferred: matplotlib is slow to import, and Agg is selected only when drawing.
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    names = list(summary["controllers"])
     keys = _plot_keys(summary)[:6]
-    if not keys:
-        return
-
-    def series(name, key):
-        vals = []
-        for rec in records:
-            run = rec["runs"].get(name)
-            if run and not run["diverged"] and run["metrics"].get(key) is not None:
-                vals.append(run["metrics"][key])
-        return vals
-
-    def save(fig, fname):
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=110)
-        plt.close(fig)
-        write_atomic(out / fname, buf.getvalue())
-
-    ncol = min(3, len(keys))
-    nrow = math.ceil(len(keys) / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.4 * nrow), squeeze=False)
-    for ax, key in zip(axes.flat, keys):
-        data = [series(n, key) for n in names]
-        ax.boxplot([d if d else [np.nan] for d in data], tick_labels=names)
-        ax.set_title(key)
-        ax.grid(True, alpha=0.3)
-    for ax in list(axes.flat)[len(keys) :]:
-        ax.set_visible(False)
-    fig.suptitle(f"{summary['params']['scenario']}: {summary['params']['samples']} plants")
-    fig.tight_layout()
-    save(fig, "boxplots.png")
-
-    fig, axes = plt.subplots(nrow, ncol, figsize=(4.2 * ncol, 3.4 * nrow), squeeze=False)
-    for ax, key in zip(axes.flat, keys):
-        for n in names:
-            d = series(n, key)
-            if d:
-                ax.hist(d, bins=min(30, max(5, len(d) // 4)), alpha=0.5, label=n)
-        ax.set_title(key)
-        ax.set_ylabel("samples")
-        ax.legend(fontsize=8)
-    for ax in list(axes.flat)[len(keys) :]:
-        ax.set_visible(False)
-    fig.tight_layout()
-    save(fig, "histograms.png")
+    for name, draw in (
+        ("boxplots.png", plots.sweep_boxplots),
+        ("histograms.png", plots.sweep_histograms),
+    ):
+        fig = draw(summary, records, keys)
+        if fig is not None:
+            save_figure(fig, out / name, dpi=plots.DPI)
 
 
 def write_reports(out, summary: Mapping, records: Sequence[Mapping], *, figures: bool = True):

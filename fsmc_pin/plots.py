@@ -1,0 +1,56 @@
+"""The figures of fsmc_pin, in one place: every function returns a matplotlib Figure.
+
+Nothing here saves or shows a figure unless asked: :func:`save_figure` writes
+one atomically (PNG, SVG or PDF by the suffix, optionally the SVG beside a
+PNG); a notebook displays a returned figure; ``fig=plt.figure()`` makes one
+that ``plt.show()`` opens. matplotlib is imported only when a figure is drawn
+(``import fsmc_pin.plots`` does not import it). docs/plotting.md has examples.
+
+Results (:mod:`fsmc_pin.sim.plotting`)
+    :func:`plot_result` (also ``Result.plot``), :func:`plot_results` (several
+    results overlaid, or ``layout="panels"``).
+Reproduction (:mod:`fsmc_pin.studies.plots`)
+    :func:`joint_figure`, :func:`kr_figure`, :func:`iae_bar_chart`.
+Sweeps (:mod:`fsmc_pin.studies.plots`)
+    :func:`sweep_boxplots`, :func:`sweep_histograms`.
+"""
+
+from __future__ import annotations
+
+from .sim.plotting import (
+    FIGURE_FORMATS,
+    PALETTE,
+    check_signals,
+    controller_colors,
+    is_chattering,
+    joint_unit,
+    plot_result,
+    plot_results,
+    resolve_joints,
+    save_figure,
+)
+from .studies.plots import (
+    iae_bar_chart,
+    joint_figure,
+    kr_figure,
+    sweep_boxplots,
+    sweep_histograms,
+)
+
+__all__ = [
+    "plot_result",
+    "plot_results",
+    "joint_figure",
+    "kr_figure",
+    "iae_bar_chart",
+    "sweep_boxplots",
+    "sweep_histograms",
+    "save_figure",
+    "controller_colors",
+    "is_chattering",
+    "joint_unit",
+    "check_signals",
+    "resolve_joints",
+    "PALETTE",
+    "FIGURE_FORMATS",
+]
