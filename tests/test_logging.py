@@ -85,7 +85,7 @@ def _warm():
 def test_progress_is_off_when_stderr_is_not_a_terminal(tmp_path, capsys, _warm):
     cap = _reproduce(tmp_path, capsys)  # pytest's captured stderr is not a terminal
     assert cap.err == ""
-    assert "Table 3" in cap.out
+    assert "| IAE FSMC |" in cap.out  # the results went to stdout
 
 
 def test_progress_when_asked_reaches_stderr_line_by_line(tmp_path, capsys, _warm):

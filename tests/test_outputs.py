@@ -200,7 +200,7 @@ def test_run_writes_flat_files_inside_out(
     assert main(["run", str(scenario), "--controller", label, "--duration", "0.02",
                  "--out", "o", "--json"]) == 0  # fmt: skip
     captured = capsys.readouterr()
-    assert "note: names changed" in captured.err
+    assert "warning: names changed" in captured.err
     summary = json.loads(captured.out)
     files = sorted(p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*") if p.is_file())
     assert [f for f in files if not f.startswith("a/b/c/work/")] == []

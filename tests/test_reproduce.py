@@ -21,12 +21,22 @@ def _trapz(t, y):
     return np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)[:, None], axis=0)
 
 
+def _saved_iae(path):
+    """IAE of a saved run: recomputed if kept whole, else the whole run's stored metrics."""
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(str(z["metadata_json"]))
+        if meta["simulate"]["record_every"] == 1:
+            return _trapz(z["t"], np.abs(z["qd"] - z["q"]))
+        return meta["metrics"]["iae"]
+
+
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
-    # A bare `fsmc-pin reproduce --quick` from a fresh folder: the default DIR.
+    # `fsmc-pin reproduce --quick` from a fresh folder: the default DIR; progress asked
+    # for, since stderr is a pipe here (tests/test_logging.py: none unless asked).
     cwd = tmp_path_factory.mktemp("fresh")
     proc = subprocess.run(
-        [sys.executable, "-m", "fsmc_pin.cli", "reproduce", "--quick"],
+        [sys.executable, "-m", "fsmc_pin.cli", "--progress", "reproduce", "--quick"],
         cwd=cwd,
         capture_output=True,
         text=True,
@@ -76,9 +86,28 @@ def test_quick_writes_every_file(quick_run):
     assert "| claim |" in proc.stdout
 
 
+def _check_saved_metrics(c, z, meta):
+    """The table's metrics ``c`` against the saved run: recomputed when it was kept whole;
+    else (stored at STORE_DT) its stored whole-run metrics, and the recorded samples agree."""
+    t, q, qd, tau = z["t"], z["q"], z["qd"], z["tau"]
+    every = meta["simulate"]["record_every"]
+    if every == 1:
+        np.testing.assert_allclose(c["iae"], _trapz(t, np.abs(qd - q)), rtol=1e-10)
+        np.testing.assert_allclose(c["effort"], _trapz(t, tau**2), rtol=1e-10)
+        tv = np.abs(np.diff(tau, axis=0)).sum(axis=0) / (t[-1] - t[0])
+        np.testing.assert_allclose(c["chattering_index"], tv, rtol=1e-10)
+        return
+    assert np.diff(t) == pytest.approx(rp.STORE_DT)
+    assert every * meta["simulate"]["dt"] == pytest.approx(rp.STORE_DT)
+    for key in ("iae", "effort", "chattering_index"):
+        np.testing.assert_allclose(c[key], meta["metrics"][key], rtol=1e-12, err_msg=key)
+    # the 100 Hz samples are those of the run: their IAE is the run's to a few per cent
+    np.testing.assert_allclose(c["iae"], _trapz(t, np.abs(qd - q)), rtol=0.05)
+
+
 def test_json_metrics_equal_those_recomputed_from_the_saved_runs(quick_run):
     out, _ = quick_run
-    checked = 0
+    checked = whole = 0
     for table in ("table3.json", "context.json"):
         data = json.loads((out / table).read_text())
         for key, rob in data["robots"].items():
@@ -86,22 +115,24 @@ def test_json_metrics_equal_those_recomputed_from_the_saved_runs(quick_run):
                 assert c["diverged"] is None, (key, label)
                 with np.load(out / c["file"], allow_pickle=False) as z:
                     meta = json.loads(str(z["metadata_json"]))
-                    t, q, qd, tau = z["t"], z["q"], z["qd"], z["tau"]
-                assert meta["controller"]["name"] == label
-                assert meta["reproduce"]["robot"] == key
-                assert meta["reproduce"]["plant"] == "perturbed"
-                assert t[-1] == pytest.approx(rp.QUICK_DURATION)
-                np.testing.assert_allclose(c["iae"], _trapz(t, np.abs(qd - q)), rtol=1e-10)
-                np.testing.assert_allclose(c["effort"], _trapz(t, tau**2), rtol=1e-10)
-                tv = np.abs(np.diff(tau, axis=0)).sum(axis=0) / (t[-1] - t[0])
-                np.testing.assert_allclose(c["chattering_index"], tv, rtol=1e-10)
+                    assert meta["controller"]["name"] == label
+                    assert meta["reproduce"]["robot"] == key
+                    assert meta["reproduce"]["plant"] == "perturbed"
+                    assert z["t"][-1] == pytest.approx(rp.QUICK_DURATION)
+                    _check_saved_metrics(c, z, meta)
+                whole += meta["simulate"]["record_every"] == 1
                 checked += 1
-    assert checked == 2 * 7
+    n_controllers = len(rp.MAIN_CONTROLLERS) + len(rp.CONTEXT_CONTROLLERS)
+    assert checked == 2 * n_controllers
+    assert whole == 2 * len(rp.MAIN_CONTROLLERS)  # the figures' runs are kept whole
     # Every run of the study (sensitivity included) is on disk with its IAE.
     summary = json.loads((out / "summary.json").read_text())
     for run in summary["runs"]:
         with np.load(out / run["file"], allow_pickle=False) as z:
-            iae = _trapz(z["t"], np.abs(z["qd"] - z["q"]))
+            meta = json.loads(str(z["metadata_json"]))
+            _check_saved_metrics(run, z, meta) if "effort" in run else None
+            stored = meta.get("metrics", {}).get("iae")
+            iae = _trapz(z["t"], np.abs(z["qd"] - z["q"])) if stored is None else stored
         np.testing.assert_allclose(run["iae"], iae, rtol=1e-10)
 
 
@@ -135,10 +166,7 @@ def test_boundary_layer_comparison_and_fast_rate_runs_follow_from_the_saved_runs
     for key in rp.ROBOTS:
         f = t3[key]["controllers"]["fsmc"]
         b = table[key]["controllers"]["smc_bl"]
-        with np.load(out / f["file"]) as zf, np.load(out / b["file"]) as zb:
-            ratio = _trapz(zf["t"], np.abs(zf["qd"] - zf["q"])) / _trapz(
-                zb["t"], np.abs(zb["qd"] - zb["q"])
-            )
+        ratio = np.array(_saved_iae(out / f["file"])) / np.array(_saved_iae(out / b["file"]))
         np.testing.assert_allclose(bl[key]["iae_ratio"], ratio, rtol=1e-10)
         assert bl[key]["fsmc_better_iae"] == bool(np.all(ratio < 1))
     # The 10 kHz runs are sampled at 0.1 ms, with the controller built at that rate.
@@ -149,8 +177,9 @@ def test_boundary_layer_comparison_and_fast_rate_runs_follow_from_the_saved_runs
     for run in fast:
         with np.load(out / run["file"], allow_pickle=False) as z:
             meta = json.loads(str(z["metadata_json"]))
-            assert np.diff(z["t"]) == pytest.approx(rp.FAST_DT)
+            assert np.diff(z["t"]) == pytest.approx(rp.STORE_DT)  # stored at 100 Hz
         assert meta["simulate"]["dt"] == pytest.approx(rp.FAST_DT)
+        assert meta["simulate"]["record_every"] == round(rp.STORE_DT / rp.FAST_DT)
         if "dt" in meta["controller"].get("params", {}):
             assert meta["controller"]["params"]["dt"] == pytest.approx(rp.FAST_DT)
 

@@ -295,9 +295,9 @@ def test_killed_sweep_resumes_to_the_same_summary_each_sample_once(tmp_path):
     assert not Path(killed, "summary.json").exists()
 
     # The same command again finishes the missing samples only.
-    proc = subprocess.run(
-        _cli(scen, killed, "--workers", "2"), capture_output=True, text=True, timeout=300
-    )
+    argv = _cli(scen, killed, "--workers", "2")
+    argv.insert(argv.index("sweep"), "--progress")  # stderr is a pipe: progress only if asked
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert "40/40 samples" in proc.stderr and "left" in proc.stderr
     after = store.read_bytes()

@@ -241,7 +241,36 @@ def _normalization_variants(scen: dict) -> list[dict]:
                     param=name,
                 )
             )
+    out.append(_active_ds_variant(scen))
     return out
+
+
+def active_ds_scale(scenario, duration: float | None = None) -> list[float]:
+    """ds_scale [rad/s^2 or m/s^2] that makes Table 1's s' input span [-1, 1]: per joint,
+    the largest |s'| of the baseline FSMC run after :data:`CLAIM_THRESHOLDS` ``t_start``.
+
+    With the default ds_scale the normalized s' stays below 1e-4 after the
+    start, so the table is read along its s' = 0 column only; this is the
+    normalization matched to the s' the controller actually sees. Measured
+    by one pilot run (the baseline FSMC, perturbed plant; compiled, well
+    under a second).
+    """
+    result = scenario.run("fsmc", duration=duration)
+    late = result.t >= CLAIM_THRESHOLDS["t_start"]
+    peak = np.abs(result.signals["ds"][late]).max(axis=0)
+    return [float(x) if x > 0 else 1.0 for x in peak]
+
+
+def _active_ds_variant(scen: dict) -> dict:
+    """The variant in which the s' input is active: ds_scale = the observed range of s'."""
+    per_robot = {key: active_ds_scale(sc) for key, sc in scen.items()}
+    return dict(
+        name="ds_active",
+        assumption="FSMC ds_scale (s' input near 0); here matched to the observed max |s'|",
+        robots=tuple(per_robot),
+        fsmc_params=per_robot,
+        param="ds_scale",
+    )
 
 
 def sensitivity_variants(quick: bool = False) -> list[dict]:

@@ -361,6 +361,36 @@ def _ds_input_lines(rob: dict) -> list[str]:
     return out
 
 
+def _ds_active_lines(summary) -> list[str]:
+    """What the FSMC does when Table 1's s' input is made to matter (variant ``ds_active``)."""
+    rows = {(r["variant"], r["robot"]): r for r in summary.get("sensitivity", [])}
+    out = []
+    for key in ROBOTS:
+        act, base = rows.get(("ds_active", key)), rows.get(("baseline", key))
+        if act is None or base is None or "chattering" not in act["claims"]:
+            continue
+        hf = act["claims"]["chattering"]["numbers"]["hf_fsmc"]
+        ci = act["claims"]["chattering"]["numbers"]["ci_fsmc"]
+        ci0 = base["claims"]["chattering"]["numbers"]["ci_fsmc"]
+        out.append(
+            f"\n{ROBOTS[key][1]}, s' input active (variant `ds_active`: ds_scale = the "
+            "largest |s'| the baseline FSMC sees after the start, so that s' / ds_scale spans "
+            f"[-1, 1]): IAE {fmt_joints(act['iae_fsmc'], '{:.3g}')} (baseline "
+            f"{fmt_joints(base['iae_fsmc'], '{:.3g}')}), share of torque power above 10 Hz "
+            f"after the start {fmt_joints(hf, '{:.2f}')}, chattering index "
+            f"{fmt_joints(ci, '{:.3g}')} (baseline {fmt_joints(ci0, '{:.3g}')}; IAE in rad s, "
+            "chattering index in N m/s, m s and N/s for a prismatic joint). "
+            "Making s' matter at 1 kHz turns the FSMC into a sample-rate limit cycle: "
+            "it is no longer chattering-free, whatever it does to the IAE."
+            if max(hf) >= summary["thresholds"]["hf_max"]
+            else f"\n{ROBOTS[key][1]}, s' input active (variant `ds_active`): IAE "
+            f"{fmt_joints(act['iae_fsmc'], '{:.3g}')} (baseline "
+            f"{fmt_joints(base['iae_fsmc'], '{:.3g}')}); still chattering-free "
+            f"(share above 10 Hz {fmt_joints(hf, '{:.2f}')})."
+        )
+    return out
+
+
 def discussion(summary) -> str:
     """Plain statements, drawn from the numbers, of where we agree with the paper and not."""
     rob = summary["robots"]
@@ -369,5 +399,6 @@ def discussion(summary) -> str:
     out += _dependence(summary)
     out.append(_WHY_MODEL_FREE)
     out += _ds_input_lines(rob)
+    out += _ds_active_lines(summary)
     out.append(_NORMALIZATION_NOTE)
     return "\n".join(out) + "\n"

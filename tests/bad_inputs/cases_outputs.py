@@ -1,7 +1,7 @@
 """Output targets, names from user text, result files, view options (issue 11, part "outputs").
 
 File names built from a scenario's ``name`` and its controller labels stay
-flat inside ``--out`` (a changed name gives exit 0 and one ``note`` line);
+flat inside ``--out`` (a changed name gives exit 0 and one ``warning`` line);
 ``--out`` and ``--html`` are checked before any work; every controller is
 built before the first one runs; a result file is checked on load; a full
 disk leaves no partial and no temporary file.
@@ -142,7 +142,7 @@ def _file(work: Path) -> None:
     (work / "f").write_text("a file")
 
 
-_NAME_NOTE = r"note: names changed to stay flat in --out"
+_NAME_NOTE = r"warning: names changed to stay flat in --out"
 
 CASES = [
     # -- names from user text: made flat, with one note; nothing outside --out
