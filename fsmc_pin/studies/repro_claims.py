@@ -73,11 +73,11 @@ def _chattering_claim(fsmc: dict, smc: dict, th: dict) -> dict:
     ts = f"after {th['t_start']:g} s"
     return {
         "holds": bool(np.all(hf < th["hf_max"])),
-        "value": f"{ts}: share > 10 Hz FSMC "
+        "value": f"{ts}: share > 10 Hz [-] FSMC "
         + ", ".join(f"{x:.2f}" for x in hf)
         + " (SMC "
         + ", ".join(f"{x:.2f}" for x in smc["hf_power_share_late"])
-        + "); TV(tau)/s FSMC "
+        + "); TV(tau)/s [N m/s, N/s if prismatic] FSMC "
         + ", ".join(f"{x:.3g}" for x in fsmc["chattering_index_late"])
         + " (SMC "
         + ", ".join(f"{x:.3g}" for x in smc["chattering_index_late"])
