@@ -38,7 +38,9 @@ _LAZY = {
     "load_scenario": ("studies.scenarios", "load_scenario"),
     "bundled_scenarios": ("studies.scenarios", "bundled_scenarios"),
     "make_controller": ("control", "make_controller"),
+    "suggest_gains": ("analysis.gains", "suggest_gains"),
     "metrics": ("sim.metrics", None),
+    "plots": ("plots", None),
     "trajectories": ("sim.trajectories", None),
 }
 

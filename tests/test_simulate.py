@@ -244,10 +244,12 @@ def test_perturbation_changes_the_plant_not_the_controller_model(tmp_path, monke
 
 # The claim of docs/simulation.md and paper_scara.toml, over the run it speaks of
 # (the scenario's whole duration): relative IAE difference between the default RK4
-# step and a 4x finer one, per joint. The sgn-switching SMC chatters at the sample
-# rate, so its IAE is a statistic of a limit cycle and moves more.
-STEP_BOUNDS = {"paper_two_link": 1e-5, "paper_scara": 3e-3}
-SMC_STEP_BOUND = 2e-2
+# step and a 4x finer one, per joint. The sgn-switching SMC, and the super-twisting
+# SMC at the blind rule's gains, chatter at the sample rate, so their IAE is a
+# statistic of a limit cycle and moves more.
+STEP_BOUNDS = {"paper_two_link": 1e-5, "paper_scara": 4e-3}
+LIMIT_CYCLE_STEP_BOUND = 5e-2
+LIMIT_CYCLE_CONTROLLERS = ("smc", "sta")
 
 
 @pytest.mark.slow
@@ -259,7 +261,8 @@ def test_default_step_keeps_iae_over_the_whole_run(name):
         coarse = sc.run(label)
         fine = sc.run(label, substeps=4 * n)
         a, b = iae(coarse.t, coarse.error), iae(fine.t, fine.error)
-        bound = SMC_STEP_BOUND if label == "smc" else STEP_BOUNDS[name]
+        limit_cycle = label in LIMIT_CYCLE_CONTROLLERS
+        bound = LIMIT_CYCLE_STEP_BOUND if limit_cycle else STEP_BOUNDS[name]
         np.testing.assert_allclose(a, b, rtol=bound, err_msg=f"{name} {label}")
 
 

@@ -165,6 +165,7 @@ def run(args) -> int:
         sat = result.metadata["saturation"]
         summary["controllers"][label] = {
             "controller": result.metadata["controller"]["name"],
+            "model_based": result.metadata["controller"]["model_based"],
             "engine": result.metadata["simulate"]["engine"],
             "engine_fallback": result.metadata["simulate"]["engine_fallback"],
             **m,

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Controller, as_gain, state_vector
+from .gain_rule import error_gains, torque_gains
 from .kernel import Kernel, kernel_step
 
 __all__ = ["PD", "PDGravity", "ComputedTorque", "pd_step", "pd_gravity_step", "ctc_step"]
@@ -96,6 +97,12 @@ class PD(Controller):
     def params(self) -> dict:
         return {"dt": self.dt, "kp": self.kp.tolist(), "kd": self.kd.tolist()}
 
+    @classmethod
+    def suggest_params(cls, scales) -> dict:
+        """The blind gain rule (docs/tuning.md): torque gains at the bandwidth, ``kp, kd``."""
+        kp, kd = torque_gains(scales)
+        return {"kp": kp, "kd": kd}
+
 
 class PDGravity(PD):
     """tau = kp E + kd E' + G(q), G from the nominal model (gravity compensation).
@@ -174,3 +181,9 @@ class ComputedTorque(Controller):
 
     def params(self) -> dict:
         return {"dt": self.dt, "kp": self.kp.tolist(), "kd": self.kd.tolist()}
+
+    @classmethod
+    def suggest_params(cls, scales) -> dict:
+        """The blind gain rule (docs/tuning.md): error-dynamics gains omega^2, 2 omega."""
+        kp, kd = error_gains(scales)
+        return {"kp": kp, "kd": kd}

@@ -40,6 +40,7 @@ import numpy as np
 from ..errors import GainError, InputError
 from . import fuzzy
 from .base import Controller, as_gain, state_vector
+from .gain_rule import model_free_bound, torque_gains
 from .kernel import Kernel
 
 __all__ = [
@@ -296,6 +297,12 @@ class AdaptiveFSMC(_FuzzySliding):
     def params(self) -> dict:
         return {**self._norm_params(), "k": self.k.tolist()}
 
+    @classmethod
+    def suggest_params(cls, scales) -> dict:
+        """The blind gain rule (docs/tuning.md): torque gains, k = the model-free bound."""
+        kp, kd = torque_gains(scales)
+        return {"kp": kp, "kd": kd, "k": model_free_bound(scales)}
+
 
 class FuzzySMC(_FuzzySliding):
     """The FSMC of Table 1 with a fixed reaching gain kr (no supervisor; model-free).
@@ -375,3 +382,9 @@ class FuzzySMC(_FuzzySliding):
         p = self._norm_params()
         del p["s_sup_scale"]
         return {**p, "kr": self.kr.tolist()}
+
+    @classmethod
+    def suggest_params(cls, scales) -> dict:
+        """The blind gain rule (docs/tuning.md): torque gains, kr = the model-free bound."""
+        kp, kd = torque_gains(scales)
+        return {"kp": kp, "kd": kd, "kr": model_free_bound(scales)}

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import GainError
 from .base import Controller, as_gain, state_vector
+from .gain_rule import boundary_layer, model_based_bound, torque_gains
 from .kernel import Kernel, kernel_step
 
 __all__ = ["SlidingModeController", "BoundaryLayerSMC", "smc_step"]
@@ -138,6 +139,12 @@ class SlidingModeController(Controller):
             p["phi"] = self.phi.tolist()
         return p
 
+    @classmethod
+    def suggest_params(cls, scales) -> dict:
+        """The blind gain rule (docs/tuning.md): torque gains, k = the model-based bound."""
+        kp, kd = torque_gains(scales)
+        return {"kp": kp, "kd": kd, "k": model_based_bound(scales)}
+
 
 class BoundaryLayerSMC(SlidingModeController):
     """Boundary-layer SMC: the SMC with ``sat(s / phi)`` instead of ``sgn(s)``.
@@ -160,3 +167,10 @@ class BoundaryLayerSMC(SlidingModeController):
         if phi is None:
             raise GainError("gain 'phi': smc_bl needs a boundary-layer width [rad/s or m/s]")
         super().__init__(robot, kp, kd, k, dt, phi=phi)
+
+    @classmethod
+    def suggest_params(cls, scales) -> dict:
+        """The SMC's rule plus ``phi = 0.7 k dt / m_min``, m_min the smallest eigenvalue of M."""
+        params = super().suggest_params(scales)
+        params["phi"] = boundary_layer(params["k"], scales)
+        return params

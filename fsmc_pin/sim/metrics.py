@@ -20,7 +20,10 @@ Definitions, for the error e(t) = qd(t) - q(t) of one joint on [t0, tf]:
 * high-frequency share = fraction of the power of the linearly detrended
   torque at frequencies above ``cutoff_hz`` (default 10 Hz), from its FFT
   (one-sided periodogram, DC excluded). 0 for a smooth torque, near 1 for a
-  torque dominated by switching.
+  torque dominated by switching. The *after-start* share is the same over
+  [t0 + 1 s, tf] (:data:`AFTER_START_S`; half the run if it is shorter than
+  2 s): a step of the initial error is broadband and would otherwise count
+  as chattering.
 """
 
 from __future__ import annotations
@@ -42,13 +45,17 @@ __all__ = [
     "total_variation_rate",
     "high_frequency_share",
     "chattering_index",
+    "after_start_share",
     "summary",
     "SummaryAccumulator",
     "DEFAULT_CUTOFF_HZ",
+    "AFTER_START_S",
 ]
 
 #: Cut-off frequency [Hz] above which torque power counts as chattering.
 DEFAULT_CUTOFF_HZ = 10.0
+#: Start of the window of the after-start high-frequency share [s after t0].
+AFTER_START_S = 1.0
 
 
 def _check(t, y):
@@ -139,6 +146,19 @@ def chattering_index(t, tau) -> np.ndarray:
     return total_variation_rate(t, tau)
 
 
+def _after_start_index(n: int, dt: float) -> int:
+    """First sample of the after-start window on a uniform grid of ``n`` samples ``dt`` apart."""
+    start = min(AFTER_START_S, 0.5 * (n - 1) * dt)
+    return min(int(np.ceil(start / dt - 1e-9)), n - 2)
+
+
+def after_start_share(t, tau, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> np.ndarray:
+    """:func:`high_frequency_share` over [t0 + :data:`AFTER_START_S`, tf], per joint."""
+    t = np.asarray(t, dtype=float)
+    i0 = _after_start_index(t.size, float(t[-1] - t[0]) / max(t.size - 1, 1))
+    return high_frequency_share(t[i0:], np.asarray(tau, dtype=float)[i0:], cutoff_hz)
+
+
 def summary(result, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
     """Every metric of a :class:`~fsmc_pin.sim.result.Result`, JSON-ready, per joint lists."""
     t = result.t
@@ -153,6 +173,7 @@ def summary(result, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
         "effort": effort(t, tau).tolist(),
         "chattering_index": chattering_index(t, tau).tolist(),
         "hf_power_share": high_frequency_share(t, tau, cutoff_hz).tolist(),
+        "hf_power_share_after_start": after_start_share(t, tau, cutoff_hz).tolist(),
         "cutoff_hz": float(cutoff_hz),
     }
 
@@ -245,13 +266,15 @@ class SummaryAccumulator:
         """The dict of :func:`summary`, from every sample added (once: it frees the torque)."""
         span = self.t_last - self.t0
         dt = span / (self.filled - 1)  # the simulator's grid is uniform
-        hf = []
+        hf, hf_after = [], []
+        i0 = _after_start_index(self.filled, dt)
         while self.tau:
             fh = self.tau.pop(0)
             fh.seek(0)
             column = np.fromfile(fh, dtype=np.float64)
             fh.close()
             hf.append(_hf_share_uniform(dt, column, self.cutoff_hz))
+            hf_after.append(_hf_share_uniform(dt, column[i0:], self.cutoff_hz))
             del column
         s = self.sums
         return {
@@ -263,5 +286,6 @@ class SummaryAccumulator:
             "effort": s["effort"].tolist(),
             "chattering_index": (s["tv"] / span).tolist(),
             "hf_power_share": [float(x) for x in hf],
+            "hf_power_share_after_start": [float(x) for x in hf_after],
             "cutoff_hz": self.cutoff_hz,
         }

@@ -85,6 +85,7 @@ def sweep_params(
     scenario_digest: str | None = None,
     extra_controllers: Mapping[str, str] | None = None,
     inputs: Mapping | None = None,
+    controller_params: Mapping[str, Mapping] | None = None,
 ) -> dict:
     """The canonical, JSON-ready parameters of a sweep (what the manifest holds).
 
@@ -114,6 +115,9 @@ def sweep_params(
     inputs : mapping, optional
         Fingerprints of the other inputs (URDF, meshes, robot model,
         controller files; :func:`.sweep_inputs.input_fingerprints`).
+    controller_params : mapping, optional
+        Label -> the constructor's parameters (JSON-ready), replacing the
+        scenario's for that label (``fsmc-pin compare --gains auto``).
     """
     if isinstance(samples, bool) or int(samples) != samples or samples <= 0:
         raise InputError(f"--samples {samples}: must be a positive integer")
@@ -143,6 +147,8 @@ def sweep_params(
     }
     if extra_controllers:  # only then, so that the hash of older sweeps is unchanged
         params["extra_controllers"] = dict(extra_controllers)
+    if controller_params:  # likewise: absent unless given
+        params["controller_params"] = {k: dict(v) for k, v in controller_params.items()}
     if inputs is not None:
         params["inputs"] = dict(inputs)
     return params
@@ -176,6 +182,7 @@ def resolve_params(
     controllers: Sequence[str] | None = None,
     seed: int = 0,
     duration: float | None = None,
+    controller_params: Mapping[str, Mapping] | None = None,
 ) -> dict:
     """:func:`sweep_params` completed from the scenario file itself.
 
@@ -184,19 +191,23 @@ def resolve_params(
     Defaults taken from the scenario: the controllers (all its labels) and
     the perturbation fractions (its ``[perturbation]`` table; an ``inertia``
     equal to ``mass`` is dropped so that each body is scaled as a whole, as
-    the scenario's own unseeded 1 + p does).
+    the scenario's own unseeded 1 + p does). ``controller_params`` (keyed
+    like ``controllers``) replaces the parameters of those controllers.
     """
     sc = load_scenario(scenario)
-    labels, extra = [], {}
+    labels, extra, gains = [], {}, {}
     for name in controllers or list(sc.controllers):
         if name in sc.controllers:
-            labels.append(name)
-            continue
-        # Not a label of the scenario: a controller spec, run with its defaults.
-        spec = _absolute_spec(name)
-        label = sc.add_controller(spec)
+            label = name
+        else:
+            # Not a label of the scenario: a controller spec, run with its defaults.
+            spec = _absolute_spec(name)
+            label = sc.add_controller(spec)
+            extra[label] = spec
         labels.append(label)
-        extra[label] = spec
+        if controller_params and name in controller_params:
+            gains[label] = dict(controller_params[name])
+            sc.controllers[label]["params"] = dict(gains[label])
     if perturb is None:
         p = sc.perturbation
         perturb = {"mass": p["mass"], "friction": p["friction"]}
@@ -212,6 +223,7 @@ def resolve_params(
         duration=duration,
         scenario_digest=digest,
         extra_controllers=extra,
+        controller_params=gains,
     )
     dt = sc.simulation["dt"]
     if duration is not None:  # finite and > 0: sweep_params checked it

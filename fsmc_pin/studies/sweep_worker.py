@@ -59,6 +59,8 @@ class _Context:
         self.scenario = sc = load_scenario(params["scenario"])
         for label, spec in params.get("extra_controllers", {}).items():
             sc.add_controller(spec, label=label)
+        for label, gains in params.get("controller_params", {}).items():
+            sc.controllers[label]["params"] = dict(gains)  # e.g. compare --gains auto
         self.nominal = sc.nominal_robot()
         self.duration = params["duration"] or sc.duration
         self.reference = sc.make_reference()
@@ -94,6 +96,7 @@ class _Context:
             "effort": _with_total(m["effort"], names),
             "max_abs_error": m["max_abs_error"],
             "hf_power_share": m["hf_power_share"],
+            "hf_power_share_after_start": m["hf_power_share_after_start"],
         }
 
 

@@ -1,0 +1,158 @@
+"""``fsmc-pin compare SCENARIO [SCENARIO ...]``: every controller on every scenario, N plants.
+
+Thin over :func:`fsmc_pin.studies.compare.compare`: one resumable sweep per
+scenario in ``DIR/<scenario>/`` (local pool or Dask), then the leaderboard
+(``DIR/leaderboard.json``, ``leaderboard.md``) and its figures. Everything is
+checked before any folder is touched; a killed compare resumes when the same
+command is run again (SIGTERM stops it like Ctrl-C, exit status 143).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+
+from ..analysis.gains import DEFAULT_BANDWIDTH_HZ
+from ..log import PROGRESS
+from ..studies.compare import GAINS, compare
+from ..studies.scenarios import bundled_scenarios
+from ._common import format_table, json_ready
+from .sweep import parse_perturb
+
+NAME = "compare"
+HELP = (
+    "compare every controller on every scenario over N perturbed plants: a leaderboard "
+    "(resumable; local pool or Dask)"
+)
+ORDER = 45
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument(
+        "scenarios",
+        nargs="+",
+        metavar="SCENARIO",
+        help="bundled scenario names (" + ", ".join(bundled_scenarios()) + ") or .toml files",
+    )
+    parser.add_argument(
+        "--controller",
+        "-c",
+        action="append",
+        default=None,
+        metavar="SPEC",
+        help="scenario label or controller spec (repeatable; default: each scenario's "
+        "labels, with --gains auto every controller that has a gain rule)",
+    )
+    parser.add_argument(
+        "--samples", "-n", type=int, default=20, metavar="N", help="perturbed plants (default 20)"
+    )
+    parser.add_argument(
+        "--perturb",
+        nargs="+",
+        action="extend",
+        default=None,
+        metavar="KEY=P",
+        help="relative model error per quantity (mass, friction, inertia); default: the scenario's",
+    )
+    parser.add_argument(
+        "--duration", type=float, default=None, metavar="T", help="simulated time per run [s]"
+    )
+    parser.add_argument(
+        "--gains",
+        choices=GAINS,
+        default="scenario",
+        help="the scenarios' [controllers.*] tables, or the blind gain rule (suggest_gains)",
+    )
+    parser.add_argument(
+        "--bandwidth",
+        type=float,
+        default=DEFAULT_BANDWIDTH_HZ,
+        metavar="HZ",
+        help=f"the gain rule's bandwidth [Hz] (default {DEFAULT_BANDWIDTH_HZ:g})",
+    )
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="master seed (default 0)")
+    parser.add_argument(
+        "--out",
+        "-o",
+        default="compare",
+        metavar="DIR",
+        help="comparison folder (default: compare); the same command resumes it",
+    )
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers", "-j", type=int, default=None, metavar="K", help="local processes"
+    )
+    where.add_argument(
+        "--scheduler", default=None, metavar="ADDRESS", help="a dask.distributed scheduler"
+    )
+    parser.add_argument(
+        "--doc", default=None, metavar="FILE", help="also write the report as this Markdown file"
+    )
+    parser.add_argument("--no-figures", action="store_true", help="do not draw the PNG figures")
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress (as the global --no-progress)"
+    )
+    parser.add_argument("--json", action="store_true", help="print the leaderboard as JSON")
+
+
+def _table(rows) -> str:
+    def g(x):
+        return "-" if x is None else f"{x:.4g}"
+
+    body = [
+        [
+            r["scenario"],
+            r["rank"],
+            r["controller"],
+            "yes" if r["model_based"] else "no",
+            r["gains"],
+            g(r["iae_mean"]),
+            g(r["iae_p95"]),
+            g(r["hf_power_share_max"]),
+            g(r["chattering_index"]),
+            g(r["effort"]),
+            f"{r['diverged']}/{r['samples']}",
+        ]
+        for r in rows
+    ]
+    head = [
+        "scenario",
+        "#",
+        "controller",
+        "model",
+        "gains",
+        "IAE mean",
+        "IAE p95",
+        "HF max",
+        "chattering",
+        "effort",
+        "diverged",
+    ]
+    return format_table(head, body)
+
+
+def run(args) -> int:
+    t0 = time.monotonic()
+    board = compare(
+        args.scenarios,
+        args.out,
+        controllers=args.controller,
+        samples=args.samples,
+        perturb=parse_perturb(args.perturb),
+        duration=args.duration,
+        gains=args.gains,
+        bandwidth=args.bandwidth,
+        seed=args.seed,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=False if args.no_progress else getattr(args, "progress", None),
+        figures=not args.no_figures,
+        doc=args.doc,
+    )
+    if args.json:
+        print(json.dumps(json_ready(board["rows"]), indent=2, allow_nan=False))
+    else:
+        print(_table(board["rows"]))
+        print(f"leaderboard: {args.out}/leaderboard.md, leaderboard.json (+ figures)")
+    PROGRESS.info("wall time %.1f s", time.monotonic() - t0)
+    return 0

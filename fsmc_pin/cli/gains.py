@@ -1,0 +1,137 @@
+"""``fsmc-pin gains ROBOT``: every controller's gains by the blind gain rule.
+
+Thin over :func:`fsmc_pin.analysis.gains.suggest_gains`: the arm's scales are
+sampled once (as ``fsmc-pin check`` samples), then each controller class's
+``suggest_params`` turns them into its constructor's parameters. ``--toml``
+prints ``[controllers.NAME]`` tables ready to paste into a scenario; the rule
+is documented in docs/tuning.md ("The blind gain rule").
+"""
+
+from __future__ import annotations
+
+import json
+import re
+
+from ..analysis.gains import DEFAULT_BANDWIDTH_HZ, gain_scales, has_gain_rule, suggest_gains
+from ..control.registry import available_controllers, controller_parameters, resolve_controller
+from ._common import add_robot_arguments, format_table, json_ready, robot_from_args
+
+__all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run", "toml_tables"]
+
+NAME = "gains"
+HELP = "suggest every controller's gains for an arm by the blind gain rule (docs/tuning.md)"
+ORDER = 25
+
+
+def add_arguments(parser) -> None:
+    add_robot_arguments(parser)
+    parser.add_argument(
+        "--controller",
+        "-c",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="controller spec (repeatable; default: every controller with a gain rule)",
+    )
+    parser.add_argument(
+        "--bandwidth",
+        type=float,
+        default=DEFAULT_BANDWIDTH_HZ,
+        metavar="HZ",
+        help=f"closed-loop bandwidth [Hz] (default {DEFAULT_BANDWIDTH_HZ:g}, docs/tuning.md)",
+    )
+    parser.add_argument(
+        "--dt", type=float, default=1e-3, metavar="S", help="sample time [s] (default 0.001)"
+    )
+    out = parser.add_mutually_exclusive_group()
+    out.add_argument(
+        "--toml", action="store_true", help="print [controllers.NAME] tables for a scenario"
+    )
+    out.add_argument("--json", action="store_true", help="print JSON: scales and gains")
+
+
+def _label(name: str) -> str:
+    """A TOML bare key for a controller's table (a spec such as ``file.py:Class`` is reduced)."""
+    tail = name.rpartition(":")[2] or name
+    return re.sub(r"[^A-Za-z0-9_-]", "_", tail)
+
+
+def _num(x: float) -> str:
+    """A float in TOML: 6 significant digits, always a float literal."""
+    text = f"{x:.6g}"
+    return text if any(c in text for c in ".en") else text + ".0"
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_num(v) for v in value) + "]"
+    return _num(value)
+
+
+def toml_tables(gains: dict, header: str = "") -> str:
+    """``{controller spec: params}`` as ``[controllers.NAME]`` tables (TOML text)."""
+    lines = [f"# {line}" for line in header.splitlines()]
+    for spec, params in gains.items():
+        lines += ["", f"[controllers.{_label(spec)}]", f"controller = {json.dumps(spec)}"]
+        lines += [f"{key} = {_toml_value(value)}" for key, value in params.items()]
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _cell(value) -> str:
+    if isinstance(value, list):
+        return " ".join(f"{v:.4g}" for v in value)
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def _specs(args) -> list[str]:
+    if args.controller:
+        return list(dict.fromkeys(args.controller))
+    return [info.name for info in available_controllers() if has_gain_rule(info.cls)]
+
+
+def run(args) -> int:
+    robot = robot_from_args(args)
+    scales = gain_scales(robot, bandwidth=args.bandwidth, dt=args.dt)
+    gains = {spec: suggest_gains(robot, spec, scales=scales) for spec in _specs(args)}
+    header = (
+        f"fsmc-pin gains {args.robot}: blind gain rule (docs/tuning.md), "
+        f"bandwidth {args.bandwidth:g} Hz (omega = {scales.bandwidth:.4g} rad/s), dt {args.dt:g} s"
+    )
+    if args.toml:
+        print(toml_tables(gains, header), end="")
+        return 0
+    if args.json:
+        doc = {
+            "robot": robot.name,
+            "joints": robot.joint_names,
+            "bandwidth_hz": args.bandwidth,
+            "omega": scales.bandwidth,
+            "dt": args.dt,
+            "scales": {k: v for k, v in vars(scales).items() if k not in ("bandwidth", "dt")},
+            "controllers": gains,
+        }
+        print(json.dumps(json_ready(doc), indent=2, allow_nan=False))
+        return 0
+    print(header)
+    print(f"joints: {', '.join(robot.joint_names)}")
+    print()
+    rows = []
+    for spec, params in gains.items():
+        units = {p["name"]: p["unit"] for p in controller_parameters(resolve_controller(spec).cls)}
+        for key, value in params.items():
+            rows.append([spec, key, units.get(key) or "-", _cell(value)])
+    print(format_table(["controller", "parameter", "unit", "value (per joint)"], rows))
+    print()
+    print(
+        "scales: inertia max "
+        + _cell(scales.inertia_max.tolist())
+        + f", |G| max {_cell(scales.gravity_max.tolist())}"
+        + f", |H| max {_cell(scales.friction_max.tolist())}"
+        + f", |N q'| max {_cell(scales.coriolis_max.tolist())}"
+        + f", min eig M {scales.eig_min:.4g}"
+    )
+    return 0

@@ -1,0 +1,226 @@
+"""Every controller on every scenario over N perturbed plants: the leaderboard.
+
+:func:`compare` is a set of sweeps (:mod:`fsmc_pin.studies.sweep`), one per
+scenario, in the folders ``DIR/<scenario>/``: the same durable, resumable
+store, local pool or Dask, and the same kill handling; a killed compare run
+again with the same arguments recomputes only the samples that were not
+finished. The gains come from each scenario's ``[controllers.*]`` tables
+(``gains="scenario"``) or from the blind gain rule
+(:func:`fsmc_pin.analysis.gains.suggest_gains`, ``gains="auto"``), which
+then replaces a scenario's table whole; in scenario mode a controller the
+scenario has no table for takes the rule's gains if its class has a rule,
+else its constructor's defaults.
+
+``DIR/leaderboard.json`` holds one row per (scenario, controller)
+(:func:`.compare_report.leaderboard_rows`), ``DIR/leaderboard.md`` the same
+as a Markdown table, and the figures ``DIR/iae_vs_chattering.png`` and
+``DIR/iae_boxplots.png``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+from ..analysis.gains import DEFAULT_BANDWIDTH_HZ, gain_scales, has_gain_rule, suggest_gains
+from ..control.registry import available_controllers, resolve_controller
+from ..errors import ControllerError, InputError, ScenarioError
+from ..io import check_output_dir, check_output_file, safe_name
+from .compare_report import write_leaderboard
+from .scenarios import load_scenario
+from .sweep import check_scheduler, resolve_params, run_sweep
+
+__all__ = ["GAINS", "compare", "compare_plan"]
+
+#: Where the gains come from: the scenario's tables, or the blind gain rule.
+GAINS = ("scenario", "auto")
+
+
+def _controller_names(sc, controllers, gains: str) -> list[str]:
+    """The controllers to run on ``sc``: those given, else its labels (scenario) or every rule."""
+    if controllers:
+        return list(dict.fromkeys(controllers))
+    if gains == "scenario":
+        return list(sc.controllers)
+    return [info.name for info in available_controllers() if has_gain_rule(info.cls)]
+
+
+def _gains_for(sc, names, gains: str, bandwidth: float) -> tuple[dict, dict, dict]:
+    """name -> (parameters replacing the scenario's, where the gains come from, (spec, class))."""
+    nominal = sc.nominal_robot()
+    scales = None
+    params, source, classes = {}, {}, {}
+    for name in names:
+        entry = sc.controllers.get(name)
+        spec = entry["controller"] if entry else name
+        base = entry.get("base_dir", sc.base_dir) if entry else None
+        try:
+            cls = resolve_controller(spec, base_dir=base).cls
+        except ControllerError:
+            if entry is None and ":" not in name:
+                raise ScenarioError(
+                    f"{sc.source}: no controller '{name}' (has: {', '.join(sc.controllers)}) "
+                    "and no such controller in the registry (or give 'module:Class' or "
+                    "'file.py:Class')"
+                ) from None
+            raise
+        classes[name] = (spec, cls)
+        if gains == "scenario" and (entry is not None or not has_gain_rule(cls)):
+            source[name] = "scenario" if entry is not None else "defaults"
+            continue
+        if scales is None:  # one sampling of the arm for every controller
+            scales = gain_scales(nominal, bandwidth=bandwidth, dt=float(sc.simulation["dt"]))
+        params[name] = suggest_gains(nominal, cls, scales=scales)
+        source[name] = "auto"
+    return params, source, classes
+
+
+def compare_plan(
+    scenarios: Sequence[str],
+    *,
+    controllers: Sequence[str] | None = None,
+    samples: int = 20,
+    perturb: Mapping | None = None,
+    duration: float | None = None,
+    gains: str = "scenario",
+    bandwidth: float = DEFAULT_BANDWIDTH_HZ,
+    seed: int = 0,
+) -> list[dict]:
+    """Check everything and build each scenario's sweep; nothing is written.
+
+    Returns
+    -------
+    list of dict
+        Per scenario: ``scenario`` (its name), ``spec`` (as given),
+        ``folder`` (its sub-folder name), ``params`` (the sweep's
+        :func:`~.sweep.resolve_params`), and per label ``gains``
+        ("scenario", "auto" or "defaults"), ``specs`` and ``model_based``.
+    """
+    if isinstance(scenarios, str) or not scenarios:
+        raise InputError("compare: give at least one scenario")
+    if gains not in GAINS:
+        raise InputError(f"--gains {gains!r}: must be one of {', '.join(GAINS)}")
+    plan, folders = [], set()
+    for spec in scenarios:
+        sc = load_scenario(spec)
+        names = _controller_names(sc, controllers, gains)
+        overrides, source, classes = _gains_for(sc, names, gains, bandwidth)
+        params = resolve_params(
+            spec,
+            samples=samples,
+            perturb=perturb,
+            controllers=names,
+            seed=seed,
+            duration=duration,
+            controller_params=overrides,
+        )
+        folder = safe_name(sc.name, "scenario name")
+        if folder in folders:
+            raise InputError(f"compare: two scenarios are named '{sc.name}'")
+        folders.add(folder)
+        labels = dict(zip(names, params["controllers"]))
+        plan.append(
+            {
+                "scenario": sc.name,
+                "spec": str(spec),
+                "folder": folder,
+                "params": params,
+                "gains": {labels[n]: source[n] for n in names},
+                "specs": {labels[n]: classes[n][0] for n in names},
+                "model_based": {
+                    labels[n]: bool(getattr(classes[n][1], "model_based", False)) for n in names
+                },
+            }
+        )
+    return plan
+
+
+def compare(
+    scenarios: Sequence[str],
+    out,
+    *,
+    controllers: Sequence[str] | None = None,
+    samples: int = 20,
+    perturb: Mapping | None = None,
+    duration: float | None = None,
+    gains: str = "scenario",
+    bandwidth: float = DEFAULT_BANDWIDTH_HZ,
+    seed: int = 0,
+    workers: int | None = None,
+    scheduler=None,
+    progress: bool | None = None,
+    figures: bool = True,
+    doc=None,
+) -> dict:
+    """Run every controller on every scenario over ``samples`` perturbed plants.
+
+    Parameters
+    ----------
+    scenarios : sequence of str
+        Bundled scenario names or scenario TOML files.
+    out : path
+        The comparison folder; ``out/<scenario>/`` is each scenario's sweep.
+    controllers : sequence of str, optional
+        Scenario labels or controller specs (default: each scenario's
+        labels; with ``gains="auto"`` every controller that has a gain rule).
+    samples : int
+        Perturbed plants N per scenario.
+    perturb : mapping, optional
+        Fractions per quantity (default: each scenario's ``[perturbation]``).
+    duration : float, optional
+        Simulated time per run [s] (default: each scenario's).
+    gains : {"scenario", "auto"}
+        The scenario's tables, or :func:`~fsmc_pin.analysis.gains.suggest_gains`.
+    bandwidth : float
+        The rule's closed-loop bandwidth [Hz] (``gains="auto"``).
+    seed : int
+        Master seed of the plants (sample ``i`` of every scenario: ``(seed, i)``).
+    workers, scheduler
+        Local pool size, or a Dask scheduler address (not both).
+    progress : bool, optional
+        Progress of each sweep (default: on a terminal only).
+    figures : bool
+        Write the PNG figures.
+    doc : path, optional
+        Also write the leaderboard as this Markdown report, its figures
+        copied beside it as ``img/<doc stem>_*.png``.
+
+    Returns
+    -------
+    dict
+        ``{"rows": [...], "scenarios": [...], "samples": N, ...}``, what
+        ``leaderboard.json`` holds under ``rows``.
+
+    Raises
+    ------
+    FsmcError
+        On any bad input, before any folder is written.
+    """
+    if scheduler is not None and workers is not None:
+        raise InputError("give either --workers or --scheduler, not both")
+    if scheduler is not None and isinstance(scheduler, str):
+        check_scheduler(scheduler)
+    out = check_output_dir(out)
+    if doc is not None:
+        doc = check_output_file(doc, "--doc")
+        check_output_dir(Path(doc).parent / "img", "--doc")
+    plan = compare_plan(
+        scenarios,
+        controllers=controllers,
+        samples=samples,
+        perturb=perturb,
+        duration=duration,
+        gains=gains,
+        bandwidth=bandwidth,
+        seed=seed,
+    )
+    for item in plan:
+        run_sweep(
+            item["params"],
+            out / item["folder"],
+            workers=workers,
+            scheduler=scheduler,
+            progress=progress,
+        )
+    meta = {"samples": int(samples), "seed": int(seed), "gains": gains, "bandwidth_hz": bandwidth}
+    return write_leaderboard(out, plan, meta, figures=figures, doc=doc)

@@ -1,0 +1,176 @@
+"""`fsmc-pin compare`: the leaderboard, its files, resuming after a kill, bad inputs.
+
+Also the after-start high-frequency share that the leaderboard reports, in
+the metrics and in `fsmc-pin run --json`.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from two_link_scenario import two_link_scenario
+
+from fsmc_pin.cli import main
+from fsmc_pin.sim import metrics
+from fsmc_pin.studies.compare import compare
+from fsmc_pin.studies.compare_report import LEADERBOARD_KEYS
+
+SHORT = two_link_scenario(
+    name="compare_test",
+    description="two-link arm, short runs",
+    duration=1.0,
+    controllers="""
+[controllers.pd]
+kp = 55.0
+kd = 22.0
+
+[controllers.smc_bl]
+kp = 55.0
+kd = 22.0
+k = 50.0
+phi = 0.234
+""",
+)
+
+
+@pytest.fixture()
+def scenario(tmp_path):
+    path = tmp_path / "short.toml"
+    path.write_text(SHORT)
+    return path
+
+
+def test_compare_writes_the_leaderboard_and_figures(tmp_path, scenario):
+    out = tmp_path / "cmp"
+    doc = tmp_path / "docs" / "bench.md"
+    board = compare(
+        [str(scenario)],
+        out,
+        controllers=["pd", "smc_bl", "ctc"],
+        samples=2,
+        workers=1,
+        progress=False,
+        doc=doc,
+    )
+    rows = json.loads((out / "leaderboard.json").read_text())
+    assert rows == json.loads(json.dumps(board["rows"]))
+    assert [r["controller"] for r in rows] and len(rows) == 3
+    for r in rows:
+        assert set(LEADERBOARD_KEYS) <= set(r)
+        assert r["scenario"] == "compare_test" and r["diverged"] == 0 and r["samples"] == 2
+        assert 0 < r["iae_mean"] and r["iae_p95"] > 0
+        assert 0.0 <= r["hf_power_share_max"] <= 1.0
+        assert r["chattering_index"] > 0 and r["effort"] > 0
+    by = {r["controller"]: r for r in rows}
+    assert by["ctc"]["model_based"] and not by["pd"]["model_based"]
+    # ctc has no table in the scenario: the rule's gains, recorded.
+    assert by["ctc"]["gains"] == "auto" and by["pd"]["gains"] == "scenario"
+    assert sorted(r["rank"] for r in rows) == [1, 2, 3]
+    table = [x for x in (out / "leaderboard.md").read_text().splitlines() if x.startswith("|")]
+    counts = {x.replace("\\|", "").count("|") for x in table}
+    assert len(table) == 2 + 3 and len(counts) == 1
+    for name in ("iae_vs_chattering.png", "iae_boxplots.png"):
+        assert (out / name).stat().st_size > 1000
+        assert (doc.parent / "img" / f"bench_{name}").exists()
+    assert "| compare_test |" in doc.read_text()
+
+
+def test_compare_auto_gains_from_the_command_line(tmp_path, scenario, capsys):
+    argv = ["compare", str(scenario), "-c", "pd", "-c", "ctc", "--gains", "auto", "-n", "1"]
+    argv += ["--duration", "0.5", "--workers", "1", "--out", str(tmp_path / "c"), "--json"]
+    argv += ["--no-figures", "--no-progress"]
+    assert main(argv) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert {r["gains"] for r in rows} == {"auto"}
+    assert all(r["params"]["kp"] for r in rows)
+
+
+@pytest.mark.parametrize(
+    "extra, what",
+    [
+        (["no_such_scenario"], "no_such_scenario"),
+        (["-c", "no_such_controller"], "no_such_controller"),
+        (["-n", "0"], "--samples 0"),
+        (["-n", "x"], "--samples"),
+        (["--gains", "auto", "-c", "terminal_smc_missing"], "terminal_smc_missing"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, scenario, capsys, extra, what):
+    argv = ["compare"]
+    argv += extra if extra[0] == "no_such_scenario" else [str(scenario), *extra]
+    assert main([*argv, "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and what in err[0] and err[0].startswith("fsmc-pin compare: error:")
+    assert not (tmp_path / "c").exists()
+
+
+def _wait_until(cond, timeout, what):
+    deadline = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.02)
+
+
+def test_compare_resumes_after_a_kill_without_recomputing(tmp_path):
+    scen = tmp_path / "kill.toml"
+    scen.write_text(
+        two_link_scenario(
+            name="kill_compare",
+            description="two-link, one controller",
+            duration=2.0,
+            controllers="[controllers.smc]\nkp = 55.0\nkd = 22.0\nk = 50.0",
+        )
+    )
+    n = 300
+    cmd = [sys.executable, "-m", "fsmc_pin.cli", "compare", str(scen), "--samples", str(n)]
+    cmd += ["--workers", "2", "--no-progress", "--no-figures", "--out", str(tmp_path / "out")]
+    samples = tmp_path / "out" / "kill_compare" / "samples.jsonl"
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        _wait_until(lambda: samples.exists() and samples.read_bytes().count(b"\n") >= 5, 120, "5")
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+    finally:
+        proc.kill()
+        proc.wait()
+    before = samples.read_bytes()
+    before = before[: before.rfind(b"\n") + 1]
+    assert 5 <= before.count(b"\n") < n, "the compare must be killed part-way"
+    assert not (tmp_path / "out" / "leaderboard.json").exists()
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    after = samples.read_bytes()
+    # The finished samples are kept as they were, the others run once each.
+    assert after.startswith(before)
+    indices = [json.loads(x)["index"] for x in after.splitlines()]
+    assert sorted(indices) == list(range(n))
+    rows = json.loads((tmp_path / "out" / "leaderboard.json").read_text())
+    assert rows[0]["samples"] == n
+
+
+def test_after_start_share_ignores_the_start_and_matches_the_accumulator():
+    t = np.arange(0, 3.0 + 1e-9, 1e-3)
+    tau = np.sin(2 * np.pi * 0.5 * t)[:, None] * np.ones((1, 2))
+    tau[:200] += np.where(np.arange(200) % 2, 5.0, -5.0)[:, None]  # chattering at the start only
+    whole = metrics.high_frequency_share(t, tau)
+    after = metrics.after_start_share(t, tau)
+    assert np.all(whole > 0.5) and np.all(after < 0.1)
+    acc = metrics.SummaryAccumulator(t.size, 2)
+    acc.add(t[:1000], np.zeros((1000, 2)), tau[:1000])
+    acc.add(t[1000:], np.zeros((t.size - 1000, 2)), tau[1000:])
+    np.testing.assert_allclose(acc.summary()["hf_power_share_after_start"], after, rtol=1e-9)
+
+
+def test_run_json_reports_the_after_start_share(tmp_path, capsys):
+    argv = ["run", "paper_two_link", "--controller", "pd", "--duration", "1.5"]
+    argv += ["--out", str(tmp_path)]
+    assert main([*argv, "--json"]) == 0
+    pd = json.loads(capsys.readouterr().out)["controllers"]["pd"]
+    assert len(pd["hf_power_share_after_start"]) == len(pd["hf_power_share"]) == 2

@@ -1,0 +1,159 @@
+"""The blind gain rule: closed forms on a one-joint arm, every rule, the `gains` command."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+import pytest
+
+from fsmc_pin import load_robot, suggest_gains
+from fsmc_pin.analysis.gains import gain_scales, has_gain_rule
+from fsmc_pin.cli import main
+from fsmc_pin.control import Controller, available_controllers, make_controller
+from fsmc_pin.control.gain_rule import BOUNDARY_LAYER_RHO, MODEL_ERROR
+from fsmc_pin.errors import GainError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+# One revolute joint about y, its body's centre of mass c = 0.5 m along x:
+# M = Iyy + m c^2 (constant), G(q) = m g c cos(q), no Coriolis term.
+MASS, C, IYY, VLIM = 2.0, 0.5, 0.01, 2.0
+URDF = f"""<?xml version="1.0"?>
+<robot name="one_joint">
+  <link name="base"/>
+  <link name="arm">
+    <inertial>
+      <origin xyz="{C} 0 0"/>
+      <mass value="{MASS}"/>
+      <inertia ixx="0.01" ixy="0" ixz="0" iyy="{IYY}" iyz="0" izz="0.01"/>
+    </inertial>
+  </link>
+  <joint name="j" type="revolute">
+    <parent link="base"/><child link="arm"/>
+    <axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" velocity="{VLIM}" effort="100"/>
+  </joint>
+</robot>
+"""
+
+
+@pytest.fixture(scope="module")
+def one_joint(tmp_path_factory):
+    path = tmp_path_factory.mktemp("arm") / "one_joint.urdf"
+    path.write_text(URDF)
+    return load_robot(str(path)).with_friction(viscous=0.3, coulomb=0.2)
+
+
+def test_scales_of_a_one_joint_arm_are_its_closed_forms(one_joint):
+    s = gain_scales(one_joint, bandwidth=2.0, dt=1e-3)
+    inertia = IYY + MASS * C**2
+    assert s.bandwidth == pytest.approx(4 * math.pi)
+    np.testing.assert_allclose(s.inertia_max, [inertia], rtol=1e-12)
+    np.testing.assert_allclose(s.inertia_min, [inertia], rtol=1e-12)
+    assert s.eig_min == pytest.approx(inertia, rel=1e-12)
+    # max |m g c cos q| over [-1, 1] is at q = 0, approached by the samples.
+    np.testing.assert_allclose(s.gravity_max, [MASS * 9.81 * C], rtol=1e-4)
+    np.testing.assert_allclose(s.friction_max, [0.3 * VLIM + 0.2], rtol=1e-12)
+    np.testing.assert_allclose(s.coriolis_max, [0.0], atol=1e-12)
+
+
+def test_suggested_gains_on_a_one_joint_arm_are_the_closed_form(one_joint):
+    bw, dt = 2.0, 1e-3
+    w = 2 * math.pi * bw
+    inertia = IYY + MASS * C**2
+    g = MASS * 9.81 * C
+    h = 0.3 * VLIM + 0.2
+    got = {n: suggest_gains(one_joint, n, bandwidth=bw, dt=dt) for n in ("pd", "ctc", "smc_bl")}
+    assert got["pd"]["kp"] == pytest.approx(inertia * w**2, rel=1e-12)
+    assert got["pd"]["kd"] == pytest.approx(2 * inertia * w, rel=1e-12)
+    assert got["ctc"] == pytest.approx({"kp": w**2, "kd": 2 * w}, rel=1e-12)
+    k = h + MODEL_ERROR * g
+    assert got["smc_bl"]["k"] == pytest.approx(k, rel=1e-4)
+    assert got["smc_bl"]["phi"] == pytest.approx(BOUNDARY_LAYER_RHO * k * dt / inertia, rel=1e-4)
+    fsmc = suggest_gains(one_joint, "fsmc", bandwidth=bw, dt=dt)
+    assert fsmc["k"] == pytest.approx(g + h, rel=1e-4)
+    assert suggest_gains(one_joint, "fuzzy_smc", bandwidth=bw)["kr"] == pytest.approx(fsmc["k"])
+    assert "dt" not in got["pd"]
+
+
+@pytest.mark.parametrize("bw", [0.5, 3.0, 12.0])
+def test_ctc_error_dynamics_have_the_requested_bandwidth(one_joint, bw):
+    p = suggest_gains(one_joint, "ctc", bandwidth=bw)
+    w = 2 * math.pi * bw
+    # s^2 + kd s + kp = (s + omega)^2: a double pole at -omega (critically damped).
+    assert p["kd"] / 2 == pytest.approx(w, rel=1e-12)
+    assert p["kd"] ** 2 - 4 * p["kp"] == pytest.approx(0.0, abs=1e-9 * p["kp"])
+    assert -p["kd"] / 2 + math.sqrt(max(p["kd"] ** 2 / 4 - p["kp"], 0.0)) == pytest.approx(-w)
+
+
+def test_every_controller_with_a_rule_gets_gains_that_build_it():
+    robot = load_robot("two_link_payload")
+    with_rule = [i for i in available_controllers() if has_gain_rule(i.cls)]
+    assert {"pd", "pd_gravity", "ctc", "smc", "smc_bl", "fsmc", "fuzzy_smc"} <= {
+        i.name for i in with_rule
+    }
+    scales = gain_scales(robot)
+    for info in with_rule:
+        params = suggest_gains(robot, info.name, scales=scales)
+        assert params, info.name
+        for value in params.values():
+            assert np.all(np.isfinite(np.asarray(value, dtype=float))), info.name
+        make_controller(info.name, robot, **params)
+
+
+class NoRule(Controller):
+    name = "no_rule"
+
+    def _compute(self, t, q, v, qd, vd, ad):
+        return np.zeros(self.n)
+
+
+class BadRule(NoRule):
+    name = "bad_rule"
+
+    @classmethod
+    def suggest_params(cls, scales):
+        return {"kq": 1.0}
+
+
+def test_a_controller_without_a_rule_is_a_gain_error_naming_it():
+    robot = load_robot("two_link_payload")
+    with pytest.raises(GainError, match="controller 'no_rule'.*suggest_params"):
+        suggest_gains(robot, NoRule)
+    with pytest.raises(GainError, match="controller 'bad_rule'.*'kq'"):
+        suggest_gains(robot, BadRule)
+
+
+def test_gains_toml_parses_and_builds_every_controller(capsys):
+    assert main(["gains", "two_link_payload", "--toml"]) == 0
+    tables = tomllib.loads(capsys.readouterr().out)["controllers"]
+    assert {"pd", "ctc", "smc_bl", "fsmc"} <= set(tables)
+    robot = load_robot("two_link_payload")
+    for label, table in tables.items():
+        spec = table.pop("controller")
+        make_controller(spec, robot, label=label, **table)
+
+
+def test_gains_table_json_and_bad_inputs(capsys):
+    assert main(["gains", "ur5", "-c", "ctc", "-c", "pd", "--bandwidth", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "ctc" in out and "kp" in out and "1/s^2" in out
+    assert main(["gains", "two_link_payload", "--json", "-c", "smc_bl"]) == 0
+    import json
+
+    doc = json.loads(capsys.readouterr().out)
+    assert set(doc["controllers"]) == {"smc_bl"} and doc["bandwidth_hz"] > 0
+    for argv, what in (
+        (["gains", "ur5", "-c", "nope"], "unknown controller 'nope'"),
+        (["gains", "ur5", "--bandwidth", "0"], "--bandwidth"),
+        (["gains", "ur5", "--dt", "-1"], "--dt"),
+        (["gains", "no_such_robot"], "no_such_robot"),
+    ):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and what in err[0] and err[0].startswith("fsmc-pin gains: error:")
