@@ -7,11 +7,11 @@ import pytest
 import scipy.linalg
 
 from fsmc_pin import InputError, SimulationDiverged, load_robot
-from fsmc_pin.control import CONTROLLERS, PD, Controller
+from fsmc_pin.control import CONTROLLERS, PD, Controller, make_controller
 from fsmc_pin.sim.metrics import iae
 from fsmc_pin.sim.result import Result
 from fsmc_pin.sim.simulate import SineDisturbance, simulate
-from fsmc_pin.sim.trajectories import MultiSine, Quintic
+from fsmc_pin.sim.trajectories import MultiSine, Quintic, paper_two_link_reference
 from fsmc_pin.studies.scenarios import load_scenario
 
 SLIDER = """<?xml version="1.0"?>
@@ -270,3 +270,18 @@ def test_sine_disturbance_selects_joints():
     d = SineDisturbance(5.0, 3.0, joints=[1])
     out = d.sample(np.array([0.5]), 3)
     np.testing.assert_allclose(out, [[0.0, 5 * math.sin(1.5), 0.0]])
+
+
+def test_an_rk4_step_too_long_for_the_viscous_friction_is_refused_with_the_fix():
+    # two-link arm with F_v = 1000 N m s/rad: the elbow's time constant M/F_v is far
+    # below the 1 ms step, which RK4 cannot integrate (h lambda < 2.785).
+    nominal = load_robot("two_link_payload").with_friction(viscous=1000.0, coulomb=0.0)
+    ctrl = make_controller("pd", nominal, kp=55.0, kd=22.0)
+    ref = paper_two_link_reference()
+    M = nominal.mass_matrix(nominal.configuration(np.zeros(2)))
+    lam = np.max(np.linalg.eigvals(np.linalg.solve(M, 1000.0 * np.eye(2))).real)
+    need = math.ceil(1e-3 * lam / 2.785)
+    with pytest.raises(InputError, match=rf"joint '\w+'.*use substeps >= {need}\b"):
+        simulate(nominal, ctrl, ref, 0.1)
+    res = simulate(nominal, ctrl, ref, 0.1, substeps=need)  # the advice is enough
+    assert np.all(np.isfinite(res.q))

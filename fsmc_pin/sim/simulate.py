@@ -156,6 +156,7 @@ def simulate(
     ref = as_reference(reference, plant.nv)
     dist = as_disturbance(disturbance)
     theta, v = _initial_state(plant, q0, v0)
+    _check_step_stability(plant, theta, dt, substeps)
     levels = noise_levels(noise_std, plant.nv)
     if levels is not None and seed is None:
         seed = int(np.random.SeedSequence().entropy % (2**32))
@@ -318,6 +319,37 @@ def _check_controller(controller, dt, nv, plant=None):
             "object itself; give it its own Robot (load_robot(...) again, or simulate "
             "nominal.perturbed(...))"
         )
+
+
+#: RK4's stability limit on the negative real axis: h lambda < 2.785 for x' = -lambda x.
+RK4_REAL_LIMIT = 2.785
+
+
+def _check_step_stability(plant, theta, dt: float, substeps: int) -> None:
+    """Refuse an RK4 step too long for the plant's viscous friction, before any work.
+
+    A light joint with a large viscous coefficient is a stiff first-order
+    system (time constant M_ii / F_v): past RK4's stability limit the state
+    explodes within one sample whatever the controller does, and a
+    divergence report would blame the controller. Measured at the initial
+    pose on ``M^-1 diag(F_v)`` (its eigenvalues are real and >= 0).
+    """
+    fv = np.asarray(plant.viscous, dtype=float)
+    if not np.any(fv > 0):
+        return
+    h = dt / substeps
+    M = plant.mass_matrix(plant.configuration(theta))
+    lam = float(np.max(np.linalg.eigvals(np.linalg.solve(M, np.diag(fv))).real))
+    if h * lam <= RK4_REAL_LIMIT:
+        return
+    j = int(np.argmax(fv / np.diag(M)))
+    need = math.ceil(dt * lam / RK4_REAL_LIMIT)
+    raise InputError(
+        f"integration step h = {h:g} s is unstable for the plant's viscous friction: "
+        f"joint '{plant.joint_names[j]}' (F_v = {fv[j]:g}, M_jj = {M[j, j]:.3g} at the start) "
+        f"has a time constant of {1.0 / lam:.3g} s and RK4 needs h < "
+        f"{RK4_REAL_LIMIT / lam:.3g} s: use substeps >= {need} (simulation.substeps)"
+    )
 
 
 def _initial_state(plant, q0, v0):
