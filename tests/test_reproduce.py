@@ -246,3 +246,32 @@ def test_variant_plants():
     q = np.array([0.3, -0.2, 0.1])
     np.testing.assert_allclose(plant.mass_matrix(q), nom.mass_matrix(q), rtol=1e-14)
     np.testing.assert_allclose(plant.coulomb, nom.coulomb)
+
+
+def test_beyond_the_paper_answers_from_the_numbers(monkeypatch):
+    # Synthetic summary: 'a' is model-free, smooth and better everywhere; 'b' chatters;
+    # 'c' is worse on one SCARA joint; 'ctc' is model-based. Only 'a' passes.
+    from fsmc_pin.studies import repro_beyond
+
+    def ctrl(iae, hf):
+        return {"iae": iae, "hf_power_share_late": hf}
+
+    smc = {"two_link": ctrl([1.0, 1.0], [0.9, 0.9]), "scara": ctrl([1.0, 1.0, 1.0], [0.9] * 3)}
+    runs = {
+        "a": ([0.5, 0.5], [0.5, 0.5, 0.5], 0.01),
+        "b": ([0.5, 0.5], [0.5, 0.5, 0.5], 0.2),
+        "c": ([0.5, 0.5], [0.5, 0.5, 1.5], 0.01),
+        "ctc": ([0.5, 0.5], [0.5, 0.5, 0.5], 0.01),
+    }
+    robots = {k: {"controllers": {"smc": smc[k]}} for k in ("two_link", "scara")}
+    for label, (two, scara, hf) in runs.items():
+        robots["two_link"]["controllers"][label] = ctrl(two, [hf, hf])
+        robots["scara"]["controllers"][label] = ctrl(scara, [hf] * 3)
+    summary = {"robots": robots, "thresholds": {"hf_max": 0.05, "t_start": 1.0}}
+    monkeypatch.setattr(repro_beyond, "_model_based", lambda key, label: label == "ctc")
+    rows = {r["controller"]: r for r in repro_beyond.beyond_rows(summary)}
+    assert set(rows) == set(runs)
+    assert repro_beyond.beyond_answer(rows.values()) == ["a"]
+    assert rows["c"]["iae_ratio"]["scara"] == [0.5, 0.5, 1.5]
+    text = repro_beyond.render_beyond(summary)
+    assert "**Yes**: `a` is model-free" in text and "`c`" in text

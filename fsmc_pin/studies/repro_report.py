@@ -12,6 +12,7 @@ import numpy as np
 
 from . import plots
 from .markdown import md_table
+from .repro_beyond import render_beyond
 from .repro_experiment import (
     CLAIMS,
     COULOMB_ALT,
@@ -106,6 +107,8 @@ def render_report(summary, *, fig_dir: str, md: dict, for_doc: bool = False) -> 
     parts.append(md["table3"])
     parts.append("## Context: the other controllers on the same runs\n")
     parts.append(md["context"])
+    parts.append("## Beyond the paper: a model-free, chattering-free controller better than SMC?\n")
+    parts.append(render_beyond(summary))
     parts.append("## The paper's claims\n")
     parts.append(_claims_definitions(summary["thresholds"]))
     parts.append(md["claims"])

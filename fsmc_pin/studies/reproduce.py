@@ -71,6 +71,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io import check_output_dir, check_output_file, write_atomic, write_json
+from .repro_beyond import beyond_answer, beyond_rows
 from .repro_claims import compare_boundary_layer, evaluate_claims
 from .repro_experiment import (
     CLAIM_THRESHOLDS,
@@ -305,6 +306,8 @@ def reproduce(
     _, summary = _run_and_draw(
         specs, out, progress, quick=quick, workers=workers, html=html, t_begin=t_begin
     )
+    rows = beyond_rows(summary)
+    summary["beyond_the_paper"] = {"rows": rows, "answer": beyond_answer(rows)}
     md = _write_tables(out, summary)
     summary["timing"]["total_s"] = time.perf_counter() - t_begin
     write_json(out / "summary.json", summary)
