@@ -13,6 +13,10 @@ Reproduction (:mod:`fsmc_pin.studies.plots`)
     :func:`joint_figure`, :func:`kr_figure`, :func:`iae_bar_chart`.
 Sweeps (:mod:`fsmc_pin.studies.plots`)
     :func:`sweep_boxplots`, :func:`sweep_histograms`.
+Comparisons (:mod:`fsmc_pin.studies.compare_report`)
+    :func:`compare_scatter` (IAE vs chattering index, log axes),
+    :func:`compare_boxplots` (IAE over the samples), from the data of
+    :func:`compare_figure_data` of a ``fsmc-pin compare`` folder.
 """
 
 from __future__ import annotations
@@ -29,6 +33,9 @@ from .sim.plotting import (
     resolve_joints,
     save_figure,
 )
+from .studies.compare_report import boxplot_figure as compare_boxplots
+from .studies.compare_report import figure_data as compare_figure_data
+from .studies.compare_report import scatter_figure as compare_scatter
 from .studies.plots import (
     iae_bar_chart,
     joint_figure,
@@ -45,6 +52,9 @@ __all__ = [
     "iae_bar_chart",
     "sweep_boxplots",
     "sweep_histograms",
+    "compare_scatter",
+    "compare_boxplots",
+    "compare_figure_data",
     "save_figure",
     "controller_colors",
     "is_chattering",

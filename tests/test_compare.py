@@ -79,6 +79,19 @@ def test_compare_writes_the_leaderboard_and_figures(tmp_path, scenario):
         assert (out / name).stat().st_size > 1000
         assert (doc.parent / "img" / f"bench_{name}").exists()
     assert "| compare_test |" in doc.read_text()
+    # The figures redraw from the folder, as Figures (fsmc_pin.plots): one colour and
+    # one legend entry per controller, log axes, a unit on every axis.
+    from fsmc_pin import plots
+
+    data = plots.compare_figure_data(out)
+    fig = plots.compare_scatter(data)
+    (ax,) = [a for a in fig.axes if a.get_visible()]
+    assert ax.get_xscale() == ax.get_yscale() == "log"
+    assert "[N m/s]" in ax.get_xlabel() and "[rad s]" in ax.get_ylabel()
+    legend = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert legend == ["pd (model-free)", "smc_bl (model-based)", "ctc (model-based)"]
+    box = plots.compare_boxplots(data)
+    assert all(a.get_xlabel() and a.get_ylabel() for a in box.axes if a.get_visible())
 
 
 def test_compare_auto_gains_from_the_command_line(tmp_path, scenario, capsys):
@@ -174,3 +187,4 @@ def test_run_json_reports_the_after_start_share(tmp_path, capsys):
     assert main([*argv, "--json"]) == 0
     pd = json.loads(capsys.readouterr().out)["controllers"]["pd"]
     assert len(pd["hf_power_share_after_start"]) == len(pd["hf_power_share"]) == 2
+    assert pd["model_based"] is False

@@ -60,6 +60,13 @@ PALETTE = (
     "#7f7f7f",
     "#bcbd22",
     "#17becf",
+    # six more, so that the twelve built-in controllers get twelve colours
+    "#7b4173",
+    "#637939",
+    "#ad494a",
+    "#e6ab02",
+    "#393b79",
+    "#a6761d",
 )
 
 #: File formats :func:`save_figure` writes (by the file's suffix).
@@ -102,7 +109,7 @@ _LAYOUTS = ("overlay", "panels")
 
 
 def controller_colors(labels) -> dict:
-    """label -> colour of :data:`PALETTE`, in the order of ``labels`` (repeats after ten)."""
+    """label -> colour of :data:`PALETTE`, in the order of ``labels`` (repeats after 16)."""
     unique = list(dict.fromkeys(labels))
     return {label: PALETTE[i % len(PALETTE)] for i, label in enumerate(unique)}
 

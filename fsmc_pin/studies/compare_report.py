@@ -8,6 +8,7 @@ the samples finished in or on interruptions.
 from __future__ import annotations
 
 import io
+import json
 import math
 import shutil
 from collections.abc import Mapping, Sequence
@@ -17,7 +18,9 @@ import numpy as np
 
 from ..io import write_atomic, write_json
 from ..sim.metrics import AFTER_START_S, DEFAULT_CUTOFF_HZ
+from ..sim.plotting import controller_colors, is_prismatic, new_figure
 from .markdown import md_table
+from .scenarios import load_scenario
 from .sweep import load_records
 
 __all__ = [
@@ -26,6 +29,7 @@ __all__ = [
     "leaderboard_rows",
     "leaderboard_markdown",
     "scatter_figure",
+    "figure_data",
     "boxplot_figure",
     "write_leaderboard",
 ]
@@ -166,86 +170,120 @@ def leaderboard_markdown(rows: Sequence[Mapping], meta: Mapping) -> str:
     return intro + "\n\n" + md_table(head, body) + "\n"
 
 
-def _pyplot():
-    # Deferred: matplotlib is slow to import, and Agg is selected only when drawing.
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _panels(plt, n: int):
+def _panels(n: int):
+    # A plain Figure, not registered with pyplot: the caller saves or shows it.
     ncol = min(2, n)
     nrow = math.ceil(n / ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(6.0 * ncol, 4.6 * nrow), squeeze=False)
+    fig = new_figure((6.0 * ncol + 2.5, 4.6 * nrow))
+    axes = fig.subplots(nrow, ncol, squeeze=False)
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     return fig, list(axes.flat)[:n]
 
 
-def scatter_figure(data: Mapping[str, Mapping[str, tuple]]):
+def _iae_label(prismatic: bool) -> str:
+    unit = "rad s, m s for a prismatic joint" if prismatic else "rad s"
+    return f"IAE, summed over joints [{unit}]"
+
+
+def _chattering_label(prismatic: bool) -> str:
+    unit = "N m/s, N/s for a prismatic joint" if prismatic else "N m/s"
+    return f"chattering index, summed over joints [{unit}]"
+
+
+def scatter_figure(data: Mapping[str, Mapping]):
     """IAE vs chattering index, log axes, one panel per scenario; returns the Figure.
 
-    ``data``: scenario -> controller -> (IAE per sample, chattering per sample).
-    Small dots are the samples, the large marker their mean.
+    ``data``: scenario -> ``{"controllers": {label: (IAE per sample, chattering
+    per sample)}, "model_based": {label: bool}, "prismatic": bool}``. Small
+    dots are the samples, the large marker their mean: a circle for a
+    model-free controller, a square for a model-based one; one colour per
+    controller in every panel (:func:`fsmc_pin.sim.plotting.controller_colors`).
     """
-    plt = _pyplot()
-    fig, axes = _panels(plt, len(data))
-    for ax, (scenario, ctrls) in zip(axes, data.items()):
-        for k, (label, (iae, chat)) in enumerate(ctrls.items()):
+    fig, axes = _panels(len(data))
+    labels = [lab for entry in data.values() for lab in entry["controllers"]]
+    colors = controller_colors(labels)
+    handles = {}
+    for ax, (scenario, entry) in zip(axes, data.items()):
+        for label, (iae, chat) in entry["controllers"].items():
             if not iae:
                 continue
-            color = f"C{k % 10}"
-            ax.scatter(chat, iae, s=8, alpha=0.35, color=color)
-            ax.scatter([np.mean(chat)], [np.mean(iae)], s=60, color=color, label=label, ec="k")
+            marker = "s" if entry["model_based"].get(label) else "o"
+            ax.scatter(chat, iae, s=8, alpha=0.35, color=colors[label], marker=marker)
+            handles[label] = ax.scatter(
+                [np.mean(chat)], [np.mean(iae)], s=60, color=colors[label], ec="k", marker=marker
+            )
         ax.set_xscale("log")
         ax.set_yscale("log")
-        ax.set_xlabel("chattering index, summed over joints [N m/s]")
-        ax.set_ylabel("IAE, summed over joints [rad s]")
+        ax.set_xlabel(_chattering_label(entry["prismatic"]))
+        ax.set_ylabel(_iae_label(entry["prismatic"]))
         ax.set_title(scenario)
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
+    fig.legend(
+        list(handles.values()),
+        [f"{lab} ({'model-based' if _any_model_based(data, lab) else 'model-free'})"
+         for lab in handles],
+        loc="outside right center",
+        fontsize=8,
+    )  # fmt: skip
     return fig
 
 
-def boxplot_figure(data: Mapping[str, Mapping[str, tuple]]):
+def _any_model_based(data, label: str) -> bool:
+    return any(entry["model_based"].get(label) for entry in data.values())
+
+
+def boxplot_figure(data: Mapping[str, Mapping]):
     """Box plots of the IAE over the samples per controller, one panel per scenario."""
-    plt = _pyplot()
-    fig, axes = _panels(plt, len(data))
-    for ax, (scenario, ctrls) in zip(axes, data.items()):
+    fig, axes = _panels(len(data))
+    for ax, (scenario, entry) in zip(axes, data.items()):
+        ctrls = entry["controllers"]
         labels = list(ctrls)
         series = [ctrls[n][0] if ctrls[n][0] else [np.nan] for n in labels]
         ax.boxplot(series, tick_labels=labels)
         ax.set_yscale("log")
-        ax.set_ylabel("IAE, summed over joints [rad s]")
+        ax.set_ylabel(_iae_label(entry["prismatic"]))
+        ax.set_xlabel("controller")
         ax.set_title(scenario)
         ax.tick_params(axis="x", labelrotation=45)
         ax.grid(True, axis="y", which="both", alpha=0.3)
-    fig.tight_layout()
     return fig
 
 
 def _save_figure(fig, path: Path) -> None:
-    """Write ``fig`` as a 200 dpi PNG atomically and close it."""
+    """Write ``fig`` as a 200 dpi PNG atomically."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=200)
-    _pyplot().close(fig)
     write_atomic(path, buf.getvalue())
 
 
-def _figure_data(out, plan) -> dict:
+def figure_data(out, plan=None, rows=None) -> dict:
+    """The data of :func:`scatter_figure` and :func:`boxplot_figure` from a compare folder ``out``.
+
+    ``plan`` and ``rows`` default to those of its ``leaderboard.json`` and
+    ``compare.json`` (what :func:`write_leaderboard` wrote).
+    """
+    out = Path(out)
+    if rows is None:
+        rows = json.loads((out / "leaderboard.json").read_text())
+    if plan is None:
+        plan = json.loads((out / "compare.json").read_text())["plan"]
+    model_based = {(r["scenario"], r["controller"]): r["model_based"] for r in rows}
     data = {}
     for item in plan:
         _, records = load_records(Path(out) / item["folder"])
+        labels = item["params"]["controllers"]
+        types = load_scenario(item.get("spec", item["scenario"])).nominal_robot().joint_types
         data[item["scenario"]] = {
-            label: (
-                _series(records, label, "iae.total"),
-                _series(records, label, "chattering_index.total"),
-            )
-            for label in item["params"]["controllers"]
+            "controllers": {
+                label: (
+                    _series(records, label, "iae.total"),
+                    _series(records, label, "chattering_index.total"),
+                )
+                for label in labels
+            },
+            "model_based": {lab: bool(model_based.get((item["scenario"], lab))) for lab in labels},
+            "prismatic": any(is_prismatic(t) for t in types),
         }
     return data
 
@@ -281,10 +319,12 @@ def write_leaderboard(out, plan, meta: Mapping, *, figures: bool = True, doc=Non
         "rows": rows,
     }
     write_json(out / "leaderboard.json", rows)
+    # What figure_data needs to redraw the figures later (fsmc_pin.plots).
+    write_json(out / "compare.json", {**meta, "plan": [dict(item) for item in plan]})
     md = leaderboard_markdown(rows, meta)
     write_atomic(out / "leaderboard.md", md)
     if figures:
-        data = _figure_data(out, plan)
+        data = figure_data(out, plan, rows)
         _save_figure(scatter_figure(data), out / "iae_vs_chattering.png")
         _save_figure(boxplot_figure(data), out / "iae_boxplots.png")
     if doc is not None:

@@ -77,6 +77,11 @@ LABELS = {
     "pd": "PD",
     "pd_gravity": "PD + gravity",
     "ctc": "computed torque",
+    "sta": "super-twisting SMC",
+    "tdc": "time-delay control",
+    "ismc": "integral SMC",
+    "fsmc_i": "FSMC, integral surface",
+    "slotine_li": "Slotine-Li adaptive",
 }
 
 #: The claims of Sec. 5, in order: key -> short statement.
