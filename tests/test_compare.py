@@ -188,3 +188,27 @@ def test_run_json_reports_the_after_start_share(tmp_path, capsys):
     pd = json.loads(capsys.readouterr().out)["controllers"]["pd"]
     assert len(pd["hf_power_share_after_start"]) == len(pd["hf_power_share"]) == 2
     assert pd["model_based"] is False
+
+
+def test_versus_smc_follows_from_the_samples(tmp_path, scenario):
+    # pd, smc_bl and smc (the rule's gains, no table) on the short scenario: the
+    # per-joint ratios are recomputed here from the stored samples themselves.
+    out = tmp_path / "vs"
+    compare([str(scenario)], out, controllers=["pd", "smc_bl", "smc"], samples=2, workers=1,
+            progress=False)  # fmt: skip
+    versus = json.loads((out / "compare.json").read_text())["versus_smc"]
+    entries = {e["controller"]: e for e in versus["scenarios"]["compare_test"]}
+    assert set(entries) == {"pd", "smc_bl"}
+    lines = (out / "compare_test" / "samples.jsonl").read_text().splitlines()
+    samples = [json.loads(x) for x in lines if x.strip()]
+    for label, e in entries.items():
+        for joint in ("joint1", "joint2"):
+            mine = np.mean([s["runs"][label]["metrics"][f"iae.{joint}"] for s in samples])
+            ref = np.mean([s["runs"]["smc"]["metrics"][f"iae.{joint}"] for s in samples])
+            assert e["iae_ratio_to_smc"][joint] == pytest.approx(mine / ref, rel=1e-12)
+        better = max(e["iae_ratio_to_smc"].values()) < 1.0
+        assert e["better_on_every_joint"] == better
+        assert e["passes"] == (not e["model_based"] and e["chattering_free"] and better)
+    assert entries["smc_bl"]["model_based"] and not entries["smc_bl"]["passes"]
+    assert versus["everywhere"] == [n for n in ("pd",) if entries[n]["passes"]]
+    assert "## Against the model-based SMC" in (out / "leaderboard.md").read_text()

@@ -29,6 +29,8 @@ __all__ = [
     "leaderboard_rows",
     "leaderboard_markdown",
     "scatter_figure",
+    "versus_smc",
+    "versus_smc_markdown",
     "figure_data",
     "boxplot_figure",
     "write_leaderboard",
@@ -123,6 +125,103 @@ def leaderboard_rows(out, plan: Sequence[Mapping]) -> list[dict]:
             r["rank"] = rank
         rows += block
     return rows
+
+
+#: Chattering-free: the largest after-start share of torque power above 10 Hz below this.
+HF_CHATTERING_FREE = 0.05
+
+
+def _joint_iae_means(records, label: str) -> dict:
+    """Per joint name, the mean over the samples of ``label``'s IAE [rad s or m s]."""
+    keys = []
+    for rec in records:
+        run = rec["runs"].get(label)
+        if run and not run["diverged"]:
+            keys = [k for k in run["metrics"] if k.startswith("iae.") and k != "iae.total"]
+            break
+    return {k[4:]: _mean(_series(records, label, k)) for k in keys}
+
+
+def versus_smc(out, plan: Sequence[Mapping], rows: Sequence[Mapping]) -> dict:
+    """Which model-free, chattering-free controllers beat the model-based ``smc`` on every joint.
+
+    Per scenario that runs ``smc``: for every other controller, whether it is
+    model-based, its largest after-start high-frequency share (chattering-free
+    below :data:`HF_CHATTERING_FREE`), and its mean IAE over the samples per
+    joint divided by SMC's (below 1 on every joint: better everywhere).
+    ``everywhere`` lists the controllers that pass all three tests on every
+    such scenario.
+    """
+    hf = {(r["scenario"], r["controller"]): r["hf_power_share_max"] for r in rows}
+    per, passing = {}, None
+    for item in plan:
+        labels = item["params"]["controllers"]
+        if "smc" not in labels:
+            continue
+        _, records = load_records(Path(out) / item["folder"])
+        ref = _joint_iae_means(records, "smc")
+        entries = []
+        for label in labels:
+            mine = _joint_iae_means(records, label)
+            if label == "smc" or not mine or any(v is None for v in mine.values()):
+                continue
+            ratio = {j: mine[j] / ref[j] for j in ref if ref[j]}
+            share = hf[(item["scenario"], label)]
+            smooth = share is not None and share < HF_CHATTERING_FREE
+            mb = bool(item["model_based"][label])
+            better = bool(ratio) and max(ratio.values()) < 1.0
+            entries.append(
+                {
+                    "controller": label,
+                    "model_based": mb,
+                    "hf_power_share_max": share,
+                    "chattering_free": smooth,
+                    "iae_ratio_to_smc": ratio,
+                    "better_on_every_joint": better,
+                    "passes": (not mb) and smooth and better,
+                }
+            )
+        per[item["scenario"]] = entries
+        ok = {e["controller"] for e in entries if e["passes"]}
+        passing = ok if passing is None else passing & ok
+    order = [e["controller"] for entries in per.values() for e in entries]
+    everywhere = sorted(passing or (), key=order.index)
+    return {"scenarios": per, "everywhere": everywhere}
+
+
+def versus_smc_markdown(result: Mapping) -> str:
+    """:func:`versus_smc` as a Markdown table per scenario and the answer."""
+    if not result["scenarios"]:
+        return ""
+    parts = [
+        "Model-free, chattering-free (share of torque power above 10 Hz after "
+        f"{AFTER_START_S:g} s below {HF_CHATTERING_FREE:g} on every joint and sample) and "
+        "better than the model-based `smc` on every joint (mean IAE over the samples, "
+        "per joint, divided by SMC's: below 1 is better)?\n"
+    ]
+    for scenario, entries in result["scenarios"].items():
+        body = [
+            [
+                e["controller"],
+                "yes" if e["model_based"] else "no",
+                "-" if e["hf_power_share_max"] is None else f"{e['hf_power_share_max']:.3g}",
+                " / ".join(f"{x:.2f}" for x in e["iae_ratio_to_smc"].values()),
+                "**yes**" if e["passes"] else "no",
+            ]
+            for e in entries
+        ]
+        head = ["controller", "model-based", "HF share max [-]", "IAE / SMC's per joint [-]"]
+        parts += [f"**{scenario}**\n", md_table([*head, "passes"], body) + "\n"]
+    names = result["everywhere"]
+    parts.append(
+        (
+            f"On every scenario above: {', '.join(f'`{n}`' for n in names)} "
+            f"{'passes' if len(names) == 1 else 'pass'} all three tests.\n"
+        )
+        if names
+        else "On every scenario above: no controller passes all three tests.\n"
+    )
+    return "\n".join(parts)
 
 
 def _g(x) -> str:
@@ -318,10 +417,18 @@ def write_leaderboard(out, plan, meta: Mapping, *, figures: bool = True, doc=Non
         "folders": {item["scenario"]: item["folder"] for item in plan},
         "rows": rows,
     }
+    versus = versus_smc(out, plan, rows)
+    board["versus_smc"] = versus
     write_json(out / "leaderboard.json", rows)
-    # What figure_data needs to redraw the figures later (fsmc_pin.plots).
-    write_json(out / "compare.json", {**meta, "plan": [dict(item) for item in plan]})
+    # What figure_data needs to redraw the figures later (fsmc_pin.plots), and the answer.
+    write_json(
+        out / "compare.json",
+        {**meta, "plan": [dict(item) for item in plan], "versus_smc": versus},
+    )
     md = leaderboard_markdown(rows, meta)
+    extra = versus_smc_markdown(versus)
+    if extra:
+        md += "\n## Against the model-based SMC\n\n" + extra
     write_atomic(out / "leaderboard.md", md)
     if figures:
         data = figure_data(out, plan, rows)
