@@ -41,7 +41,7 @@ def add_arguments(parser) -> None:
         default=None,
         metavar="SPEC",
         help="scenario label or controller spec (repeatable; default: each scenario's "
-        "labels, with --gains auto every controller that has a gain rule)",
+        "labels and every other controller that has a gain rule, on the rule's gains)",
     )
     parser.add_argument(
         "--samples", "-n", type=int, default=20, metavar="N", help="perturbed plants (default 20)"

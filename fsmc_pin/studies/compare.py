@@ -37,12 +37,15 @@ GAINS = ("scenario", "auto")
 
 
 def _controller_names(sc, controllers, gains: str) -> list[str]:
-    """The controllers to run on ``sc``: those given, else its labels (scenario) or every rule."""
+    """The controllers to run on ``sc``: those given; else every controller with a gain rule,
+    after the scenario's own labels (with ``gains="scenario"``; a registered controller
+    the scenario has no table for then runs on the rule's gains)."""
     if controllers:
         return list(dict.fromkeys(controllers))
+    ruled = [info.name for info in available_controllers() if has_gain_rule(info.cls)]
     if gains == "scenario":
-        return list(sc.controllers)
-    return [info.name for info in available_controllers() if has_gain_rule(info.cls)]
+        return list(dict.fromkeys([*sc.controllers, *ruled]))
+    return ruled
 
 
 def _gains_for(sc, names, gains: str, bandwidth: float) -> tuple[dict, dict, dict]:
@@ -161,8 +164,9 @@ def compare(
     out : path
         The comparison folder; ``out/<scenario>/`` is each scenario's sweep.
     controllers : sequence of str, optional
-        Scenario labels or controller specs (default: each scenario's
-        labels; with ``gains="auto"`` every controller that has a gain rule).
+        Scenario labels or controller specs (default: each scenario's labels,
+        then every registered controller that has a gain rule, on the rule's
+        gains; with ``gains="auto"`` every controller that has a gain rule).
     samples : int
         Perturbed plants N per scenario.
     perturb : mapping, optional
