@@ -79,6 +79,7 @@ def test_compare_writes_the_leaderboard_and_figures(tmp_path, scenario):
         assert (out / name).stat().st_size > 1000
         assert (doc.parent / "img" / f"bench_{name}").exists()
     assert "| compare_test |" in doc.read_text()
+    assert f"fsmc-pin compare {scenario} --samples 2 --seed 0 --out DIR --doc" in doc.read_text()
     # The figures redraw from the folder, as Figures (fsmc_pin.plots): one colour and
     # one legend entry per controller, log axes, a unit on every axis.
     from fsmc_pin import plots
