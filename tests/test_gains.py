@@ -157,3 +157,28 @@ def test_gains_table_json_and_bad_inputs(capsys):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and what in err[0] and err[0].startswith("fsmc-pin gains: error:")
+
+
+def test_tdc_inertia_estimate_minimises_the_worst_contraction(one_joint):
+    # One joint: M is constant, so Mbar = M exactly (the estimate is exact, radius 0).
+    # Two-link arm: Mbar = c diag(I_min) with c = 2 / (lambda_min + lambda_max), which the
+    # brute-force minimum over c of the sampled worst spectral radius must reproduce.
+    one = gain_scales(one_joint, bandwidth=3.0)
+    np.testing.assert_allclose(suggest_gains(one_joint, "tdc")["mbar"], one.inertia_min)
+    robot = load_robot("two_link_payload")
+    s = gain_scales(robot, samples=200)
+    mbar = np.asarray(suggest_gains(robot, "tdc", scales=s)["mbar"])
+    rng = np.random.default_rng(0)
+    lo, hi = robot.position_limits
+    Ms = [robot.mass_matrix(robot.configuration(rng.uniform(lo, hi))) for _ in range(200)]
+    D = np.diag(s.inertia_min)
+
+    def worst(c):
+        return max(np.abs(np.linalg.eigvals(np.eye(2) - c * np.linalg.solve(M, D))).max()
+                   for M in Ms)  # fmt: skip
+
+    cs = np.linspace(0.05, 1.0, 400)
+    best = cs[np.argmin([worst(c) for c in cs])]
+    c_rule = float(mbar[0] / s.inertia_min[0])
+    np.testing.assert_allclose(mbar, c_rule * s.inertia_min, rtol=1e-12)
+    assert abs(c_rule - best) < 0.02 and worst(c_rule) < 1.0

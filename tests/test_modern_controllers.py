@@ -205,7 +205,8 @@ def test_ismc_slides_from_the_start_with_the_nominal_error_dynamics(arms):
 
 def test_fsmc_i_removes_the_gravity_offset_of_fsmc():
     sc = load_scenario("paper_two_link")
-    sc.add_controller("fsmc_i", params=dict(sc.controllers["fsmc"]["params"]))
+    # the bundled table is the same: the FSMC's gains and filter, ki by default
+    assert sc.controllers["fsmc_i"]["params"] == sc.controllers["fsmc"]["params"]
     runs = {label: sc.run(label, duration=8.0) for label in ("fsmc", "fsmc_i")}
     late = {k: (r.qd - r.q)[r.t >= 5.0] for k, r in runs.items()}
     offset = {k: np.abs(e.mean(axis=0)) for k, e in late.items()}

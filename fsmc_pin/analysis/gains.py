@@ -86,10 +86,11 @@ def gain_scales(
     TH = rng.uniform(dyn.lo, dyn.hi, (int(samples), dyn.nv))
     V = rng.uniform(-dyn.vlim, dyn.vlim, (int(samples), dyn.nv))
     inertia = np.empty((TH.shape[0], dyn.nv))
+    masses = np.empty((TH.shape[0], dyn.nv, dyn.nv))
     grav, fric, cor = (np.zeros(dyn.nv) for _ in range(3))
     eig_min = math.inf
     for i, (th, v) in enumerate(zip(TH, V)):
-        m = dyn.M(th)
+        m = masses[i] = dyn.M(th)
         inertia[i] = np.diag(m)
         eig_min = min(eig_min, float(np.linalg.eigvalsh(m)[0]))
         grav = np.maximum(grav, np.abs(dyn.G(th)))
@@ -97,7 +98,12 @@ def gain_scales(
         for vel in (v, corner):
             cor = np.maximum(cor, np.abs(dyn.N(th, vel) @ vel))
             fric = np.maximum(fric, np.abs(dyn.H(vel)))
+    # M^-1 D with D = diag(inertia_min) is similar to a symmetric positive definite
+    # matrix: its eigenvalues are real and positive.
+    d = np.diag(inertia.min(axis=0))
+    lam = np.linalg.eigvals(np.linalg.solve(masses, d[None, :, :])).real
     return GainScales(
+        coupling_range=(float(lam.min()), float(lam.max())),
         bandwidth=2.0 * math.pi * bw,
         inertia_max=inertia.max(axis=0),
         inertia_min=inertia.min(axis=0),

@@ -88,6 +88,11 @@ class GainScales:
         Smallest eigenvalue of M(q) over the sampled workspace [kg m^2 or
         kg]: the lightest direction of the arm, which the sampled loop of a
         boundary layer sees (at most ``min(inertia_min)``).
+    coupling_range : tuple of float or None
+        ``(lambda_min, lambda_max)``: the extreme eigenvalues of
+        ``M(q)^-1 diag(inertia_min)`` over the sampled workspace [-] (real and
+        positive). 1 and 1 for an arm whose M is diagonal and constant; the
+        wider the range, the more the joints couple and the more M varies.
     """
 
     bandwidth: float
@@ -101,6 +106,7 @@ class GainScales:
     velocity_limit: np.ndarray | None = None
     model_error: float = MODEL_ERROR
     eig_min: float | None = None
+    coupling_range: tuple[float, float] | None = None
 
     @property
     def nv(self) -> int:
