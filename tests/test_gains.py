@@ -160,11 +160,16 @@ def test_gains_table_json_and_bad_inputs(capsys):
 
 
 def test_tdc_inertia_estimate_minimises_the_worst_contraction(one_joint):
-    # One joint: M is constant, so Mbar = M exactly (the estimate is exact, radius 0).
-    # Two-link arm: Mbar = c diag(I_min) with c = 2 / (lambda_min + lambda_max), which the
-    # brute-force minimum over c of the sampled worst spectral radius must reproduce.
+    # Mbar = c diag(I_min), c minimizing the worst spectral radius of I - M_plant^-1 Mbar
+    # over the sampled workspace and plants whose M is up to MODEL_ERROR lighter or
+    # heavier: a brute-force minimum over c must reproduce it. One joint, constant M:
+    # the radius is |1 - c / f| for f in [1 - e, 1 + e], smallest at c = 2 / (1/(1+e) + 1/(1-e)).
+    e = MODEL_ERROR
     one = gain_scales(one_joint, bandwidth=3.0)
-    np.testing.assert_allclose(suggest_gains(one_joint, "tdc")["mbar"], one.inertia_min)
+    c_one = 2.0 / (1.0 / (1.0 + e) + 1.0 / (1.0 - e))
+    np.testing.assert_allclose(
+        suggest_gains(one_joint, "tdc")["mbar"], c_one * one.inertia_min, rtol=1e-9
+    )
     robot = load_robot("two_link_payload")
     s = gain_scales(robot, samples=200)
     mbar = np.asarray(suggest_gains(robot, "tdc", scales=s)["mbar"])
@@ -174,8 +179,8 @@ def test_tdc_inertia_estimate_minimises_the_worst_contraction(one_joint):
     D = np.diag(s.inertia_min)
 
     def worst(c):
-        return max(np.abs(np.linalg.eigvals(np.eye(2) - c * np.linalg.solve(M, D))).max()
-                   for M in Ms)  # fmt: skip
+        return max(np.abs(np.linalg.eigvals(np.eye(2) - c * np.linalg.solve(f * M, D))).max()
+                   for M in Ms for f in (1.0 - e, 1.0 + e))  # fmt: skip
 
     cs = np.linspace(0.05, 1.0, 400)
     best = cs[np.argmin([worst(c) for c in cs])]

@@ -148,25 +148,30 @@ class TimeDelayController(Controller):
 
         * ``kp = w^2``, ``kd = 2 w`` [1/s^2, 1/s]: error dynamics critically
           damped at w (:func:`~fsmc_pin.control.gain_rule.error_gains`);
-        * ``mbar = c inertia_min`` [kg m^2 or kg] with ``c = 2 / (lambda_min +
-          lambda_max)``, ``(lambda_min, lambda_max) = scales.coupling_range``
-          the extreme eigenvalues of ``M(q)^-1 diag(inertia_min)`` over the
-          sampled workspace. The time-delay estimate's error contracts by
-          the spectral radius of ``I - M(q)^-1 Mbar`` per sample (it must be
-          below 1, Youcef-Toumi & Ito 1990); this c minimizes its worst case,
-          ``(lambda_max - lambda_min) / (lambda_max + lambda_min) < 1``. A
+        * ``mbar = c inertia_min`` [kg m^2 or kg] with ``c = 2 / (lambda_min /
+          (1 + e) + lambda_max / (1 - e))``: ``(lambda_min, lambda_max) =
+          scales.coupling_range`` are the extreme eigenvalues of ``M(q)^-1
+          diag(inertia_min)`` over the sampled workspace of the nominal model,
+          widened by the model error ``e = scales.model_error`` that the rule
+          assumes everywhere (a plant whose M is up to ``e`` lighter or
+          heavier). The time-delay estimate's error contracts by the spectral
+          radius of ``I - M(q)^-1 Mbar`` per sample (below 1: Youcef-Toumi &
+          Ito 1990); this c minimizes its worst case over that range. A
           smaller Mbar (the smallest eigenvalue of M, say) also satisfies the
           condition but makes the estimate lag: on ur5 its error decays by
           0.6 % per sample, a 0.16 s lag that a loop at 3 Hz cannot follow,
-          and the runs diverge. Without ``coupling_range``, ``eig_min`` on
-          every joint (or ``inertia_min``).
+          and the runs diverge; the minimax without ``e`` leaves a lighter
+          plant at the edge of the sample-rate instability. Without
+          ``coupling_range``, ``eig_min`` on every joint (or ``inertia_min``).
 
         TDC has no switching gain: it needs no bound on what it does not model.
         """
         kp, kd = error_gains(scales)
         if scales.coupling_range is not None:
             lo, hi = scales.coupling_range
-            mbar = 2.0 / (lo + hi) * np.asarray(scales.inertia_min, dtype=float)
+            e = float(scales.model_error)
+            c = 2.0 / (lo / (1.0 + e) + hi / (1.0 - e))
+            mbar = c * np.asarray(scales.inertia_min, dtype=float)
         elif scales.eig_min is None:
             mbar = np.asarray(scales.inertia_min, dtype=float)
         else:
