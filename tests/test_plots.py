@@ -14,6 +14,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 
+import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
@@ -287,3 +288,20 @@ def test_importing_fsmc_pin_does_not_import_matplotlib():
 def test_loaded_result_plots_like_the_original(runs):
     r = load_result(runs["fsmc"][1])
     assert _ylabels(r.plot(joints=[2])) == ["position q [m]", "error qd - q [m]", "force [N]"]
+
+
+def test_envelope_keeps_every_extreme_of_a_chattering_trace():
+    from fsmc_pin.sim.plotting import envelope
+
+    rng = np.random.default_rng(1)
+    t = np.arange(20001) * 1e-3
+    y = np.sign(rng.standard_normal(t.size)) * 70.0 + np.sin(t)
+    te, ye = envelope(t, y, points=4000)
+    assert ye.size <= 4000 + 10 and np.all(np.diff(te) >= 0)
+    # every window of the original has its min and max in the envelope (to one bin, 11 ms)
+    for a in range(0, t.size - 200, 997):
+        w, we = slice(a, a + 200), (te >= t[a] - 0.012) & (te <= t[a + 199] + 0.012)
+        assert ye[we].max() >= y[w].max() - 1e-9 and ye[we].min() <= y[w].min() + 1e-9
+    assert set(zip(te, ye)) <= set(zip(t, y))  # only samples of the trace
+    short_t, short_y = envelope(t[:100], y[:100])
+    assert short_y is not None and short_y.size == 100

@@ -275,3 +275,14 @@ def test_beyond_the_paper_answers_from_the_numbers(monkeypatch):
     assert rows["c"]["iae_ratio"]["scara"] == [0.5, 0.5, 1.5]
     text = repro_beyond.render_beyond(summary)
     assert "**Yes**: `a` is model-free" in text and "`c`" in text
+
+
+def test_the_full_plan_is_hashable_and_has_the_active_s_prime_variant():
+    # Every spec keys the records (a dict), the per-joint ds_scale of `ds_active` included.
+    specs = rp.plan_runs()
+    assert len(set(specs)) == len(specs)
+    active = [s for s in specs if s.variant == "ds_active"]
+    assert {s.robot for s in active} == set(rp.ROBOTS)
+    for s in active:
+        ((name, value),) = s.params
+        assert name == "ds_scale" and len(value) == (2 if s.robot == "two_link" else 3)

@@ -21,6 +21,7 @@ the others; the legend sits outside the axes (above them, or below under a title
 from __future__ import annotations
 
 import io
+import math
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -37,6 +38,7 @@ __all__ = [
     "signal_unit",
     "is_chattering",
     "draw_overlay",
+    "envelope",
     "legend_handles",
     "new_figure",
     "resolve_joints",
@@ -159,6 +161,35 @@ def is_chattering(y, share: float = 0.25, size: float = 0.02) -> bool:
     return span > 0 and float(np.median(np.abs(d[1:][flips]))) > size * span
 
 
+#: Samples above which a chattering trace is drawn as its per-bin envelope.
+ENVELOPE_POINTS = 4000
+
+
+def envelope(t, y, points: int = ENVELOPE_POINTS):
+    """``(t, y)`` reduced to at most ``points`` samples that draw the same band.
+
+    Each bin of consecutive samples is replaced by its minimum and maximum,
+    in time order: a trace that switches at every sample (a chattering
+    torque, 20 000 samples in a 20 s run) draws as the same band at any
+    figure resolution, an order of magnitude faster. Shorter traces are
+    returned as they are.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    n = y.size
+    if n <= points:
+        return t, y
+    k = math.ceil(2 * n / points)
+    m = n // k * k
+    yy = y[:m].reshape(-1, k)
+    lo, hi = yy.argmin(axis=1), yy.argmax(axis=1)
+    rows = np.arange(yy.shape[0])
+    first, second = np.minimum(lo, hi), np.maximum(lo, hi)
+    idx = np.stack([rows * k + first, rows * k + second], axis=1).ravel()
+    idx = np.concatenate([idx, np.arange(m, n)])  # the tail, whole
+    return t[idx], y[idx]
+
+
 def draw_overlay(ax, traces, *, step: bool = False) -> list[bool]:
     """Draw ``(t, y, color, label)`` traces on ``ax``, chattering ones thin, translucent, behind.
 
@@ -169,6 +200,8 @@ def draw_overlay(ax, traces, *, step: bool = False) -> list[bool]:
         rough = is_chattering(y)
         flags.append(rough)
         style = dict(lw=0.5, alpha=0.4, zorder=1) if rough else dict(lw=1.2, alpha=1.0, zorder=3)
+        if rough:
+            t, y = envelope(t, y)
         if step:
             ax.step(t, y, where="post", color=color, label=label, **style)
         else:

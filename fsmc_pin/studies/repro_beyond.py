@@ -97,7 +97,8 @@ def render_beyond(summary) -> str:
         verdict = (
             f"**Yes**: {', '.join(f'`{w}`' for w in winners)} "
             f"{'is' if len(winners) == 1 else 'are'} model-free, chattering-free (share "
-            f"< {hf_max:g} on every joint after {t0:g} s) and track better than the "
+            f"< {hf_max:g} on every joint after {t0:g} s) and "
+            f"{'tracks' if len(winners) == 1 else 'track'} better than the "
             "model-based SMC on every joint of both arms."
         )
     else:

@@ -323,7 +323,9 @@ def _variant_specs(key: str, var: dict, duration: float) -> list[RunSpec]:
     labels = var.get("labels", MAIN_CONTROLLERS if "fsmc_params" not in var else ("fsmc",))
     params = ()
     if "fsmc_params" in var:
-        params = ((var["param"], var["fsmc_params"][key]),)
+        value = var["fsmc_params"][key]
+        # a per-joint list becomes a tuple: a RunSpec is hashable (it keys the records)
+        params = ((var["param"], tuple(value) if isinstance(value, list) else value),)
     specs = []
     for label in labels:
         # SMC's nominal-plant run is context for the robustness claim (about

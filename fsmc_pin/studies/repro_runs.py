@@ -253,21 +253,22 @@ class Progress(ElapsedLog):
         self.say(f"{self.done:3d}/{self.total} {text}")
 
 
-def compile_kernels(progress: Progress) -> float:
-    """Compile (or load from the disk cache) the loop and every kernel of the study, here.
-
-    Done once in the main process, with a progress line per kernel, before
-    any worker starts: on a machine that never compiled them (the first
-    run) this is the longest silent step otherwise, and each spawned worker
-    would compile the same code again. Workers then load the machine code
-    from the disk cache. Returns the seconds taken.
-    """
+def compile_loop() -> float:
+    """Compile (or load from the disk cache) the closed loop in this process; returns seconds."""
     from ..sim import compiled  # numba: imported only when something is compiled
 
     t0 = time.perf_counter()
-    progress.say("compiling the closed loop (first run on this machine only; cached on disk)")
     compiled.warm_up()
-    done = set()
+    return time.perf_counter() - t0
+
+
+def compile_study_kernels() -> list[tuple[str, float]]:
+    """Compile (or load) the kernel of every controller of the paper scenarios, in this process.
+
+    Returns ``(label, seconds)`` per kernel compiled (a step shared by two
+    controllers, ``smc`` and ``smc_bl``, once). Module-level: a worker runs it.
+    """
+    done, out = set(), []
     for scen_name, _ in ROBOTS.values():
         sc = load_scenario(scen_name)
         nominal = sc.nominal_robot()
@@ -275,13 +276,52 @@ def compile_kernels(progress: Progress) -> float:
             kernel = sc.make_controller(label, nominal).kernel()
             if kernel is None or kernel.step.py_func in done:
                 continue
-            t_k = time.perf_counter()
+            t0 = time.perf_counter()
             kernel.step.compile(owner=label)
             done.add(kernel.step.py_func)
-            if time.perf_counter() - t_k > 0.2:
-                progress.say(f"compiled the kernel of {label}")
+            out.append((label, time.perf_counter() - t0))
+    return out
+
+
+#: Seconds between "still compiling" lines while the workers compile.
+HEARTBEAT_S = 5.0
+
+
+def compile_kernels(progress: Progress, pool=None) -> float:
+    """Compile (or load from the disk cache) the loop and every kernel of the study.
+
+    Done before any run, with progress lines: on a machine that never
+    compiled them (the first run) this is the longest step, and every run
+    would otherwise compile the same code again. With a ``pool`` the loop and
+    the kernels compile in two workers at once (and are cached on disk for
+    every other process); a line every :data:`HEARTBEAT_S` s says it is
+    still at it. Returns the seconds taken.
+    """
+    t0 = time.perf_counter()
+    progress.say("compiling the closed loop and the kernels (the first run on a machine only)")
+    if pool is None:
+        progress.say(f"closed loop ready in {compile_loop():.1f} s")
+        kernels = compile_study_kernels()
+    else:
+        loop = pool.submit(compile_loop)
+        kern = pool.submit(compile_study_kernels)
+        pending = {loop, kern}
+        while pending:
+            finished, pending = cf.wait(
+                pending, timeout=HEARTBEAT_S, return_when=cf.FIRST_COMPLETED
+            )
+            if loop in finished:
+                progress.say(f"closed loop ready ({loop.result():.1f} s)")
+            if not finished:
+                progress.say(f"still compiling ({time.perf_counter() - t0:.0f} s)")
+        kernels = kern.result()
+        compile_loop()  # this process runs the pilot runs: load it from the cache
+    slow = [f"{label} {sec:.1f} s" for label, sec in kernels if sec > 0.2]
+    progress.say(
+        f"{len(kernels)} kernels ready" + (f" (compiled: {', '.join(slow)})" if slow else "")
+    )
     seconds = time.perf_counter() - t0
-    progress.say(f"closed loop and {len(done)} kernels ready in {seconds:.1f} s")
+    progress.say(f"compiled in {seconds:.1f} s")
     return seconds
 
 

@@ -202,29 +202,42 @@ _OWN_FILES = (
 )
 
 
-def _run_and_draw(specs, out: Path, progress: Progress, *, quick, workers, html, t_begin):
+def _run_and_draw(specs, out: Path, progress: Progress, pool, *, quick, workers, html, t_begin):
     """Run every spec, summarize, draw; returns (records, summary) with ``timing`` set."""
-    pool = make_pool(workers)
-    try:
-        records = run_all(specs, out / "runs", pool, progress, thresholds(quick))
-        t_runs = time.perf_counter() - t_begin
-        summary = summarize(records, quick=quick, workers=workers)
-        progress.say("figures" + (" and animations" if html else ""))
-        t_fig = time.perf_counter()
-        summary["figures"] = draw(out, records, summary, html=html, pool=pool)
-        t_fig = time.perf_counter() - t_fig
-    except BaseException:  # an error or an interrupt (Ctrl-C, SIGTERM): end the workers now
-        if pool is not None:
-            stop_pool(pool, kill=True)
-        raise
-    if pool is not None:
-        stop_pool(pool, kill=False)
+    records = run_all(specs, out / "runs", pool, progress, thresholds(quick))
+    t_runs = time.perf_counter() - t_begin
+    summary = summarize(records, quick=quick, workers=workers)
+    progress.say("figures" + (" and animations" if html else ""))
+    t_fig = time.perf_counter()
+    summary["figures"] = draw(out, records, summary, html=html, pool=pool)
+    t_fig = time.perf_counter() - t_fig
     summary["timing"] = {
         "runs_s": t_runs,
         "figures_s": t_fig,
         "run_cpu_s": sum(r["wall_s"] for r in records.values()),
     }
     return records, summary
+
+
+def _study(out: Path, progress: Progress, *, quick, workers, html, duration, t_begin) -> dict:
+    """Compile, plan (the pilot runs), run and draw, on one pool ended however this ends."""
+    pool = make_pool(workers)
+    try:
+        compile_kernels(progress, pool)
+        progress.say("planning the runs (pilot runs of the s' variant)")
+        specs = plan_runs(quick=quick, duration=duration)
+        progress.total = len(specs)
+        progress.say(f"{len(specs)} runs on {workers} worker(s)")
+        _, summary = _run_and_draw(
+            specs, out, progress, pool, quick=quick, workers=workers, html=html, t_begin=t_begin
+        )
+    except BaseException:  # an error or an interrupt (Ctrl-C, SIGTERM): end the workers now
+        if pool is not None:
+            stop_pool(pool, kill=True)
+        raise
+    if pool is not None:
+        stop_pool(pool, kill=False)
+    return summary
 
 
 def _write_tables(out: Path, summary: dict) -> dict:
@@ -299,12 +312,10 @@ def reproduce(
     out, doc = _check_options(out, workers, duration, doc)
     (out / "runs").mkdir(parents=True, exist_ok=True)
     t_begin = time.perf_counter()
-    specs = plan_runs(quick=quick, duration=duration)
-    progress = Progress(total=len(specs))
-    progress.say(f"{len(specs)} runs on {workers} worker(s) -> {out}/")
-    compile_kernels(progress)
-    _, summary = _run_and_draw(
-        specs, out, progress, quick=quick, workers=workers, html=html, t_begin=t_begin
+    progress = Progress(total=0)
+    progress.say(f"reproducing the paper's experiments -> {out}/")
+    summary = _study(
+        out, progress, quick=quick, workers=workers, html=html, duration=duration, t_begin=t_begin
     )
     rows = beyond_rows(summary)
     summary["beyond_the_paper"] = {"rows": rows, "answer": beyond_answer(rows)}
