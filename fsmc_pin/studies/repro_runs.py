@@ -299,9 +299,16 @@ def compile_kernels(progress: Progress, pool=None) -> float:
     """
     t0 = time.perf_counter()
     progress.say("compiling the closed loop and the kernels (the first run on a machine only)")
+
+    def kernels_ready(kernels) -> None:
+        slow = [f"{label} {sec:.1f} s" for label, sec in kernels if sec > 0.2]
+        progress.say(
+            f"{len(kernels)} kernels ready" + (f" (compiled: {', '.join(slow)})" if slow else "")
+        )
+
     if pool is None:
-        progress.say(f"closed loop ready in {compile_loop():.1f} s")
-        kernels = compile_study_kernels()
+        progress.say(f"closed loop ready ({compile_loop():.1f} s)")
+        kernels_ready(compile_study_kernels())
     else:
         loop = pool.submit(compile_loop)
         kern = pool.submit(compile_study_kernels)
@@ -312,14 +319,11 @@ def compile_kernels(progress: Progress, pool=None) -> float:
             )
             if loop in finished:
                 progress.say(f"closed loop ready ({loop.result():.1f} s)")
+            if kern in finished:
+                kernels_ready(kern.result())
             if not finished:
                 progress.say(f"still compiling ({time.perf_counter() - t0:.0f} s)")
-        kernels = kern.result()
         compile_loop()  # this process runs the pilot runs: load it from the cache
-    slow = [f"{label} {sec:.1f} s" for label, sec in kernels if sec > 0.2]
-    progress.say(
-        f"{len(kernels)} kernels ready" + (f" (compiled: {', '.join(slow)})" if slow else "")
-    )
     seconds = time.perf_counter() - t0
     progress.say(f"compiled in {seconds:.1f} s")
     return seconds
