@@ -39,6 +39,7 @@ import numpy as np
 from .base import Controller, as_gain, state_vector
 from .gain_rule import boundary_layer, error_gains, model_based_bound
 from .kernel import Kernel, kernel_step
+from .smc import switching
 
 __all__ = ["IntegralSMC", "ismc_step"]
 
@@ -134,11 +135,6 @@ class IntegralSMC(Controller):
         self.s0 = np.zeros(self.n)
         self.samples = 0
 
-    def _switch(self, s: np.ndarray) -> np.ndarray:
-        if self.phi is None:
-            return np.sign(s)
-        return np.clip(s / self.phi, -1.0, 1.0)
-
     def _compute(self, t, q, v, qd, vd, ad):
         n, rob = self.n, self.robot
         q = state_vector(q, n, "q")
@@ -157,7 +153,7 @@ class IntegralSMC(Controller):
             + rob.gravity(cfg)
             + rob.friction_torque(v)
         )
-        u_r = self.k * self._switch(s)
+        u_r = self.k * switching(s, self.phi)
         self.integral += self.dt * e
         self.samples += 1
         self.signals["s"][:] = s

@@ -22,7 +22,14 @@ from .base import Controller, as_gain, state_vector
 from .gain_rule import boundary_layer, model_based_bound, torque_gains
 from .kernel import Kernel, kernel_step
 
-__all__ = ["SlidingModeController", "BoundaryLayerSMC", "smc_step"]
+__all__ = ["SlidingModeController", "BoundaryLayerSMC", "smc_step", "switching"]
+
+
+def switching(s: np.ndarray, phi) -> np.ndarray:
+    """``sgn(s)``, or ``sat(s / phi)`` with a boundary layer ``phi`` (None: none)."""
+    if phi is None:
+        return np.sign(s)
+    return np.clip(s / phi, -1.0, 1.0)
 
 
 @kernel_step
@@ -100,11 +107,6 @@ class SlidingModeController(Controller):
         self.k = as_gain(k, self.n, "k")
         self.phi = None if phi is None else as_gain(phi, self.n, "phi")
 
-    def _switch(self, s: np.ndarray) -> np.ndarray:
-        if self.phi is None:
-            return np.sign(s)
-        return np.clip(s / self.phi, -1.0, 1.0)
-
     def _compute(self, t, q, v, qd, vd, ad):
         n, rob = self.n, self.robot
         q = state_vector(q, n, "q")
@@ -122,7 +124,7 @@ class SlidingModeController(Controller):
             + rob.gravity(cfg)
             + rob.friction_torque(v)
         )
-        u_r = self.k * self._switch(s)
+        u_r = self.k * switching(s, self.phi)
         self.signals["s"][:] = s
         self.signals["u_eq"][:] = u_eq
         self.signals["u_r"][:] = u_r

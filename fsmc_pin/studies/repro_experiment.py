@@ -8,6 +8,7 @@ and :func:`plan_runs`, the list of every closed-loop run as :class:`RunSpec`.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -266,9 +267,15 @@ def active_ds_scale(scenario, duration: float | None = None) -> list[float]:
     return [float(x) if x > 0 else 1.0 for x in peak]
 
 
+@functools.cache
+def _bundled_active_ds_scale(scenario_name: str) -> tuple[float, ...]:
+    # Planning the runs and summarizing them both list the variants: one pilot run each.
+    return tuple(active_ds_scale(load_scenario(scenario_name)))
+
+
 def _active_ds_variant(scen: dict) -> dict:
     """The variant in which the s' input is active: ds_scale = the observed range of s'."""
-    per_robot = {key: active_ds_scale(sc) for key, sc in scen.items()}
+    per_robot = {key: list(_bundled_active_ds_scale(ROBOTS[key][0])) for key in scen}
     return dict(
         name="ds_active",
         assumption="FSMC ds_scale (s' input near 0); here matched to the observed max |s'|",

@@ -29,6 +29,7 @@ from ..sim.simulate import simulate
 from .repro_experiment import CLAIM_THRESHOLDS, ROBOTS, STORE_DT, URDF_PAYLOAD, RunSpec
 from .scenarios import load_scenario
 from .sweep_lifeline import die_with
+from .sweep_worker import compile_scenario_kernels
 
 __all__ = [
     "settling_time",
@@ -179,7 +180,7 @@ def execute_run(spec: RunSpec, out_dir, th: dict | None = None) -> dict:
     if not spec.signals:
         # Only the figures' runs are kept whole: the others are stored at
         # STORE_DT without signals, their metrics those of the whole run.
-        stored.signals = {}
+        result.signals = {}
         stored = thinned(result, max(1, round(STORE_DT / float(sc.simulation["dt"]))))
     path = Path(out_dir) / f"{safe_name(spec.stem, 'run name')}.npz"
     stored.save(path)
@@ -257,9 +258,7 @@ def compile_loop() -> float:
     """Compile (or load from the disk cache) the closed loop in this process; returns seconds."""
     from ..sim import compiled  # numba: imported only when something is compiled
 
-    t0 = time.perf_counter()
-    compiled.warm_up()
-    return time.perf_counter() - t0
+    return compiled.warm_up()
 
 
 def compile_study_kernels() -> list[tuple[str, float]]:
@@ -268,18 +267,10 @@ def compile_study_kernels() -> list[tuple[str, float]]:
     Returns ``(label, seconds)`` per kernel compiled (a step shared by two
     controllers, ``smc`` and ``smc_bl``, once). Module-level: a worker runs it.
     """
-    done, out = set(), []
+    seen, out = set(), []
     for scen_name, _ in ROBOTS.values():
         sc = load_scenario(scen_name)
-        nominal = sc.nominal_robot()
-        for label in sc.controllers:
-            kernel = sc.make_controller(label, nominal).kernel()
-            if kernel is None or kernel.step.py_func in done:
-                continue
-            t0 = time.perf_counter()
-            kernel.step.compile(owner=label)
-            done.add(kernel.step.py_func)
-            out.append((label, time.perf_counter() - t0))
+        out += compile_scenario_kernels(sc, sc.nominal_robot(), list(sc.controllers), seen)
     return out
 
 

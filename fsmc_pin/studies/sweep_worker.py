@@ -20,7 +20,7 @@ from ..sim.trajectories import check_limits
 from .scenarios import load_scenario
 from .sweep_params import params_hash, sample_seed
 
-__all__ = ["run_sample", "warm_kernels"]
+__all__ = ["run_sample", "warm_kernels", "compile_scenario_kernels"]
 
 # Per-process cache: loading a scenario parses TOML and builds Pinocchio
 # models, which costs more than a short run. Keyed by the params hash.
@@ -114,10 +114,28 @@ def warm_kernels(params: Mapping) -> None:
     the machine code in memory (a user's plugin included).
     """
     ctx = _context(params)
-    for label in params["controllers"]:
-        kernel = ctx.scenario.make_controller(label, ctx.nominal).kernel()
-        if kernel is not None:
-            kernel.step.compile(owner=label)
+    compile_scenario_kernels(ctx.scenario, ctx.nominal, params["controllers"])
+
+
+def compile_scenario_kernels(
+    scenario, nominal, labels, seen: set | None = None
+) -> list[tuple[str, float]]:
+    """Compile (or load from the disk cache) the kernels of ``scenario``'s controllers ``labels``.
+
+    Returns ``(label, seconds)`` per step compiled here; a step already in
+    ``seen`` (updated), such as ``smc``'s for ``smc_bl``, is not compiled again.
+    """
+    seen = set() if seen is None else seen
+    out = []
+    for label in labels:
+        kernel = scenario.make_controller(label, nominal).kernel()
+        if kernel is None or kernel.step.py_func in seen:
+            continue
+        t0 = time.perf_counter()
+        kernel.step.compile(owner=label)
+        seen.add(kernel.step.py_func)
+        out.append((label, time.perf_counter() - t0))
+    return out
 
 
 def _context(params: Mapping) -> _Context:
