@@ -15,6 +15,7 @@ import time
 from ..analysis.gains import DEFAULT_BANDWIDTH_HZ
 from ..log import PROGRESS
 from ..studies.compare import GAINS, compare
+from ..studies.compare_report import leaderboard_cells
 from ..studies.scenarios import bundled_scenarios
 from ._common import format_table, json_ready
 from .sweep import parse_perturb
@@ -96,25 +97,7 @@ def add_arguments(parser) -> None:
 
 
 def _table(rows) -> str:
-    def g(x):
-        return "-" if x is None else f"{x:.4g}"
-
-    body = [
-        [
-            r["scenario"],
-            r["rank"],
-            r["controller"],
-            "yes" if r["model_based"] else "no",
-            r["gains"],
-            g(r["iae_mean"]),
-            g(r["iae_p95"]),
-            g(r["hf_power_share_max"]),
-            g(r["chattering_index"]),
-            g(r["effort"]),
-            f"{r['diverged']}/{r['samples']}",
-        ]
-        for r in rows
-    ]
+    body = [leaderboard_cells(r) for r in rows]
     head = [
         "scenario",
         "#",

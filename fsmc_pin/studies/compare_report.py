@@ -29,6 +29,7 @@ __all__ = [
     "leaderboard_rows",
     "leaderboard_markdown",
     "scatter_figure",
+    "leaderboard_cells",
     "versus_smc",
     "versus_smc_markdown",
     "figure_data",
@@ -228,6 +229,24 @@ def _g(x) -> str:
     return "-" if x is None else f"{x:.4g}"
 
 
+def leaderboard_cells(r: Mapping, *, hf_format: str = "{:.4g}") -> list:
+    """The cells of one leaderboard row, in the column order of every leaderboard table."""
+    hf = r["hf_power_share_max"]
+    return [
+        r["scenario"],
+        r["rank"],
+        r["controller"],
+        "yes" if r["model_based"] else "no",
+        r["gains"],
+        _g(r["iae_mean"]),
+        _g(r["iae_p95"]),
+        "-" if hf is None else hf_format.format(hf),
+        _g(r["chattering_index"]),
+        _g(r["effort"]),
+        f"{r['diverged']}/{r['samples']}",
+    ]
+
+
 def leaderboard_markdown(rows: Sequence[Mapping], meta: Mapping) -> str:
     """The leaderboard as one Markdown table (cells escaped by :func:`md_table`)."""
     head = [
@@ -243,22 +262,7 @@ def leaderboard_markdown(rows: Sequence[Mapping], meta: Mapping) -> str:
         "effort [N^2 m^2 s]",
         "diverged",
     ]
-    body = [
-        [
-            r["scenario"],
-            r["rank"],
-            r["controller"],
-            "yes" if r["model_based"] else "no",
-            r["gains"],
-            _g(r["iae_mean"]),
-            _g(r["iae_p95"]),
-            "-" if r["hf_power_share_max"] is None else f"{r['hf_power_share_max']:.2f}",
-            _g(r["chattering_index"]),
-            _g(r["effort"]),
-            f"{r['diverged']}/{r['samples']}",
-        ]
-        for r in rows
-    ]
+    body = [leaderboard_cells(r, hf_format="{:.2f}") for r in rows]
     gains = "the rule's (suggest_gains)" if meta["gains"] == "auto" else "the scenarios' tables"
     intro = (
         f"{meta['samples']} perturbed plants per scenario (seed {meta['seed']}); gains: {gains}"
