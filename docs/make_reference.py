@@ -23,6 +23,7 @@ import re
 import sys
 from pathlib import Path
 
+from fsmc_pin import limits
 from fsmc_pin import log as log_module
 from fsmc_pin.control import registry
 from fsmc_pin.io import write_atomic
@@ -679,7 +680,7 @@ TYPE_DOCS = {
     "strs": "a list of strings (may be empty)",
     "floats": "a finite number (every joint or body) or a non-empty list of finite numbers "
     "(one per joint or body)",
-    "seed": '`"none"` or an integer >= 0',
+    "seed": '`"none"` or an integer from 0 to 2**63 - 1 (`MAX_SEED`)',
     "joints": '`"all"` or a list of joint indices >= 0 (0 is the first joint)',
     "terms": "a list of `[joint, amplitude, omega, phase]` lists of finite numbers "
     "(joint an integer index >= 0)",
@@ -880,6 +881,26 @@ kd = 22.0                       # [N m s/rad]
 _RULES = {">0": "> 0", ">=0": ">= 0", ">=1": ">= 1"}
 
 
+def _rule_text(full_key: str, rule: list) -> str:
+    """The rule column: the schema's rule and the key's upper bound of fsmc_pin.limits."""
+    parts = [code(_RULES[rule[0]])] if rule else []
+    bound = scenarios._BOUNDS.get(full_key)
+    if bound is not None:
+        name, how, _unit = bound
+        size = "|x| " if how == "magnitude" else ""
+        parts.append(f"{code(size + '<= ' + limits.quote(getattr(limits, name)))} ({name})")
+    return ", ".join(parts)
+
+
+def _bounds_table() -> str:
+    """The table of fsmc_pin.limits.BOUNDS: every upper bound, its unit, what it bounds."""
+    rows = [
+        [code(name), code(limits.quote(value)), unit or "1", where]
+        for name, (value, unit, where) in limits.BOUNDS.items()
+    ]
+    return table(["bound", "value", "unit", "bounds"], rows)
+
+
 def schema_keys() -> list[tuple[str, str, tuple]]:
     """Every (section, key, schema entry) of the scenario schema, in file order.
 
@@ -912,7 +933,7 @@ def _key_rows(section: str, entries: dict) -> list[list[str]]:
                 code(kind),
                 "required" if required else "optional",
                 default if not required else "",
-                code(_RULES[rule[0]]) if rule else "",
+                _rule_text(f"{section}.{key}" if section else key, rule),
                 unit,
                 meaning,
             ]
@@ -986,8 +1007,23 @@ def scenarios_markdown() -> str:
         "",
         "The tables are generated from the schema of `fsmc_pin.studies.scenarios`",
         "(`_TOP`, `_TABLES`, `_DISTURBANCE`, `_REFERENCE`). *Rule* holds for every",
-        "number of the value. Units read `rad or m` (and `N m or N`) for revolute or",
-        "prismatic joints; `1` is dimensionless.",
+        "number of the value (an upper bound names its entry of the table of bounds).",
+        "Units read `rad or m` (and `N m or N`) for revolute or prismatic joints; `1`",
+        "is dimensionless.",
+        "",
+        "## Bounds",
+        "",
+        "Every number that can be absurd has an upper bound (`fsmc_pin.limits`, one",
+        "table for the scenario keys, the command-line options and the library): above",
+        "it the value is refused with one line naming the key or option and the bound,",
+        "the value quoted short (`1e+308`, `9999999999... (700 digits)`), before any",
+        "work, instead of running out of memory or overflowing inside a run. Each bound",
+        "is far above any meaningful value; the comments of `fsmc_pin/limits.py` say",
+        "why each one is where it is. `nan` and `inf` are refused everywhere a number",
+        "is read. The gain rule's bandwidth (`fsmc-pin gains --bandwidth`, `compare",
+        "--gains auto`) is bounded by the Nyquist rate 1/(2 dt) of its sample time.",
+        "",
+        _bounds_table(),
         "",
         "## Value types",
         "",

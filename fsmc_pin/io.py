@@ -15,6 +15,7 @@ import json
 import math
 import os
 import re
+import stat
 import tempfile
 from pathlib import Path
 
@@ -30,6 +31,9 @@ __all__ = [
     "safe_name",
     "check_output_dir",
     "check_output_file",
+    "check_regular_file",
+    "toml_string",
+    "toml_key",
     "TEMP_MARKER",
 ]
 
@@ -68,6 +72,15 @@ def _check_writable(folder: Path, path: Path, what: str) -> None:
         raise InputError(f"{what} {path}: {folder} is not writable")
 
 
+def _refuse_dangling(path: Path, what: str) -> None:
+    """Refuse a symbolic link to nothing: writing through it would fail only after the work."""
+    if path.is_symlink() and not path.exists():
+        raise InputError(f"{what} {path}: is a symbolic link to nothing ({os.readlink(path)})")
+    for parent in path.parents:
+        if parent.is_symlink() and not parent.exists():
+            raise InputError(f"{what} {path}: {parent} is a symbolic link to nothing")
+
+
 def check_output_dir(path, what: str = "--out") -> Path:
     """``path`` as an output folder that can be created or written; nothing is created.
 
@@ -78,6 +91,7 @@ def check_output_dir(path, what: str = "--out") -> Path:
         not writable.
     """
     path = Path(path)
+    _refuse_dangling(path, what)
     if path.exists():
         if not path.is_dir():
             raise InputError(f"{what} {path}: is a file, not a folder")
@@ -97,6 +111,7 @@ def check_output_file(path, what: str) -> Path:
         its folder is not writable.
     """
     path = Path(path)
+    _refuse_dangling(path, what)
     if path.is_dir():
         raise InputError(f"{what} {path}: is a folder, not a file")
     if path.parent.exists():
@@ -280,3 +295,111 @@ def write_json(path, obj) -> Path:
     """:func:`write_atomic` of ``obj`` as indented JSON (non-finite numbers as null)."""
     text = json.dumps(json_ready(obj), indent=2, sort_keys=False, allow_nan=False)
     return write_atomic(path, text + "\n")
+
+
+#: What a file that is not a regular file is, by its type bits (for the refusal).
+_KINDS = (
+    (stat.S_ISDIR, "folder"),
+    (stat.S_ISFIFO, "FIFO"),
+    (stat.S_ISSOCK, "socket"),
+    (stat.S_ISCHR, "character device"),
+    (stat.S_ISBLK, "block device"),
+)
+
+
+def check_regular_file(path, what: str, *, error: type[InputError] = InputError) -> Path:
+    """``path`` as an input file to read: it exists and is a regular file; nothing is opened.
+
+    Only ``os.stat`` looks at it (following symbolic links), because opening
+    a FIFO for reading blocks until a writer comes, and a device or a
+    socket is no input either.
+
+    Parameters
+    ----------
+    path : path
+        The file to read.
+    what : str
+        What it is, for the message (e.g. ``"scenario"``, ``"URDF file"``).
+    error : type, optional
+        The :class:`~fsmc_pin.errors.FsmcError` subclass to raise (default
+        :class:`~fsmc_pin.errors.InputError`).
+
+    Returns
+    -------
+    pathlib.Path
+
+    Raises
+    ------
+    FsmcError
+        Of type ``error``, one line naming ``what`` and the path: it does not
+        exist, cannot be looked at, or is a folder, a FIFO, a socket or a
+        device (``... is a FIFO, not a regular file``).
+    """
+    path = Path(path)
+    name = f"{what} {path}" if what else str(path)
+    try:
+        mode = os.stat(path).st_mode
+    except FileNotFoundError:
+        raise error(f"{name} does not exist") from None
+    except OSError as exc:  # permission, a loop of links, a name too long, ...
+        raise error(f"{name} cannot be read ({_reason(exc)})") from None
+    except ValueError as exc:  # an embedded NUL byte
+        raise error(f"{name} is not a usable path ({exc})") from None
+    if not stat.S_ISREG(mode):
+        kind = next((k for test, k in _KINDS if test(mode)), "special file")
+        raise error(f"{name} is a {kind}, not a regular file")
+    return path
+
+
+#: TOML's short escapes; every other control character is written ``\uXXXX``.
+_TOML_ESCAPES = {"\b": "\\b", "\t": "\\t", "\n": "\\n", "\f": "\\f", "\r": "\\r"}
+_TOML_SPECIAL = re.compile(r'["\\\x00-\x1f\x7f]')
+_SURROGATE = re.compile("[\ud800-\udfff]")
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+
+
+def _toml_escape(match: re.Match) -> str:
+    char = match.group()
+    if char in '"\\':
+        return "\\" + char
+    return _TOML_ESCAPES.get(char) or f"\\u{ord(char):04X}"
+
+
+def toml_string(text: str, what: str = "text") -> str:
+    """``text`` as a TOML basic string, quotes included: ``"a \\"b\\""``.
+
+    Quotes, backslashes and control characters are escaped; every other
+    character is written as itself (the file is UTF-8). A lone surrogate
+    (what Python makes of a file name that is not valid UTF-8) is refused:
+    no TOML file can hold it, and a replacement would name another file.
+
+    Parameters
+    ----------
+    text : str
+        The string to write.
+    what : str, optional
+        What it is, for the message.
+
+    Raises
+    ------
+    InputError
+        If ``text`` holds a lone surrogate, naming ``what`` and the text
+        (undecodable bytes shown as ``\\xNN``).
+    """
+    text = str(text)
+    if _SURROGATE.search(text):
+        try:
+            shown = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+        except UnicodeEncodeError:
+            shown = text.encode("utf-8", "backslashreplace").decode("utf-8")
+        raise InputError(
+            f"{what} '{shown}' is not valid UTF-8 (a file name in another encoding?): "
+            "a TOML file cannot hold it"
+        )
+    return '"' + _TOML_SPECIAL.sub(_toml_escape, text) + '"'
+
+
+def toml_key(key: str, what: str = "key") -> str:
+    """``key`` as a TOML key: bare (``kp``) when it can be, else a quoted :func:`toml_string`."""
+    key = str(key)
+    return key if _BARE_KEY.fullmatch(key) else toml_string(key, what)

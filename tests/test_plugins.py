@@ -439,3 +439,188 @@ def test_example_scenario_runs_in_sweep_and_view(tmp_path, capsys):
     argv = ["view", scen, "--controller", "terminal_smc", "--duration", "0.2"]
     assert main(argv + ["--html", str(tmp_path / "t.html")]) == 0
     assert (tmp_path / "t.html").stat().st_size > 10_000
+
+
+# -- fingerprints of plugin controllers (a sweep resumed after an edit is refused) --
+
+MODULE_PLUGIN = '''
+"""A PD without a kernel (the Python engine runs it: no compilation in these tests)."""
+from fsmc_pin.control import Controller, as_gain
+
+SCALE = {scale}
+
+
+class ModPD(Controller):
+    """A scaled PD.
+
+    Parameters
+    ----------
+    robot : Robot
+        The joint count.
+    kp : float
+        Gain [N m/rad].
+    kd : float
+        Gain [N m s/rad].
+    dt : float
+        Sample time [s].
+    """
+
+    name = "mod_pd"
+
+    def __init__(self, robot, kp=55.0, kd=22.0, dt=1e-3):
+        super().__init__(robot, dt)
+        self.kp = as_gain(kp, self.n, "kp")
+        self.kd = as_gain(kd, self.n, "kd")
+
+    def _compute(self, t, q, v, qd, vd, ad):
+        return SCALE * (self.kp * (qd - q) + self.kd * (vd - v))
+'''
+
+
+@pytest.fixture
+def module_plugin(tmp_path, monkeypatch):
+    """``fp_module_plugin:ModPD`` importable from a folder on sys.path, forgotten afterwards."""
+    folder = tmp_path / "plugins"
+    folder.mkdir()
+    (folder / "fp_module_plugin.py").write_text(MODULE_PLUGIN.format(scale=1.0))
+    (tmp_path / "scenario.toml").write_text(
+        _scenario_text("[controllers.pd]\nkp = 55.0\nkd = 22.0\n", duration=0.1)
+    )
+    monkeypatch.syspath_prepend(str(folder))
+    yield folder
+    sys.modules.pop("fp_module_plugin", None)
+
+
+def test_an_edited_module_plugin_is_refused_on_resume(module_plugin, tmp_path, capsys):
+    from fsmc_pin.errors import InputError
+    from fsmc_pin.studies.sweep import resolve_params, run_sweep
+
+    scen, out, spec = str(tmp_path / "scenario.toml"), tmp_path / "out", "fp_module_plugin:ModPD"
+    params = resolve_params(scen, samples=2, controllers=[spec])
+    entry = params["inputs"]["controller_files"]["mod_pd"]
+    assert entry["origin"] == "module" and entry["file"] == "fp_module_plugin.py"
+    assert set(entry["files"]) == {"fp_module_plugin.py"} and "distribution" not in entry
+    run_sweep(params, out, workers=1, progress=False)
+    assert resolve_params(scen, samples=2, controllers=[spec]) == params  # resumes as is
+    # The module stays imported (Python caches it): the fingerprint is the file on disk.
+    (module_plugin / "fp_module_plugin.py").write_text(MODULE_PLUGIN.format(scale=2.0))
+    changed = resolve_params(scen, samples=2, controllers=[spec])
+    with pytest.raises(InputError) as err:
+        run_sweep(changed, out, workers=1, progress=False)
+    msg = str(err.value)
+    assert "the file of controller 'mod_pd' (fp_module_plugin.py) changed" in msg, msg
+    assert "scenario" not in msg.split("(")[1], msg
+    # The command line refuses it in one line, exit status 2.
+    capsys.readouterr()
+    argv = ["sweep", scen, "-n", "2", "-c", spec, "--workers", "1", "--out", str(out)]
+    assert main(argv) == 2
+    err_lines = capsys.readouterr().err.strip().splitlines()
+    assert len(err_lines) == 1 and err_lines[0].startswith("fsmc-pin sweep: error:"), err_lines
+    assert "controller 'mod_pd' (fp_module_plugin.py) changed" in err_lines[0]
+
+
+def test_the_entry_point_plugin_s_fingerprint_has_its_file_and_version():
+    import hashlib
+    import importlib.metadata
+    import inspect
+
+    from fsmc_pin.studies.sweep_inputs import controller_fingerprint
+
+    if not _installed_example():
+        if os.environ.get("CI"):
+            pytest.fail("CI installs examples/own_controller: the entry point is missing")
+        pytest.skip("pip install ./examples/own_controller to run this test")
+    info = resolve_controller("terminal_smc")
+    fp = controller_fingerprint(info)
+    source = Path(inspect.getsourcefile(info.cls))
+    assert fp["origin"] == "entry point" and fp["file"] == source.name == "terminal_smc.py"
+    assert fp["files"] == {"terminal_smc.py": hashlib.sha256(source.read_bytes()).hexdigest()}
+    assert fp["distribution"] == "fsmc-pin-terminal-smc"
+    assert fp["version"] == importlib.metadata.version("fsmc-pin-terminal-smc")
+    # Built-ins are not plugins, whichever way they are named.
+    assert controller_fingerprint(resolve_controller("fsmc")) is None
+    assert controller_fingerprint(resolve_controller("fsmc_pin.control:AdaptiveFSMC")) is None
+
+
+PACKAGE_INIT = "from .law import PkgPD\n"
+PACKAGE_LAW = """
+import numpy as np
+
+from fsmc_pin.control import Controller
+from fp_pkg_plugin.gains import SCALE
+from . import unused_sibling  # noqa: F401
+
+
+class PkgPD(Controller):
+    name = "pkg_pd"
+
+    def _compute(self, t, q, v, qd, vd, ad):
+        return SCALE * (qd - q)
+"""
+
+
+def test_a_package_plugin_is_fingerprinted_by_the_files_it_imports(tmp_path, monkeypatch):
+    from fsmc_pin.studies.sweep_inputs import controller_changes, controller_fingerprint
+
+    pkg = tmp_path / "fp_pkg_plugin"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text(PACKAGE_INIT)
+    (pkg / "law.py").write_text(PACKAGE_LAW)
+    (pkg / "gains.py").write_text("SCALE = 1.0\n")
+    (pkg / "unused_sibling.py").write_text("")
+    (pkg / "not_imported.py").write_text("")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    try:
+        info = resolve_controller("fp_pkg_plugin:PkgPD")
+        first = controller_fingerprint(info)
+        assert first["origin"] == "module" and first["file"] == "law.py"
+        expect = {"__init__.py", "law.py", "gains.py", "unused_sibling.py"}
+        assert set(first["files"]) == {f"fp_pkg_plugin/{n}" for n in expect}
+        (pkg / "not_imported.py").write_text("X = 1\n")
+        assert controller_fingerprint(info) == first
+        (pkg / "gains.py").write_text("SCALE = 2.0\n")
+        second = controller_fingerprint(info)
+        assert controller_changes("p", first, second) == [
+            "the file of controller 'p' (gains.py) changed"
+        ]
+    finally:
+        for name in [m for m in sys.modules if m.split(".")[0] == "fp_pkg_plugin"]:
+            del sys.modules[name]
+
+
+def test_a_file_plugin_is_fingerprinted_with_the_helper_beside_it(tmp_path, monkeypatch):
+    from fsmc_pin.studies.sweep_inputs import controller_fingerprint
+
+    (tmp_path / "helper.py").write_text(HELPER.format(factor=3.0))
+    (tmp_path / "uses_helper.py").write_text(USES_HELPER)
+    monkeypatch.syspath_prepend(str(tmp_path))  # where `import helper` finds it
+    monkeypatch.delitem(sys.modules, "helper", raising=False)
+    try:
+        info = resolve_controller("uses_helper.py:Mine", base_dir=tmp_path)
+        fp = controller_fingerprint(info)
+    finally:
+        sys.modules.pop("helper", None)
+    assert fp["origin"] == "path" and set(fp["files"]) == {"uses_helper.py", "helper.py"}
+    assert "distribution" not in fp
+
+
+def test_each_change_of_a_plugin_fingerprint_is_named_in_one_phrase():
+    from fsmc_pin.studies.sweep_inputs import controller_changes
+
+    old = {"origin": "entry point", "file": "t.py", "files": {"t.py": "a", "u.py": "b"}}
+    old |= {"distribution": "fsmc-pin-x", "version": "0.1.0"}
+    assert controller_changes("x", old, dict(old)) == []
+    assert controller_changes("x", old, old | {"version": "0.2.0"}) == [
+        "the version of controller 'x' (distribution fsmc-pin-x) changed (0.1.0 in DIR, 0.2.0 now)"
+    ]
+    both = old | {"files": {"t.py": "c", "u.py": "d"}}
+    assert controller_changes("x", old, both) == [
+        "the files of controller 'x' (t.py, u.py) changed"
+    ]
+    assert controller_changes("x", old, old | {"origin": "module"}) == [
+        "the origin of controller 'x' (t.py) changed (entry point in DIR, module now)"
+    ]
+    assert controller_changes("x", {"file": "t.py", "sha256": "a"}, old) == [
+        "controller 'x' (t.py) was fingerprinted by an older fsmc-pin"
+    ]
+    assert controller_changes("x", None, old) == ["controller 'x' is a plugin (t.py)"]

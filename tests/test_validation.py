@@ -269,3 +269,122 @@ def test_check_cli_exit_codes_two_for_bad_input_one_only_for_a_failed_check(tmp_
     assert main(["check", "two_link_payload", "--samples", "20", "--json", str(out)]) == 0
     text = out.read_text()
     assert "Infinity" not in text and "NaN" not in text
+
+
+# -- warnings on the command line: one prefixed line each, never beside a refusal -------
+
+
+def _noisy_run(fail: bool, tmp_path):
+    """A command body that warns as the library can: numpy overflow (ten times, one
+    place), a complex cast, and matplotlib's log axis of zeros; then fails if asked."""
+
+    def run(args):
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from fsmc_pin.plots import save_figure
+
+        for _ in range(10):
+            np.exp(np.array([1000.0]))  # RuntimeWarning: overflow encountered in exp
+        np.array([1 + 1j]).astype(float)  # ComplexWarning
+        fig, ax = plt.subplots()
+        ax.plot([1.0, 2.0], [0.0, 0.0])
+        ax.set_yscale("log")  # UserWarning on drawing: no positive values
+        save_figure(fig, tmp_path / "fig.png")
+        plt.close(fig)
+        if fail:
+            raise InputError("--out x: a refusal after the warnings")
+        print("done")
+        return 0
+
+    return run
+
+
+def test_cli_warnings_are_one_prefixed_line_each_after_success(tmp_path, capfd, monkeypatch):
+    import fsmc_pin.cli.info as info
+
+    monkeypatch.setattr(info, "run", _noisy_run(False, tmp_path))
+    assert main(["info", "two_link_payload"]) == 0
+    out, err = capfd.readouterr()
+    assert out == "done\n"
+    lines = err.splitlines()
+    assert len(lines) == len(set(lines)) == 3, err
+    assert all(ln.startswith("fsmc-pin info: warning: ") for ln in lines), err
+    assert any("RuntimeWarning: overflow encountered in exp" in ln for ln in lines), err
+    assert any("ComplexWarning: Casting complex values to real" in ln for ln in lines), err
+    assert any("UserWarning: Data has no positive values" in ln for ln in lines), err
+
+
+def test_cli_warnings_never_join_a_refusal(tmp_path, capfd, monkeypatch):
+    import fsmc_pin.cli.info as info
+
+    monkeypatch.setattr(info, "run", _noisy_run(True, tmp_path))
+    assert main(["info", "two_link_payload"]) == 2
+    _, err = capfd.readouterr()
+    assert err.splitlines() == ["fsmc-pin info: error: --out x: a refusal after the warnings"]
+
+
+def test_cli_quiet_drops_warnings(tmp_path, capfd, monkeypatch):
+    import fsmc_pin.cli.info as info
+
+    monkeypatch.setattr(info, "run", _noisy_run(False, tmp_path))
+    assert main(["-q", "info", "two_link_payload"]) == 0
+    out, err = capfd.readouterr()
+    assert (out, err) == ("done\n", "")
+
+
+# -- the bounds of fsmc_pin.limits ------------------------------------------------------
+
+
+def test_the_bounds_table_names_every_bound():
+    from fsmc_pin import limits
+
+    names = {n for n in dir(limits) if n.startswith(("MAX_", "MIN_"))}
+    assert names == set(limits.BOUNDS)
+    for name, (value, _unit, where) in limits.BOUNDS.items():
+        assert getattr(limits, name) == value and value > 0 and where
+
+
+def test_quote_keeps_messages_short():
+    from fsmc_pin.limits import quote
+
+    assert quote(1e308) == "1e+308"
+    assert quote(55) == "55"
+    assert quote("9" * 700) == "9999999999... (700 digits)"
+    assert quote("-" + "9" * 700) == "-999999999... (700 digits)"
+    assert quote("x" * 50) == "xxxxxxxxxx... (50 characters)"
+
+
+def test_simulate_refuses_absurd_timing_before_any_work():
+    from fsmc_pin.control.registry import make_controller
+    from fsmc_pin.sim.simulate import simulate
+    from fsmc_pin.sim.trajectories import paper_two_link_reference
+
+    plant = load_robot("two_link_payload")
+    ctrl = make_controller("pd", load_robot("two_link_payload"), dt=1e-3, kp=55.0, kd=22.0)
+    ref = paper_two_link_reference()
+    with pytest.raises(InputError, match=r"substeps 1000000000: must be at most 1000"):
+        simulate(plant, ctrl, ref, 0.01, dt=1e-3, substeps=10**9)
+    with pytest.raises(InputError, match=r"duration 1e\+308: must be at most 1e\+09 \[s\]"):
+        simulate(plant, ctrl, ref, 1e308, dt=1e-3)
+    with pytest.raises(InputError, match=r"dt=1e\+09: must be from 1e-09 to 1 \[s\]"):
+        simulate(plant, ctrl, ref, 1e9, dt=1e9)
+
+
+def test_many_substeps_give_the_same_run_in_smaller_chunks():
+    """Past 8 substeps a chunk is shorter (bounded grids); the numbers do not change."""
+    from fsmc_pin.sim import recording
+
+    scenario = load_scenario("paper_two_link")  # a sine disturbance: sampled per stage
+    saved = recording.CHUNK_SAMPLES
+    try:
+        recording.CHUNK_SAMPLES = 32  # chunks of 32 * 8 / 16 = 16 samples
+        a = scenario.run("pd", duration=0.05, substeps=16)
+        recording.CHUNK_SAMPLES = 10**6  # one chunk for the whole run
+        b = scenario.run("pd", duration=0.05, substeps=16)
+    finally:
+        recording.CHUNK_SAMPLES = saved
+    np.testing.assert_array_equal(a.q, b.q)
+    np.testing.assert_array_equal(a.tau, b.tau)

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from .. import limits
 from ..control.gain_rule import DEFAULT_BANDWIDTH_HZ, GainScales
 from ..control.registry import resolve_controller
 from ..errors import FsmcError, GainError, InputError
@@ -55,9 +56,11 @@ def gain_scales(
     robot : Robot
         The arm (its nominal model).
     bandwidth : float
-        Closed-loop bandwidth [Hz]; the scales hold omega = 2 pi bandwidth [rad/s].
+        Closed-loop bandwidth [Hz], at most the Nyquist rate 1/(2 dt) of the
+        sample time; the scales hold omega = 2 pi bandwidth [rad/s].
     dt : float
-        Controller sample time [s].
+        Controller sample time [s], from :data:`fsmc_pin.limits.MIN_DT_S` to
+        :data:`fsmc_pin.limits.MAX_DT_S`.
     samples : int
         States (q, q') drawn uniformly from the joint-limit and velocity boxes
         (the draws of ``check_properties`` with the same seed).
@@ -78,6 +81,19 @@ def gain_scales(
     """
     bw = _positive(bandwidth, "--bandwidth", "Hz")
     dt = _positive(dt, "--dt", "s")
+    if not limits.MIN_DT_S <= dt <= limits.MAX_DT_S:
+        raise InputError(
+            f"--dt {dt:.4g}: must be from {limits.MIN_DT_S:g} to {limits.MAX_DT_S:g} [s] "
+            "(limits.MIN_DT_S, limits.MAX_DT_S)"
+        )
+    # A loop sampled every dt cannot act on frequencies above the Nyquist rate
+    # 1/(2 dt): a bandwidth above it gives gains that only make the sampled loop unstable.
+    nyquist = 0.5 / dt
+    if bw > nyquist:
+        raise InputError(
+            f"--bandwidth {bw:.4g}: must be at most the Nyquist rate 1/(2 dt) = {nyquist:.4g} Hz "
+            f"of the sample time dt = {dt:g} s"
+        )
     if isinstance(samples, bool) or int(samples) != samples or samples < 1:
         raise InputError(f"samples={samples!r}: must be an integer >= 1")
     dyn = RobotDynamics(robot, velocity_limits, default_velocity)

@@ -8,8 +8,17 @@ Exit statuses (:data:`EXIT_CODES`): 0 done; 1 a check failed (``check``
 only); 2 a user error (:class:`FsmcError`: bad input, bad file, bad
 option; argparse's own usage errors too); 3 an internal error (a bug: the
 one line says so, ``--debug`` shows the traceback); 130 interrupted
-(Ctrl-C); 143 terminated (SIGTERM, handled like Ctrl-C). Every refusal is
-exactly one line on stderr, ``fsmc-pin COMMAND: error: ...``.
+(Ctrl-C); 143 terminated (SIGTERM, handled like Ctrl-C, by every command,
+the live viewer too). Every refusal is exactly one line on stderr,
+``fsmc-pin COMMAND: error: ...``.
+
+Numeric options are parsed by bounded types (:func:`._common.bound_numeric_options`,
+bounds in :mod:`fsmc_pin.limits`). A write that hits the file-size limit
+(``ulimit -f``) fails with EFBIG, a refusal naming the file, instead of the
+signal SIGXFSZ killing the process. Python warnings (numpy's RuntimeWarning,
+matplotlib's UserWarning, ...) are collected while the command runs and, if
+it succeeds, each distinct one is printed once as ``fsmc-pin COMMAND:
+warning: ...``; a failed command prints its one error line only.
 """
 
 from __future__ import annotations
@@ -21,10 +30,11 @@ import pkgutil
 import signal
 import sys
 import threading
+import warnings
 
 from .._version import __version__
 from ..errors import FsmcError
-from ._common import configure_logging
+from ._common import OptionRefused, Terminated, bound_numeric_options, configure_logging
 
 __all__ = ["main", "build_parser", "EXIT_CODES"]
 
@@ -37,10 +47,6 @@ EXIT_CODES = {
     130: "interrupted (Ctrl-C)",
     143: "terminated (SIGTERM)",
 }
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised in the main thread so that it unwinds like Ctrl-C (pools shut down)."""
 
 
 def _on_sigterm(signum, frame):
@@ -96,6 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     for mod in _command_modules():
         p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP)
         mod.add_arguments(p)
+        bound_numeric_options(p, mod.NAME)
         p.set_defaults(_run=mod.run)
         parser.commands[mod.NAME] = p
     return parser
@@ -103,6 +110,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _one_line(text: str) -> str:
     return " ".join(str(text).split())
+
+
+def _warning_lines(command: str, caught) -> list[str]:
+    """One ``fsmc-pin COMMAND: warning: Category: message`` line per distinct warning."""
+    lines = []
+    for w in caught:
+        line = f"fsmc-pin {command}: warning: {w.category.__name__}: {_one_line(w.message)}"
+        if line not in lines:
+            lines.append(line)
+    return lines
 
 
 def main(argv=None) -> int:
@@ -113,14 +130,35 @@ def main(argv=None) -> int:
             parser.commands[args.command].error("unrecognized arguments: " + " ".join(extra))
     except SystemExit as exc:  # --help, --version (0) or a usage error (2, one line)
         return int(exc.code or 0)
-    previous = None
+    except OptionRefused as exc:  # a numeric option out of bounds (one line)
+        print(f"fsmc-pin {exc.command}: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    previous = {}
     if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, _on_sigterm)
+        if hasattr(signal, "SIGXFSZ"):
+            # Past `ulimit -f` a write then fails with EFBIG, which fsmc_pin.io turns
+            # into a refusal naming the file; by default the signal kills the process.
+            previous[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     undo_logging = configure_logging(
         args.command, verbose=args.verbose, quiet=args.quiet, progress=args.progress
     )
+    caught = []
     try:
-        return int(args._run(args) or 0)
+        with warnings.catch_warnings(record=True) as caught:
+            # Each distinct warning is recorded (and printed below) once, never as
+            # Python's two lines (file:line, source) in the middle of the output.
+            # Deprecations speak to developers (a dependency's own imports), not
+            # to the user: shown with --debug only.
+            warnings.simplefilter("default")
+            if not args.debug:
+                warnings.simplefilter("ignore", DeprecationWarning)
+                warnings.simplefilter("ignore", PendingDeprecationWarning)
+            code = int(args._run(args) or 0)
+        if not args.quiet:
+            for line in _warning_lines(args.command, caught):
+                print(line, file=sys.stderr)
+        return code
     except FsmcError as exc:
         if args.debug:
             raise
@@ -135,6 +173,18 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # the reader (e.g. `| head`) went away: not an error
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - stop the flush at exit failing too
         return 0
+    except OSError as exc:
+        # The environment refused (disk full, EFBIG past `ulimit -f`, permissions, a
+        # read-only file system) in a writer that does not name its file itself.
+        if args.debug or not exc.errno:
+            raise
+        where = f"{exc.filename}: " if exc.filename else ""
+        reason = os.strerror(exc.errno)
+        print(
+            f"fsmc-pin {args.command}: error: {where}{reason[:1].lower()}{reason[1:]}",
+            file=sys.stderr,
+        )
+        return 2
     except Exception as exc:
         if args.debug:
             raise
@@ -146,8 +196,8 @@ def main(argv=None) -> int:
         return 3
     finally:
         undo_logging()
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
 
 
 if __name__ == "__main__":  # pragma: no cover

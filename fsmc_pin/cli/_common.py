@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import argparse
 import logging
 import math
 import sys
 
+from .. import limits
 from ..errors import InputError
 
 # Re-exported for the subcommands; the library imports them from fsmc_pin.io.
@@ -14,7 +16,10 @@ from ..log import PROGRESS, progress_wanted
 from ..model.robot import load_robot
 
 __all__ = [
+    "OptionRefused",
+    "Terminated",
     "add_robot_arguments",
+    "bound_numeric_options",
     "configure_logging",
     "format_table",
     "json_ready",
@@ -23,6 +28,87 @@ __all__ = [
     "write_atomic",
     "write_json",
 ]
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that it unwinds like Ctrl-C (pools shut down)."""
+
+
+class OptionRefused(Exception):
+    """A numeric option refused while parsing: ``fsmc-pin COMMAND: error: MESSAGE``, status 2.
+
+    Not a ``ValueError``, so that argparse lets it through instead of writing
+    its own message (which quotes the whole value, however long).
+    """
+
+    def __init__(self, command: str, message: str):
+        super().__init__(message)
+        self.command = command
+
+
+# Bounds of the numeric options by name, for every command that has the option:
+# (bound, unit). An option not listed here gets MAX_FLOAT_OPTION or MAX_INT_OPTION
+# (--bandwidth too: the gain rule bounds it by the Nyquist rate of --dt).
+# Only non-numbers, nan/inf and absurdly large values are refused at parsing; the
+# command's own checks (> 0, a whole number of samples, the memory) come after,
+# with their own messages.
+_OPTION_BOUNDS = {
+    "--duration": (limits.MAX_DURATION_S, "s"),
+    "--dt": (limits.MAX_DT_S, "s"),
+    "--samples": (limits.MAX_SAMPLES, ""),
+    "--slotine-li-samples": (limits.MAX_SAMPLES, ""),
+    "--seed": (limits.MAX_SEED, ""),
+    "--dpi": (limits.MAX_DPI, "dots per inch"),
+}
+# Options whose non-finite values the library refuses itself, with a message the
+# catalogue of hostile inputs already names; parsing lets nan/inf through for them.
+_FINITE_CHECKED_LATER = {"--default-velocity"}
+
+
+def _number_type(kind, command: str, option: str, bound, unit: str, finite: bool):
+    """The argparse ``type`` of a numeric option: a number, finite, ``|x| <= bound``."""
+    name = "int" if kind is int else "float"
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except (ValueError, OverflowError):
+            raise OptionRefused(
+                command, f"{option} '{limits.quote(text)}': invalid {name} value"
+            ) from None
+        if finite and kind is float and not math.isfinite(value):
+            raise OptionRefused(command, f"{option} {limits.quote(text)}: must be a finite number")
+        if kind is float and not math.isfinite(value):
+            return value
+        try:
+            shown = "2**63 - 1" if bound == 2**63 - 1 else None
+            limits.check_at_most(value, bound, option, unit, magnitude=True, shown=shown)
+        except InputError as exc:
+            raise OptionRefused(command, str(exc)) from None
+        return value
+
+    parse.__name__ = name  # argparse names the type in its messages
+    return parse
+
+
+def bound_numeric_options(parser: argparse.ArgumentParser, command: str) -> None:
+    """Give every ``type=int`` / ``type=float`` option of ``parser`` a bounded type.
+
+    Applied to every command's parser by :func:`fsmc_pin.cli.build_parser`, so
+    that no command takes a 700-digit count, an infinite time or ``nan``
+    where nothing checks it later: the refusal is one line naming the option
+    and the bound (:mod:`fsmc_pin.limits`). A custom type function is left
+    alone.
+    """
+    for action in parser._actions:
+        if action.type not in (int, float) or not action.option_strings:
+            continue
+        option = max(action.option_strings, key=len)
+        default = limits.MAX_INT_OPTION if action.type is int else limits.MAX_FLOAT_OPTION
+        bound, unit = _OPTION_BOUNDS.get(option, (default, ""))
+        action.type = _number_type(
+            action.type, command, option, bound, unit, option not in _FINITE_CHECKED_LATER
+        )
 
 
 def add_robot_arguments(parser) -> None:

@@ -20,6 +20,7 @@ import numpy as np
 from ..analysis.properties import check_properties, format_report
 from ..errors import InputError
 from ..io import check_output_file
+from ..limits import MAX_FLOAT_OPTION, check_at_most, quote
 from ..studies.scenarios import load_scenario
 from ._common import add_robot_arguments, json_ready, robot_from_args, write_json
 
@@ -94,12 +95,23 @@ def add_arguments(parser) -> None:
 
 
 def _parse_list(text, option):
+    """One number or a comma-separated list of them, each finite and ``|x| <= MAX_FLOAT_OPTION``.
+
+    A velocity box of 1e100 rad/s overflows the dynamics (numpy warnings, a
+    singular SVD): it is refused here with the option and the bound.
+    """
     if text is None:
         return None
     try:
         vals = [float(x) for x in text.split(",")]
     except ValueError:
-        raise InputError(f"{option} {text}: not a number or a comma-separated list") from None
+        raise InputError(
+            f"{option} {quote(text)}: not a number or a comma-separated list"
+        ) from None
+    for x in vals:
+        if not math.isfinite(x):
+            raise InputError(f"{option} {quote(text)}: {x} is not a finite number")
+    check_at_most(vals, MAX_FLOAT_OPTION, option, magnitude=True)
     return vals[0] if len(vals) == 1 else vals
 
 

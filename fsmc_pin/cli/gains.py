@@ -14,6 +14,8 @@ import re
 
 from ..analysis.gains import DEFAULT_BANDWIDTH_HZ, gain_scales, has_gain_rule, suggest_gains
 from ..control.registry import available_controllers, controller_parameters, resolve_controller
+from ..errors import InputError
+from ..io import toml_key, toml_string
 from ._common import add_robot_arguments, format_table, json_ready, robot_from_args
 
 __all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run", "toml_tables"]
@@ -53,7 +55,7 @@ def add_arguments(parser) -> None:
 def _label(name: str) -> str:
     """A TOML bare key for a controller's table (a spec such as ``file.py:Class`` is reduced)."""
     tail = name.rpartition(":")[2] or name
-    return re.sub(r"[^A-Za-z0-9_-]", "_", tail)
+    return re.sub(r"[^A-Za-z0-9_-]", "_", tail) or "_"
 
 
 def _num(x: float) -> str:
@@ -62,22 +64,69 @@ def _num(x: float) -> str:
     return text if any(c in text for c in ".en") else text + ".0"
 
 
-def _toml_value(value) -> str:
+def _toml_value(value, what: str) -> str:
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return json.dumps(value)
+        return toml_string(value, what)
     if isinstance(value, list):
         return "[" + ", ".join(_num(v) for v in value) + "]"
     return _num(value)
 
 
+def _comment(text: str) -> str:
+    """``text`` as TOML comment lines: control characters and undecodable bytes shown escaped.
+
+    A comment may hold any character but a control character (tab aside);
+    a file name that is not UTF-8 is shown as its bytes (``\\xff``).
+    """
+    try:
+        text = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    except UnicodeEncodeError:  # a surrogate that is no escaped byte
+        text = text.encode("utf-8", "backslashreplace").decode("utf-8")
+    lines = text.split("\n")
+    return "\n".join(
+        "# " + re.sub(r"[\x00-\x08\x0a-\x1f\x7f]", lambda m: f"\\x{ord(m.group()):02x}", ln)
+        for ln in lines
+    )
+
+
+def _table_labels(specs) -> dict[str, str]:
+    """Table name -> spec; two specs with one table name are refused (TOML allows one table)."""
+    labels: dict[str, str] = {}
+    for spec in specs:
+        toml_string(spec, "--controller")  # a spec TOML cannot hold is refused first
+        label = _label(spec)
+        if label in labels:
+            raise InputError(
+                f"--controller {labels[label]} and --controller {spec} both make the table "
+                f"[controllers.{label}]: give only one of them"
+            )
+        labels[label] = spec
+    return labels
+
+
 def toml_tables(gains: dict, header: str = "") -> str:
-    """``{controller spec: params}`` as ``[controllers.NAME]`` tables (TOML text)."""
-    lines = [f"# {line}" for line in header.splitlines()]
-    for spec, params in gains.items():
-        lines += ["", f"[controllers.{_label(spec)}]", f"controller = {json.dumps(spec)}"]
-        lines += [f"{key} = {_toml_value(value)}" for key, value in params.items()]
+    """``{controller spec: params}`` as ``[controllers.NAME]`` tables (TOML text).
+
+    Every string is a TOML basic string (:func:`fsmc_pin.io.toml_string`),
+    every key bare or quoted (:func:`fsmc_pin.io.toml_key`), so that the
+    text always parses; one table per label.
+
+    Raises
+    ------
+    InputError
+        If two specs reduce to the same table name (``a.py:PD`` and
+        ``b.py:PD``), or a spec is not valid UTF-8 (a file name in another
+        encoding), naming them.
+    """
+    lines = [_comment(header)] if header else []
+    for label, spec in _table_labels(gains).items():
+        lines += ["", f"[controllers.{label}]"]
+        lines.append(f"controller = {toml_string(spec, '--controller')}")
+        for key, value in gains[spec].items():
+            what = f"controller '{spec}': parameter"
+            lines.append(f"{toml_key(key, what)} = {_toml_value(value, f'{what} {key!r}')}")
     return "\n".join(lines).lstrip("\n") + "\n"
 
 
@@ -94,9 +143,12 @@ def _specs(args) -> list[str]:
 
 
 def run(args) -> int:
+    specs = _specs(args)
+    if args.toml:
+        _table_labels(specs)  # a clash is refused before the arm is sampled
     robot = robot_from_args(args)
     scales = gain_scales(robot, bandwidth=args.bandwidth, dt=args.dt)
-    gains = {spec: suggest_gains(robot, spec, scales=scales) for spec in _specs(args)}
+    gains = {spec: suggest_gains(robot, spec, scales=scales) for spec in specs}
     header = (
         f"fsmc-pin gains {args.robot}: blind gain rule (docs/tuning.md), "
         f"bandwidth {args.bandwidth:g} Hz (omega = {scales.bandwidth:.4g} rad/s), dt {args.dt:g} s"

@@ -5,7 +5,8 @@ are overlaid in one figure (one colour each, chattering traces thin and
 behind; ``--layout panels`` gives each result its own torque and signal
 rows). Without ``--out`` the figure is written beside the first result:
 ``<stem>.png`` for one file, ``<stem>_overlay.png`` for several. Every input
-is checked before anything is drawn; the file is written atomically.
+and every target (the figure, the ``--svg`` beside it, the dpi) is checked
+before anything is drawn; each file is written atomically.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io import check_output_file
+from ..limits import MAX_DPI
 from ..plots import FIGURE_FORMATS, check_signals, plot_results, save_figure
 from ..sim.result import load_result
 
@@ -119,9 +121,14 @@ def _check_out(args) -> Path:
             f"--out {out}: unknown figure format {out.suffix or '(no suffix)'!r} "
             f"(use {', '.join('.' + f for f in FIGURE_FORMATS)})"
         )
-    if not 1 <= args.dpi <= 2000:
-        raise InputError(f"--dpi {args.dpi}: must be from 1 to 2000")
-    return check_output_file(out, "--out")
+    if not 1 <= args.dpi <= MAX_DPI:
+        raise InputError(f"--dpi {args.dpi}: must be from 1 to {MAX_DPI} (limits.MAX_DPI)")
+    out = check_output_file(out, "--out")
+    if args.svg and out.suffix.lower() != ".svg":
+        # Both targets are checked before the figure is drawn, so that a refused
+        # SVG never leaves the PNG (or PDF) written.
+        check_output_file(out.with_suffix(".svg"), "--svg")
+    return out
 
 
 def run(args) -> int:

@@ -12,7 +12,9 @@ from ..errors import InputError
 from ..io import check_output_dir, safe_name
 from ..sim.plotting import joint_unit
 from ..sim.recording import check_record_every, check_run_memory
+from ..studies.inputs import read_scenario_inputs
 from ..studies.scenarios import bundled_scenarios, load_scenario
+from ..targets import Targets
 from ._common import format_table, json_ready, write_json
 
 _log = logging.getLogger(__name__)
@@ -129,6 +131,11 @@ def _prepare(args):
         raise InputError(f"--record-every: {exc}") from None
     for label in labels:  # every controller built, and its memory checked, before any run
         check_run_memory(scenario.make_controller(label), n_steps, every, nominal.nv)
+    # No result may be written over a file the run reads (the scenario, a plugin's code).
+    targets = read_scenario_inputs(Targets(), scenario, args.scenario, labels, nominal)
+    for name in (summary_name, *files.values()):
+        targets.write("--out", Path(out) / name)
+    targets.check()
     _note_renamed(scenario.name, labels)
     return scenario, labels, Path(out), summary_name, files
 

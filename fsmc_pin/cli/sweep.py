@@ -18,6 +18,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..io import check_output_dir, safe_name
 from ..log import PROGRESS
+from ..studies.inputs import sweep_targets
 from ..studies.scenarios import bundled_scenarios
 from ..studies.sweep import check_scheduler, params_hash, resolve_params, run_sweep
 from ._common import format_table, json_ready
@@ -161,6 +162,7 @@ def run(args) -> int:
         if args.out is not None
         else check_output_dir(default_out(args.scenario, params))
     )
+    sweep_targets(params, out).check()  # nothing written over the scenario or a plugin
     t0 = time.monotonic()
     summary = run_sweep(
         params,

@@ -11,8 +11,6 @@ simulated or written.
 from __future__ import annotations
 
 import math
-import signal
-import sys
 import time
 import webbrowser
 
@@ -22,6 +20,7 @@ from ..sim.result import Result
 from ..studies.scenarios import load_scenario
 from ..viz import Viewer, check_animation_size, robot_for_result
 from ..viz.server import check_host, is_loopback
+from ._common import Terminated
 
 __all__ = ["NAME", "HELP", "ORDER", "add_arguments", "run"]
 
@@ -157,9 +156,12 @@ def run(args) -> int:
 
 
 def _serve(viewer, args) -> int:
-    """Play the scene on a live server until Ctrl-C or SIGTERM."""
-    # A plain `kill` (SIGTERM) must stop the server too, as Ctrl-C does.
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    """Play the scene on a live server until Ctrl-C (status 0) or SIGTERM (status 143).
+
+    SIGTERM raises :class:`~fsmc_pin.cli._common.Terminated` (the handler of
+    :func:`fsmc_pin.cli.main`): the ``with`` block stops the server, and
+    ``main`` exits 143 as every command does.
+    """
     with viewer:
         url = viewer.play(fps=args.fps, speed=args.speed, host=args.host, port=args.port)
         print(f"meshcat viewer: {url}", flush=True)
@@ -172,6 +174,8 @@ def _serve(viewer, args) -> int:
         try:
             while True:
                 time.sleep(3600)
-        except KeyboardInterrupt:
+        except Terminated:
+            raise
+        except KeyboardInterrupt:  # Ctrl-C is how a live view is meant to end
             pass
     return 0

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import ControllerError, FsmcError, GainError
+from ..io import check_regular_file
 from .base import Controller, as_gain
 from .classic import PD, ComputedTorque, PDGravity
 from .fsmc import AdaptiveFSMC, FuzzySMC
@@ -180,6 +181,8 @@ def _load_file(path: Path, spec: str):
         stat = path.stat()
     except OSError:
         raise ControllerError(f"controller '{spec}': file {path} does not exist") from None
+    # Before anything opens it: reading a FIFO would block until a writer comes.
+    check_regular_file(path, f"controller '{spec}': file", error=ControllerError)
     stamp = (stat.st_mtime_ns, stat.st_size)
     cached = _FILE_MODULES.get(path)
     if cached and cached[0] == stamp:

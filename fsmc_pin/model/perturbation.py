@@ -13,6 +13,7 @@ from collections.abc import Mapping
 import numpy as np
 import pinocchio as pin
 
+from .. import limits
 from ..errors import InputError
 
 __all__ = ["add_point_mass", "joint_factors", "link_to_joint", "scaled_bodies"]
@@ -25,6 +26,11 @@ def link_to_joint(model: pin.Model) -> dict[str, str]:
         if frame.type == pin.FrameType.BODY and frame.parentJoint > 0:
             out[frame.name] = model.names[frame.parentJoint]
     return out
+
+
+def _short(p: np.ndarray) -> str:
+    """The fractions ``p`` for a message, 4 significant digits each (``1e+308``)."""
+    return "[" + ", ".join(f"{x:.4g}" for x in p) + "]"
 
 
 def joint_factors(
@@ -67,13 +73,18 @@ def joint_factors(
     else:
         p = _fractions(spec, what, n, robot_name)
     if not np.all(np.isfinite(p)) or np.any(p <= -1):
-        raise InputError(f"{what}: fractions must be finite and > -1, got {p.tolist()}")
+        raise InputError(f"{what}: fractions must be finite and > -1, got {_short(p)}")
+    if np.any(np.abs(p) > limits.MAX_PERTURBATION):
+        raise InputError(
+            f"{what}: fractions must be at most {limits.MAX_PERTURBATION:g} in magnitude "
+            f"(limits.MAX_PERTURBATION), got {_short(p)}"
+        )
     if rng is None:
         return 1.0 + p
     if np.any(np.abs(p) >= 1):
         raise InputError(
             f"{what}: with a seed, fractions must lie in (-1, 1) so that every drawn "
-            f"factor 1 + U(-|p|, |p|) stays > 0, got {p.tolist()}"
+            f"factor 1 + U(-|p|, |p|) stays > 0, got {_short(p)}"
         )
     return 1.0 + rng.uniform(-np.abs(p), np.abs(p))
 

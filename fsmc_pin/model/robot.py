@@ -35,9 +35,12 @@ from .example_robot_data import example_robot_data_dir, example_robot_data_names
 from .perturbation import add_point_mass, joint_factors, link_to_joint, scaled_bodies
 from .sources import bundled_robot_names, known_robot_names, resolve_spec, search_dirs
 from .urdf import (
+    FRICTION_UNITS,
     build_model,
+    check_friction,
     check_locks,
     check_mass_matrix,
+    check_urdf_friction,
     joint_friction,
     lock_configuration,
     locked_joint_map,
@@ -382,9 +385,12 @@ class Robot:
             "seed": seed,
             "base": self.perturbation,
         }
-        return self._derived(
-            model, viscous=self.viscous * fv, coulomb=self.coulomb * fv, perturbation=record
-        )
+        viscous, coulomb = self.viscous * fv, self.coulomb * fv
+        # Each factor is bounded (limits.MAX_PERTURBATION), their product with a
+        # large nominal friction is bounded here.
+        check_friction(viscous, "perturbed viscous friction", FRICTION_UNITS["viscous"])
+        check_friction(coulomb, "perturbed coulomb friction", FRICTION_UNITS["coulomb"])
+        return self._derived(model, viscous=viscous, coulomb=coulomb, perturbation=record)
 
     def with_point_mass(self, body: str, mass: float, position) -> Robot:
         """A copy with a point mass added to (or, if negative, removed from) a body.
@@ -458,6 +464,7 @@ class Robot:
             )
         if not np.all(np.isfinite(arr)) or np.any(arr < 0):
             raise InputError(f"{what} friction: {arr.tolist()} must be finite and >= 0")
+        check_friction(arr, f"{what} friction", FRICTION_UNITS[what])
         return arr
 
     # -- geometry (for visualisation) --------------------------------------
@@ -577,6 +584,7 @@ def load_robot(
     check_locks(info, locked)
     full = build_model(path)
     model = reduced_model(full, locked, path)
+    check_urdf_friction(dynamics, path)
     viscous, coulomb = joint_friction(model, dynamics)
     robot = Robot(
         model,

@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import RobotModelError
+from ..io import check_regular_file
 from .example_robot_data import ROBOTS, example_robot_data_dir, example_robot_data_names
 
 __all__ = [
@@ -83,8 +84,10 @@ def resolve_spec(spec: str | os.PathLike) -> tuple[str, Path, list[str]]:
             + ", ".join(known_robot_names())
         )
     path = Path(text).expanduser()
-    if not path.is_file():
+    if not path.exists():
         raise RobotModelError(f"{path}: no such file")
+    # A FIFO would block the parser that opens it; a folder or a device is no URDF either.
+    check_regular_file(path, "URDF file", error=RobotModelError)
     path = path.resolve()
     dirs = [str(p) for p in (path.parent, path.parent.parent, path.parent.parent.parent)]
     return path.stem, path, dirs

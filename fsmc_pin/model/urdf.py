@@ -25,11 +25,16 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import RobotModelError
+from .. import limits
+from ..errors import InputError, RobotModelError
+from ..io import check_regular_file
 from .urdf_checks import UrdfInfo, validate_urdf
 
 __all__ = [
+    "FRICTION_UNITS",
     "build_model",
+    "check_friction",
+    "check_urdf_friction",
     "check_locks",
     "check_mass_matrix",
     "joint_friction",
@@ -105,8 +110,33 @@ def urdf_joint_dynamics(info: UrdfInfo | Path) -> dict[str, tuple[float, float]]
         A validated file, or a path to validate.
     """
     if not isinstance(info, UrdfInfo):
-        info = validate_urdf(Path(info))
+        info = validate_urdf(check_regular_file(info, "URDF file", error=RobotModelError))
     return {name: (j.damping, j.friction) for name, j in info.joints.items()}
+
+
+#: The units of the two friction coefficients, for messages.
+FRICTION_UNITS = {"viscous": "N m s/rad or N s/m", "coulomb": "N m or N"}
+
+
+def check_friction(values: np.ndarray, what: str, unit: str) -> None:
+    """Refuse a friction coefficient above :data:`fsmc_pin.limits.MAX_FRICTION`."""
+    if np.any(values > limits.MAX_FRICTION):
+        worst = float(np.max(values))
+        raise InputError(
+            f"{what}: {worst:.4g} must be at most {limits.MAX_FRICTION:g} [{unit}] "
+            "(limits.MAX_FRICTION)"
+        )
+
+
+def check_urdf_friction(dynamics: Mapping[str, tuple[float, float]], path) -> None:
+    """Refuse a ``<dynamics damping friction>`` above :data:`fsmc_pin.limits.MAX_FRICTION`."""
+    for jname, (damping, friction) in dynamics.items():
+        for attr, value in (("damping", damping), ("friction", friction)):
+            if value > limits.MAX_FRICTION:
+                raise RobotModelError(
+                    f"{path}: joint '{jname}': <dynamics {attr}=\"{value:.4g}\">: must be at most "
+                    f"{limits.MAX_FRICTION:g} (limits.MAX_FRICTION)"
+                )
 
 
 def joint_friction(
@@ -142,6 +172,8 @@ def build_model(path: Path) -> pin.Model:
         If Pinocchio cannot build the model: one line with its message and
         urdfdom's, which are never printed.
     """
+    # The file may have been replaced since it was validated (a reload): never open a FIFO.
+    check_regular_file(path, "URDF file", error=RobotModelError)
     error = None
     with native_output_captured() as noise:
         try:

@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..io import write_atomic
+from ..limits import MAX_DPI, quote
 
 __all__ = [
     "PALETTE",
@@ -493,17 +494,19 @@ def save_figure(fig, path, dpi: int = 200, *, svg: bool = False) -> list[Path]:
             f"{path}: unknown figure format {path.suffix or '(no suffix)'!r} "
             f"(use {', '.join('.' + f for f in FIGURE_FORMATS)})"
         )
-    if isinstance(dpi, bool) or not isinstance(dpi, (int, float)) or not 0 < dpi <= 2000:
-        raise InputError(f"dpi {dpi!r}: must be a number in (0, 2000]")
+    if isinstance(dpi, bool) or not isinstance(dpi, (int, float)) or not 0 < dpi <= MAX_DPI:
+        raise InputError(f"dpi {quote(dpi)}: must be a number in (0, {MAX_DPI}] (limits.MAX_DPI)")
     targets = [(path, fmt)]
     if svg and fmt != "svg":
         targets.append((path.with_suffix(".svg"), "svg"))
-    written = []
+    # Every file is rendered before the first is written: a drawing that fails
+    # leaves no file of the pair behind.
+    rendered = []
     for target, kind in targets:
         buf = io.BytesIO()
         fig.savefig(buf, format=kind, dpi=dpi, metadata=_metadata(kind))
-        written.append(write_atomic(target, buf.getvalue()))
-    return written
+        rendered.append((target, buf.getvalue()))
+    return [write_atomic(target, data) for target, data in rendered]
 
 
 def _metadata(kind: str) -> dict:

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..limits import quote
 from .result import _ARRAYS as _RESULT_ARRAYS
 
 __all__ = [
@@ -256,12 +257,17 @@ def check_memory(n_steps, record_every, nv, n_sig, available=None) -> dict:
 
 def check_record_every(record_every, n_steps: int) -> int:
     """``record_every`` as an integer in 1..n_steps; raises InputError naming it."""
-    if isinstance(record_every, bool) or int(record_every) != record_every or record_every < 1:
-        raise InputError(f"record_every={record_every!r}: must be an integer >= 1")
+    try:
+        whole = not isinstance(record_every, bool) and int(record_every) == record_every
+    except (TypeError, ValueError, OverflowError):  # text, nan, inf
+        whole = False
+    if not whole or record_every < 1:
+        raise InputError(f"record_every={quote(repr(record_every))}: must be an integer >= 1")
     record_every = int(record_every)
     if record_every > n_steps:
         raise InputError(
-            f"record_every={record_every}: the run has only {n_steps} samples after the first"
+            f"record_every={quote(record_every)}: the run has only {n_steps} samples "
+            "after the first"
         )
     return record_every
 

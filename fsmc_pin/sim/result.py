@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io import write_atomic
+from ..io import check_regular_file, write_atomic
 from .metrics import summary
 
 __all__ = ["Result", "load_result"]
@@ -211,8 +211,8 @@ def _read_npz(path: Path):
         raise InputError(
             f"{path}: cannot be read ({os.strerror(exc.errno or 0).lower()})"
         ) from None
-    if not path.is_file():
-        raise InputError(f"{path}: is not a file")
+    # Checked by its type bits before the zip reader opens it: a FIFO would block.
+    check_regular_file(path, "result file")
     if size == 0:
         raise bad("the file is empty")
     try:

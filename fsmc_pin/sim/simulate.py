@@ -30,8 +30,10 @@ import time as _time
 import numpy as np
 import pinocchio as pin
 
+from .. import limits
 from .._version import __version__
 from ..errors import InputError, SimulationDiverged
+from . import recording as _recording
 from .disturbances import SineDisturbance, as_disturbance, noise_levels
 from .metrics import SummaryAccumulator
 from .python_loop import LoopInputs, run_python_loop
@@ -223,7 +225,7 @@ class _Run:
             noise = NoiseStream(self.levels, self.seed, n_steps + 1, plant.nv)
         theta, v = theta.copy(), v.copy()
         q = plant.configuration(theta)
-        for chunk in chunks(n_steps, record_every):
+        for chunk in chunks(n_steps, record_every, _chunk_size(self.substeps)):
             li = self._inputs(chunk, noise)
             Q, V, TAU, TAU_CMD = rec.buffers(chunk, plant.nv)
             if plan is not None:
@@ -279,20 +281,51 @@ class _Run:
         return _diverged(k_next * self.dt, theta, v, li, self.plant, self.controller)
 
 
+#: Substeps up to which a chunk has the full :data:`~.recording.CHUNK_SAMPLES` samples.
+_FULL_CHUNK_SUBSTEPS = 8
+
+
+def _chunk_size(substeps: int) -> int:
+    """Controller samples per chunk: fewer with many substeps, so the grids stay small.
+
+    The disturbance is sampled at ``2 substeps`` stage times per sample; past
+    :data:`_FULL_CHUNK_SUBSTEPS` the chunk shrinks so that its grid never holds
+    more stage times than at that count (the chunking does not change a number).
+    """
+    full = _recording.CHUNK_SAMPLES
+    if substeps <= _FULL_CHUNK_SUBSTEPS:
+        return full
+    return max(1, full * _FULL_CHUNK_SUBSTEPS // substeps)
+
+
 def _check_timing(dt, substeps, duration):
-    """(dt, substeps, duration, n_steps), validated."""
+    """(dt, substeps, duration, n_steps), validated (bounds: :mod:`fsmc_pin.limits`)."""
     dt = float(dt)
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"dt={dt}: must be a positive sample time [s]")
-    if int(substeps) != substeps or substeps < 1:
-        raise InputError(f"substeps={substeps}: must be an integer >= 1")
+    if not limits.MIN_DT_S <= dt <= limits.MAX_DT_S:
+        raise InputError(
+            f"dt={dt:.4g}: must be from {limits.MIN_DT_S:g} to {limits.MAX_DT_S:g} [s] "
+            "(limits.MIN_DT_S, limits.MAX_DT_S)"
+        )
+    if isinstance(substeps, bool) or not _is_whole(substeps) or substeps < 1:
+        raise InputError(f"substeps={limits.quote(substeps)}: must be an integer >= 1")
+    limits.check_at_most(substeps, limits.MAX_SUBSTEPS, "substeps", "RK4 steps per sample")
     duration = float(duration)
     if not (math.isfinite(duration) and duration > 0):
         raise InputError(f"duration={duration}: must be a positive time [s]")
+    limits.check_at_most(duration, limits.MAX_DURATION_S, "duration", "s")
     n_steps = int(round(duration / dt))
     if n_steps < 1 or abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise InputError(f"duration={duration} s is not a whole number of samples dt={dt} s")
     return dt, int(substeps), duration, n_steps
+
+
+def _is_whole(x) -> bool:
+    try:
+        return int(x) == x
+    except (TypeError, ValueError, OverflowError):
+        return False
 
 
 def _controller_name(controller) -> str:
@@ -339,11 +372,26 @@ def _check_step_stability(plant, theta, dt: float, substeps: int) -> None:
         return
     h = dt / substeps
     M = plant.mass_matrix(plant.configuration(theta))
-    lam = float(np.max(np.linalg.eigvals(np.linalg.solve(M, np.diag(fv))).real))
+    with np.errstate(all="ignore"):  # an unusable ratio is refused below, not warned about
+        ratio = np.linalg.solve(M, np.diag(fv))
+    if not np.all(np.isfinite(ratio)):
+        raise InputError(
+            f"the plant's viscous friction (max F_v = {fv.max():.3g}) against its mass matrix "
+            f"at the start (min M_jj = {np.diag(M).min():.3g}) is not a usable number: "
+            "the friction is too large or the inertia too small"
+        )
+    lam = float(np.max(np.linalg.eigvals(ratio).real))
     if h * lam <= RK4_REAL_LIMIT:
         return
     j = int(np.argmax(fv / np.diag(M)))
     need = math.ceil(dt * lam / RK4_REAL_LIMIT)
+    if need > limits.MAX_SUBSTEPS:
+        raise InputError(
+            f"the plant's viscous friction is too stiff for dt = {dt:g} s: joint "
+            f"'{plant.joint_names[j]}' (F_v = {fv[j]:g}, M_jj = {M[j, j]:.3g} at the start) "
+            f"has a time constant of {1.0 / lam:.3g} s, and RK4 would need {need} substeps, "
+            f"more than {limits.MAX_SUBSTEPS} (limits.MAX_SUBSTEPS): lower the friction or dt"
+        )
     raise InputError(
         f"integration step h = {h:g} s is unstable for the plant's viscous friction: "
         f"joint '{plant.joint_names[j]}' (F_v = {fv[j]:g}, M_jj = {M[j, j]:.3g} at the start) "

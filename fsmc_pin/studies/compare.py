@@ -26,14 +26,35 @@ from ..analysis.gains import DEFAULT_BANDWIDTH_HZ, gain_scales, has_gain_rule, s
 from ..control.registry import available_controllers, resolve_controller
 from ..errors import ControllerError, InputError, ScenarioError
 from ..io import check_output_dir, check_output_file, safe_name
-from .compare_report import write_leaderboard
+from ..targets import Targets
+from .compare_report import FIGURES, write_leaderboard
+from .inputs import scenario_inputs
 from .scenarios import load_scenario
 from .sweep import check_scheduler, resolve_params, run_sweep
+from .sweep_report import REPORT_FILES as SWEEP_REPORTS
+from .sweep_store import LOCK, MANIFEST, SAMPLES, FolderLock, check_store
 
-__all__ = ["GAINS", "compare", "compare_plan"]
+__all__ = ["GAINS", "REPORT_FILES", "COMPARE_LOCK", "compare", "compare_plan"]
 
 #: Where the gains come from: the scenario's tables, or the blind gain rule.
 GAINS = ("scenario", "auto")
+
+#: The files a compare writes at the top of its folder, beside the scenario folders.
+REPORT_FILES = ("leaderboard.json", "leaderboard.md", "compare.json", *FIGURES)
+
+#: The lock a compare holds on its folder while it runs: a second compare is refused.
+COMPARE_LOCK = ".compare.lock"
+
+
+def _folder_name(name: str) -> str:
+    """The scenario's sub-folder: its safe name, never one of the compare's own files.
+
+    A scenario named ``leaderboard.json`` gets ``leaderboard.json_scenario``:
+    its sweep folder would otherwise take the leaderboard's place.
+    """
+    folder = safe_name(name, "scenario name")
+    reserved = {n.lower() for n in (*REPORT_FILES, "img")}
+    return f"{folder}_scenario" if folder.lower() in reserved else folder
 
 
 def _controller_names(sc, controllers, gains: str) -> list[str]:
@@ -99,11 +120,25 @@ def compare_plan(
         :func:`~.sweep.resolve_params`), and per label ``gains``
         ("scenario", "auto" or "defaults"), ``specs`` and ``model_based``.
     """
+    return _plan(
+        scenarios,
+        controllers=controllers,
+        samples=samples,
+        perturb=perturb,
+        duration=duration,
+        gains=gains,
+        bandwidth=bandwidth,
+        seed=seed,
+    )[0]
+
+
+def _plan(scenarios, *, controllers, samples, perturb, duration, gains, bandwidth, seed):
+    """(:func:`compare_plan`'s plan, the files each scenario's sweep reads)."""
     if isinstance(scenarios, str) or not scenarios:
         raise InputError("compare: give at least one scenario")
     if gains not in GAINS:
         raise InputError(f"--gains {gains!r}: must be one of {', '.join(GAINS)}")
-    plan, folders = [], set()
+    plan, folders, inputs = [], {}, []
     for spec in scenarios:
         sc = load_scenario(spec)
         names = _controller_names(sc, controllers, gains)
@@ -117,10 +152,14 @@ def compare_plan(
             duration=duration,
             controller_params=overrides,
         )
-        folder = safe_name(sc.name, "scenario name")
+        folder = _folder_name(sc.name)
         if folder in folders:
-            raise InputError(f"compare: two scenarios are named '{sc.name}'")
-        folders.add(folder)
+            raise InputError(
+                f"compare: scenarios '{folders[folder]}' and '{sc.name}' would share the "
+                f"folder {folder}/ (rename one)"
+            )
+        folders[folder] = sc.name
+        inputs.append(scenario_inputs(sc, spec, {n: c for n, (_, c) in classes.items()}))
         labels = dict(zip(names, params["controllers"]))
         plan.append(
             {
@@ -135,7 +174,27 @@ def compare_plan(
                 },
             }
         )
-    return plan
+    return plan, inputs
+
+
+def _targets(out: Path, plan, inputs, doc) -> Targets:
+    """Everything the compare reads and writes, for one check before any work."""
+    targets = Targets()
+    for files in inputs:
+        for what, path in files:
+            targets.read(what, path)
+    for name in (*REPORT_FILES, COMPARE_LOCK):
+        targets.write(name, out / name)
+    for item in plan:
+        folder = check_output_dir(out / item["folder"], f"the folder of '{item['scenario']}'")
+        targets.own(f"the sweep folder of '{item['scenario']}'", folder)
+        for name in (MANIFEST, SAMPLES, LOCK, *SWEEP_REPORTS):
+            targets.write(f"{item['folder']}/{name}", folder / name)
+    if doc is not None:
+        targets.write("--doc", doc)
+        for name in FIGURES:
+            targets.write("--doc's figure", Path(doc).parent / "img" / f"{Path(doc).stem}_{name}")
+    return targets
 
 
 def compare(
@@ -208,7 +267,7 @@ def compare(
     if doc is not None:
         doc = check_output_file(doc, "--doc")
         check_output_dir(Path(doc).parent / "img", "--doc")
-    plan = compare_plan(
+    plan, inputs = _plan(
         scenarios,
         controllers=controllers,
         samples=samples,
@@ -218,13 +277,31 @@ def compare(
         bandwidth=bandwidth,
         seed=seed,
     )
+    # Every output against every input and every other output, then every
+    # scenario's folder against its sweep: all refusals come before the first sample.
+    _targets(out, plan, inputs, doc).check()
     for item in plan:
-        run_sweep(
-            item["params"],
-            out / item["folder"],
-            workers=workers,
-            scheduler=scheduler,
-            progress=progress,
-        )
-    meta = {"samples": int(samples), "seed": int(seed), "gains": gains, "bandwidth_hz": bandwidth}
-    return write_leaderboard(out, plan, meta, figures=figures, doc=doc)
+        check_store(out / item["folder"], item["params"])
+    lock = FolderLock(out, COMPARE_LOCK, f"--out {out}: another compare is writing to this folder")
+    started = False
+    try:
+        for item in plan:  # again under the lock: a compare may have finished meanwhile
+            check_store(out / item["folder"], item["params"])
+        started = True
+        for item in plan:
+            run_sweep(
+                item["params"],
+                out / item["folder"],
+                workers=workers,
+                scheduler=scheduler,
+                progress=progress,
+            )
+        meta = {
+            "samples": int(samples),
+            "seed": int(seed),
+            "gains": gains,
+            "bandwidth_hz": bandwidth,
+        }
+        return write_leaderboard(out, plan, meta, figures=figures, doc=doc)
+    finally:
+        lock.release(undo=not started)

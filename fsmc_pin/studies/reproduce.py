@@ -185,8 +185,10 @@ def _check_options(out, workers, duration, doc) -> tuple[Path, Path | None]:
     if doc is not None:
         doc = check_output_file(doc, "--doc")
         check_output_dir(doc.parent / "img", "--doc")
-        if doc.resolve() in {(out / n).resolve() for n in _OWN_FILES}:
-            raise InputError(f"--doc {doc}: is one of the files the study writes to --out")
+        if _written_by_study(doc, out):
+            raise InputError(
+                f"--doc {doc}: is where the study writes one of its own files in --out {out}"
+            )
     return out, doc
 
 
@@ -200,6 +202,28 @@ _OWN_FILES = (
     "sensitivity.md",
     "vs_boundary_layer.md",
 )
+
+
+def _written_by_study(path: Path, out: Path) -> bool:
+    """True if the study writes ``path`` itself: its reports and JSON, a figure, an
+    animation, anything under ``runs/`` (the names of figures and runs depend on the
+    plan, so a pattern covers them), or the folder itself."""
+    target, root = Path(path).resolve(), Path(out).resolve()
+    if target == root:
+        return True
+    if root not in target.parents:
+        return False
+    rel = target.relative_to(root)
+    if rel.parts[0] == "runs":
+        return True
+    name = rel.name
+    own = {*_OWN_FILES, *(n[: -len(".md")] + ".json" for n in _OWN_FILES)}
+    return len(rel.parts) == 1 and (
+        name in own
+        or name.startswith("fig")
+        and name.endswith((".png", ".svg"))
+        or name.endswith("_animation.html")
+    )
 
 
 def _run_and_draw(specs, out: Path, progress: Progress, pool, *, quick, workers, html, t_begin):

@@ -23,7 +23,10 @@ from .markdown import md_table
 from .scenarios import load_scenario
 from .sweep_params import params_hash
 
-__all__ = ["summarize", "summary_markdown", "write_reports", "metric_unit"]
+__all__ = ["REPORT_FILES", "summarize", "summary_markdown", "write_reports", "metric_unit"]
+
+#: The files :func:`write_reports` writes into a sweep folder.
+REPORT_FILES = ("summary.json", "summary.md", "boxplots.png", "histograms.png")
 
 _PERCENTILES = (5, 50, 95)
 

@@ -7,12 +7,14 @@ appends them to the store. :class:`_Progress` is the progress bar it draws.
 
 from __future__ import annotations
 
+import logging
 import math
 import multiprocessing as mp
 import os
 import sys
 import threading
 import time
+import warnings
 from collections.abc import Iterable
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
@@ -144,6 +146,30 @@ def _pool_context(runner, params):
     return ctx, True
 
 
+def _warnings_as_log_lines() -> None:
+    """In a worker: each distinct warning once, as one log line (never Python's two lines).
+
+    The main process of a command collects its warnings (:mod:`fsmc_pin.cli`);
+    a worker's stderr is its own and Python would print each warning there as
+    two lines in the middle of the progress. A worker logs them instead, once
+    per message, to the logger ``fsmc_pin.worker``, which (as every logger of
+    the library) has no handler unless the process configures one: a sample
+    whose numbers overflowed is reported by its record (diverged), not by
+    stderr. Deprecations are the dependencies' business and are dropped.
+    """
+    log = logging.getLogger("fsmc_pin.worker")
+    warnings.simplefilter("once")
+    warnings.simplefilter("ignore", DeprecationWarning)
+    warnings.simplefilter("ignore", PendingDeprecationWarning)
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        log.warning(
+            "warning in a worker: %s: %s", category.__name__, " ".join(str(message).split())
+        )
+
+    warnings.showwarning = show
+
+
 def _init_worker(main_pid: int | None = None, warm: bool = True) -> None:
     """Set up a pool worker: die with ``main_pid``; load the compiled loop if ``warm``.
 
@@ -152,6 +178,7 @@ def _init_worker(main_pid: int | None = None, warm: bool = True) -> None:
     """
     if main_pid is not None:
         die_with(main_pid)
+    _warnings_as_log_lines()
     if not warm:
         return
     try:

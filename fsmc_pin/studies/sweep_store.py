@@ -16,9 +16,19 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..io import check_output_dir, write_atomic
+from .sweep_inputs import controller_changes
 from .sweep_params import params_hash
 
-__all__ = ["MANIFEST", "SAMPLES", "LOCK", "SweepStore", "open_store", "load_records"]
+__all__ = [
+    "MANIFEST",
+    "SAMPLES",
+    "LOCK",
+    "SweepStore",
+    "FolderLock",
+    "open_store",
+    "check_store",
+    "load_records",
+]
 
 #: The files of a sweep folder (see the module docstring).
 MANIFEST = "manifest.json"
@@ -72,9 +82,7 @@ def _diff_inputs(old, new) -> list[str]:
             continue
         if key == "controller_files":
             for label in sorted(set(a or {}) | set(b or {})):
-                if (a or {}).get(label) != (b or {}).get(label):
-                    fa = ((a or {}).get(label) or {}).get("file", "?")
-                    out.append(f"the file of controller '{label}' ({fa}) changed")
+                out += controller_changes(label, (a or {}).get(label), (b or {}).get(label))
             continue
         last = b or a
         name = (last.get("file") or last.get("name")) if isinstance(last, dict) else None
@@ -179,6 +187,60 @@ class SweepStore:
         self.close()
 
 
+class FolderLock:
+    """An exclusive ``flock`` on ``folder/name``, held by this process (not by its forked workers).
+
+    The folder and the lock file are created if missing; :meth:`release`
+    with ``undo=True`` removes what was created, so that a command refused
+    after taking the lock leaves the folder as it found it. A second
+    process asking for the same lock is refused at once with ``busy``.
+
+    Parameters
+    ----------
+    folder : path
+        The folder to lock (checked writable by the caller).
+    name : str
+        The lock file's name inside it (hidden, e.g. ``.compare.lock``).
+    busy : str
+        The refusal when another process holds the lock.
+    """
+
+    def __init__(self, folder, name: str, busy: str):
+        import fcntl
+
+        self.path = Path(folder)
+        self._lock_path = self.path / name
+        self._new_dir = not self.path.exists()
+        self._new_lock = not self._lock_path.exists()
+        self._fh = None
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self._lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise InputError(f"{self._lock_path}: {exc.strerror or exc}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise InputError(busy) from None
+        self._lock_fd = fd
+        _OPEN.add(self)  # a forked worker closes its copy (_forget_locks)
+
+    def release(self, *, undo: bool = False) -> None:
+        """Release the lock (idempotent); with ``undo``, remove the lock file and folder made."""
+        if self._lock_fd is None:
+            return
+        if undo and self._new_lock:
+            self._lock_path.unlink(missing_ok=True)  # while still locked: no one else holds it
+        os.close(self._lock_fd)
+        self._lock_fd = None
+        if undo and self._new_dir:
+            try:
+                self.path.rmdir()
+            except OSError:  # something else appeared in it: keep it
+                pass
+
+
 def open_store(path, params: Mapping) -> SweepStore:
     """Open (or create) the sweep folder ``path`` for ``params``.
 
@@ -192,7 +254,6 @@ def open_store(path, params: Mapping) -> SweepStore:
     import fcntl  # POSIX only: deferred so that reading a sweep imports on any platform
 
     path = check_output_dir(path)
-    manifest = path / MANIFEST
     # A refusal leaves the folder as it was: what this call creates, it removes then.
     new_dir, new_lock = not path.exists(), not (path / LOCK).exists()
     path.mkdir(parents=True, exist_ok=True)
@@ -203,27 +264,103 @@ def open_store(path, params: Mapping) -> SweepStore:
         os.close(lock_fd)
         raise InputError(f"--out {path}: another sweep is writing to this folder") from None
     try:
-        if manifest.exists():
-            try:
-                old = json.loads(manifest.read_text())
-                old_params = old["params"]
-            except (ValueError, KeyError, TypeError):
-                raise InputError(f"{manifest}: not a sweep manifest") from None
-            if old_params != dict(params):
-                diffs = _diff(old_params, params)
-                raise InputError(
-                    f"--out {path} holds a different sweep ({'; '.join(diffs)}): "
-                    "use another --out folder, or repeat the original command to resume"
-                )
-        else:
-            if (path / SAMPLES).exists():
-                raise InputError(f"--out {path}: has {SAMPLES} but no {MANIFEST}")
+        old_params = _check_manifest(path, params)
+        if old_params is None:
             doc = {"params": dict(params), "hash": params_hash(params)}
-            write_atomic(manifest, json.dumps(doc, indent=2, sort_keys=True) + "\n")
+            write_atomic(path / MANIFEST, json.dumps(doc, indent=2, sort_keys=True) + "\n")
+        else:
+            # The folder's own spelling of an equal sweep (e.g. './a.toml' for 'a.toml').
+            params = old_params
     except BaseException:
         _undo(path, lock_fd, new_dir, new_lock)
         raise
     return SweepStore(path, params, lock_fd)
+
+
+def _scenario_key(spec):
+    """A scenario spec as compared on resume: a bundled name as is, a file by its resolved path.
+
+    ``./a.toml``, ``a.toml`` and ``sub/../a.toml`` are one scenario; the
+    scenario's content is compared separately (``scenario_digest``).
+    """
+    if not isinstance(spec, str) or "/" not in spec and not spec.endswith(".toml"):
+        return spec
+    try:
+        return str(Path(spec).expanduser().resolve())
+    except (OSError, RuntimeError):
+        return spec
+
+
+def _same_sweep(old: Mapping, new: Mapping) -> bool:
+    old, new = dict(old), dict(new)
+    if old == new:
+        return True
+    if "scenario" in old and "scenario" in new:
+        old["scenario"], new["scenario"] = (
+            _scenario_key(old["scenario"]),
+            _scenario_key(new["scenario"]),
+        )
+    return old == new
+
+
+def _check_manifest(path: Path, params: Mapping) -> dict | None:
+    """The parameters of the sweep in ``path`` if they are ``params``'s, None if it has none.
+
+    Raises
+    ------
+    InputError
+        If the folder holds a different sweep (naming each difference), a
+        damaged manifest, or samples without a manifest.
+    """
+    manifest = path / MANIFEST
+    if not manifest.exists():
+        if (path / SAMPLES).exists():
+            raise InputError(f"--out {path}: has {SAMPLES} but no {MANIFEST}")
+        return None
+    try:
+        old_params = json.loads(manifest.read_text())["params"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise InputError(f"{manifest}: not a sweep manifest") from None
+    if not isinstance(old_params, dict):
+        raise InputError(f"{manifest}: not a sweep manifest")
+    if not _same_sweep(old_params, params):
+        diffs = _diff(old_params, params)
+        raise InputError(
+            f"--out {path} holds a different sweep ({'; '.join(diffs)}): "
+            "use another --out folder, or repeat the original command to resume"
+        )
+    return old_params
+
+
+def check_store(path, params: Mapping) -> None:
+    """Refuse now what :func:`open_store` would refuse later; reads only, creates nothing.
+
+    For a command that opens several sweep folders (``compare``): every one
+    is checked before the first sample of the first runs.
+
+    Raises
+    ------
+    InputError
+        If the folder holds a different sweep or another process is writing to it.
+    """
+    import fcntl
+
+    path = check_output_dir(path)
+    if not path.is_dir():
+        return
+    _check_manifest(path, params)
+    lock = path / LOCK
+    if lock.exists():
+        try:
+            fd = os.open(lock, os.O_RDWR)
+        except OSError:
+            return  # open_store will say why it cannot
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise InputError(f"--out {path}: another sweep is writing to this folder") from None
+        finally:
+            os.close(fd)  # releases the lock taken for the test
 
 
 def _undo(path: Path, lock_fd: int, new_dir: bool, new_lock: bool) -> None:

@@ -301,7 +301,7 @@ REPRODUCE = [
     _rp(
         "reproduce-doc-is-the-study-report",
         _repro("--doc", "r/report.md"),
-        r"--doc r/report\.md: is one of the files the study writes",
+        r"--doc r/report\.md: is where the study writes one of its own files",
     ),
 ]
 

@@ -31,17 +31,18 @@ from __future__ import annotations
 
 import importlib.resources
 import inspect
-import math
 import os
 import sys
 from pathlib import Path
 
+from ... import limits
 from ...control.registry import make_controller, resolve_controller
 from ...errors import ControllerError, FsmcError, ScenarioError
 from ...model.robot import load_robot
 from ...sim import trajectories as tr
 from ...sim.disturbances import SineDisturbance
 from ...sim.simulate import simulate
+from .checks import check_bound, check_rule, check_type, is_number
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -53,9 +54,10 @@ __all__ = ["Scenario", "load_scenario", "bundled_scenarios"]
 # -- the schema -------------------------------------------------------------
 # Each entry: key -> (type, required[, rule]). Types: "float" (int accepted,
 # finite, never a boolean), "int", "bool", "str", "floats" (a finite number or
-# a non-empty list of them), "seed" ("none" or an int >= 0), "joints" ("all" or
-# a list of joint indices >= 0), "terms" (list of [joint, amplitude, omega,
-# phase] lists). Rules: ">0", ">=0", ">=1" (for every number of the value).
+# a non-empty list of them), "seed" ("none" or an int from 0 to
+# limits.MAX_SEED), "joints" ("all" or a list of joint indices >= 0), "terms"
+# (list of [joint, amplitude, omega, phase] lists). Rules: ">0", ">=0", ">=1"
+# (for every number of the value). Upper bounds: _BOUNDS.
 
 _TOP = {
     "name": ("str", True),
@@ -84,8 +86,26 @@ _TABLES = {
         "noise_q": ("floats", True, ">=0"),
         "noise_v": ("floats", True, ">=0"),
         "noise_seed": ("seed", True),
-        "record_every": ("int", False, ">=1"),  # keep every N-th sample (metrics: all)
+        # keep every N-th sample (the metrics use all)
+        "record_every": ("int", False, ">=1"),
     },
+}
+# Full key -> (name of an upper bound of fsmc_pin.limits, "magnitude" to bound
+# |x| or "" for x, unit): an absurd number is refused at loading with the key
+# and the bound, never deep in a run as a MemoryError or an overflow. Every
+# number of a [controllers.<label>] table is bounded by MAX_CONTROLLER_PARAMETER.
+_BOUNDS = {
+    "duration": ("MAX_DURATION_S", "", "s"),
+    "robot.viscous": ("MAX_FRICTION", "", "N m s/rad"),
+    "robot.coulomb": ("MAX_FRICTION", "", "N m"),
+    "perturbation.mass": ("MAX_PERTURBATION", "magnitude", "fraction"),
+    "perturbation.inertia": ("MAX_PERTURBATION", "magnitude", "fraction"),
+    "perturbation.friction": ("MAX_PERTURBATION", "magnitude", "fraction"),
+    "simulation.dt": ("MAX_DT_S", "", "s"),
+    "simulation.substeps": ("MAX_SUBSTEPS", "", ""),
+    "simulation.noise_q": ("MAX_NOISE", "", "rad or m"),
+    "simulation.noise_v": ("MAX_NOISE", "", "rad/s or m/s"),
+    "simulation.record_every": ("MAX_SAMPLES", "", ""),
 }
 _DISTURBANCE = {
     "none": {},
@@ -109,84 +129,6 @@ _REFERENCE = {
 }
 
 
-def _is_num(x) -> bool:
-    return isinstance(x, (int, float)) and not isinstance(x, bool)
-
-
-def _check_type(value, kind: str, key: str, where: str):
-    def bad(expected):
-        return ScenarioError(f"{where}: key '{key}' must be {expected}, got {value!r}")
-
-    if kind == "float":
-        if not _is_num(value) or not math.isfinite(value):
-            raise bad("a finite number")
-        return float(value)
-    if kind == "int":
-        if not isinstance(value, int) or isinstance(value, bool):
-            raise bad("an integer")
-        return value
-    if kind == "bool":
-        if not isinstance(value, bool):
-            raise bad("true or false")
-        return value
-    if kind == "str":
-        if not isinstance(value, str):
-            raise bad("a string")
-        return value
-    if kind == "strs":
-        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
-            raise bad("a list of strings")
-        return list(value)
-    if kind == "floats":
-        if _is_num(value) and math.isfinite(value):
-            return float(value)
-        if (
-            isinstance(value, list)
-            and value
-            and all(_is_num(x) and math.isfinite(x) for x in value)
-        ):
-            return [float(x) for x in value]
-        raise bad("a finite number or a list of finite numbers")
-    if kind == "seed":
-        if value == "none":
-            return None
-        if isinstance(value, int) and not isinstance(value, bool) and value >= 0:
-            return value
-        raise bad('"none" or an integer >= 0')
-    if kind == "joints":
-        if value == "all":
-            return None
-        if isinstance(value, list) and all(
-            isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in value
-        ):
-            return list(value)
-        raise bad('"all" or a list of joint indices')
-    if kind == "terms":
-        ok = isinstance(value, list) and all(
-            isinstance(r, list)
-            and len(r) == 4
-            and all(_is_num(x) and math.isfinite(x) for x in r)
-            and float(r[0]).is_integer()
-            and r[0] >= 0
-            for r in value
-        )
-        if not ok:
-            raise bad(
-                "a list of [joint, amplitude, omega, phase] lists of finite numbers "
-                "(joint an index >= 0)"
-            )
-        return [[int(r[0]), float(r[1]), float(r[2]), float(r[3])] for r in value]
-    raise AssertionError(kind)  # pragma: no cover
-
-
-def _check_rule(value, rule: str, key: str, where: str) -> None:
-    """Refuse ``value`` (a number or a list of numbers) if one of them breaks ``rule``."""
-    op, bound = rule[:-1], float(rule[-1])
-    for x in value if isinstance(value, list) else [value]:
-        if not (x > bound if op == ">" else x >= bound):
-            raise ScenarioError(f"{where}: key '{key}' must be {op} {rule[-1]}, got {x!r}")
-
-
 def _check_table(table, schema: dict, prefix: str, where: str, skip=()) -> dict:
     if not isinstance(table, dict):
         raise ScenarioError(f"{where}: '{prefix.rstrip('.')}' must be a table")
@@ -201,9 +143,11 @@ def _check_table(table, schema: dict, prefix: str, where: str, skip=()) -> dict:
             if required:
                 raise ScenarioError(f"{where}: missing key '{prefix}{key}'")
             continue
-        out[key] = _check_type(table[key], kind, prefix + key, where)
+        out[key] = check_type(table[key], kind, prefix + key, where)
         if rule:
-            _check_rule(out[key], rule[0], prefix + key, where)
+            check_rule(out[key], rule[0], prefix + key, where)
+        if prefix + key in _BOUNDS:
+            check_bound(out[key], _BOUNDS[prefix + key], prefix + key, where)
     return out
 
 
@@ -234,8 +178,10 @@ def _check_controller(label: str, table, where: str, base_dir) -> dict:
     for key, value in table.items():
         if isinstance(value, (bool, str)):
             params[key] = value
-        elif _is_num(value) or isinstance(value, list):
-            params[key] = _check_type(value, "floats", prefix + key, where)
+        elif is_number(value) or isinstance(value, list):
+            params[key] = check_type(value, "floats", prefix + key, where)
+            bound = ("MAX_CONTROLLER_PARAMETER", "magnitude", "")
+            check_bound(params[key], bound, prefix + key, where)
         else:
             raise ScenarioError(
                 f"{where}: key '{prefix}{key}' must be a number, a list of numbers, "
@@ -327,8 +273,11 @@ class Scenario:
         self.simulation = _check_table(
             data["simulation"], _TABLES["simulation"], "simulation.", where
         )
-        if self.simulation["dt"] <= 0:
-            raise ScenarioError(f"{where}: key 'simulation.dt' must be > 0 [s]")
+        if self.simulation["dt"] < limits.MIN_DT_S:
+            raise ScenarioError(
+                f"{where}: key 'simulation.dt' must be at least {limits.MIN_DT_S:g} [s] "
+                f"(limits.MIN_DT_S), got {self.simulation['dt']:.4g}"
+            )
         if self.simulation["substeps"] < 1:
             raise ScenarioError(f"{where}: key 'simulation.substeps' must be >= 1")
         self.disturbance = self._kinded(data["disturbance"], _DISTURBANCE, "disturbance", where)
@@ -577,11 +526,14 @@ def load_scenario(spec) -> Scenario:
         source, base = f"{text}.toml", None
     else:
         path = Path(text).expanduser()
-        if not path.is_file():
+        if not path.exists():
             raise ScenarioError(
                 f"unknown scenario '{text}': not a file, and not a bundled scenario "
                 f"({', '.join(bundled_scenarios())})"
             )
+        from ...io import check_regular_file  # before the read: a FIFO would block it
+
+        check_regular_file(path, "scenario", error=ScenarioError)
         try:
             raw = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
