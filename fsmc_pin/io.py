@@ -32,6 +32,8 @@ __all__ = [
     "check_output_dir",
     "check_output_file",
     "check_regular_file",
+    "escape_undecodable",
+    "os_reason",
     "toml_string",
     "toml_key",
     "TEMP_MARKER",
@@ -129,7 +131,7 @@ TEMP_MARKER = ".fsmc-tmp-"
 _TEMP = re.compile(re.escape(TEMP_MARKER) + r"(\d+)-[A-Za-z0-9_]+$")
 
 
-def _reason(exc: OSError) -> str:
+def os_reason(exc: OSError) -> str:
     """The OS's reason for ``exc`` in lower case, e.g. ``no space left on device``."""
     text = os.strerror(exc.errno) if exc.errno else str(exc)
     return text[:1].lower() + text[1:]
@@ -262,7 +264,7 @@ def write_atomic(path, data: bytes | str) -> Path:
         os.replace(tmp, path)
         tmp = None
     except OSError as exc:
-        raise InputError(f"{path}: {_reason(exc)}") from None
+        raise InputError(f"{path}: {os_reason(exc)}") from None
     finally:
         if tmp is not None:
             with contextlib.suppress(OSError):
@@ -342,7 +344,7 @@ def check_regular_file(path, what: str, *, error: type[InputError] = InputError)
     except FileNotFoundError:
         raise error(f"{name} does not exist") from None
     except OSError as exc:  # permission, a loop of links, a name too long, ...
-        raise error(f"{name} cannot be read ({_reason(exc)})") from None
+        raise error(f"{name} cannot be read ({os_reason(exc)})") from None
     except ValueError as exc:  # an embedded NUL byte
         raise error(f"{name} is not a usable path ({exc})") from None
     if not stat.S_ISREG(mode):
@@ -363,6 +365,19 @@ def _toml_escape(match: re.Match) -> str:
     if char in '"\\':
         return "\\" + char
     return _TOML_ESCAPES.get(char) or f"\\u{ord(char):04X}"
+
+
+def escape_undecodable(text: str) -> str:
+    """``text`` printable as UTF-8: the bytes of a file name that is not UTF-8 as ``\\xNN``.
+
+    Python decodes such a name with lone surrogates (``surrogateescape``);
+    they are shown as the bytes they stand for, and any other lone
+    surrogate as ``\\udNNN``.
+    """
+    try:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+    except UnicodeEncodeError:  # a surrogate that is no escaped byte
+        return text.encode("utf-8", "backslashreplace").decode("utf-8")
 
 
 def toml_string(text: str, what: str = "text") -> str:
@@ -388,13 +403,9 @@ def toml_string(text: str, what: str = "text") -> str:
     """
     text = str(text)
     if _SURROGATE.search(text):
-        try:
-            shown = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
-        except UnicodeEncodeError:
-            shown = text.encode("utf-8", "backslashreplace").decode("utf-8")
         raise InputError(
-            f"{what} '{shown}' is not valid UTF-8 (a file name in another encoding?): "
-            "a TOML file cannot hold it"
+            f"{what} '{escape_undecodable(text)}' is not valid UTF-8 (a file name in another "
+            "encoding?): a TOML file cannot hold it"
         )
     return '"' + _TOML_SPECIAL.sub(_toml_escape, text) + '"'
 

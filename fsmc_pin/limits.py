@@ -33,6 +33,8 @@ __all__ = [
     "MAX_SUBSTEPS",
     "MIN_DT_S",
     "check_at_most",
+    "check_dt",
+    "is_whole",
     "quote",
 ]
 
@@ -192,3 +194,25 @@ def check_at_most(
             text = quote(bound) if shown is None else shown
             raise InputError(f"{what} {quote(x)}: must be at most {text}{how}{in_unit}")
     return value
+
+
+def check_dt(dt: float, what: str) -> float:
+    """Refuse a sample time ``dt`` [s] outside [:data:`MIN_DT_S`, :data:`MAX_DT_S`]; returns it.
+
+    ``what`` starts the message: the option or argument and the value as
+    given, e.g. ``--dt 1e+09`` or ``dt=1e+09``.
+    """
+    if not MIN_DT_S <= dt <= MAX_DT_S:
+        raise InputError(
+            f"{what}: must be from {MIN_DT_S:g} to {MAX_DT_S:g} [s] (limits.MIN_DT_S, "
+            "limits.MAX_DT_S)"
+        )
+    return dt
+
+
+def is_whole(x) -> bool:
+    """Whether ``x`` is a whole number (``3``, ``3.0``); False for text, nan, inf, never raises."""
+    try:
+        return int(x) == x
+    except (TypeError, ValueError, OverflowError):
+        return False

@@ -33,14 +33,24 @@ def _resolved(path) -> Path:
         return Path(os.path.abspath(Path(path).expanduser()))
 
 
+def _identity(path) -> frozenset:
+    """What names ``path``'s file: its resolved path, and its inode when it exists.
+
+    Two paths name the same file when their identities share a member; each
+    path is looked at once (:meth:`Targets.check` compares every pair).
+    """
+    keys = {("path", _resolved(path))}
+    try:
+        st = os.stat(path)
+    except (OSError, ValueError):  # it does not exist (yet): then only the path counts
+        return frozenset(keys)
+    keys.add(("inode", st.st_dev, st.st_ino))
+    return frozenset(keys)
+
+
 def same_file(a, b) -> bool:
     """True if ``a`` and ``b`` name the same file: the same resolved path, or the same inode."""
-    if _resolved(a) == _resolved(b):
-        return True
-    try:
-        return os.path.samefile(a, b)
-    except OSError:  # one of them does not exist (yet): then only the path counts
-        return False
+    return not _identity(a).isdisjoint(_identity(b))
 
 
 @dataclass
@@ -81,19 +91,24 @@ class Targets:
             One line naming both sides, e.g. ``--doc s.toml: is also the
             scenario file s.toml (an input); nothing was written``.
         """
-        for i, (what, path) in enumerate(self.outputs):
-            for other, src in self.inputs:
-                if same_file(path, src):
+
+        def named(entries):
+            return [(what, path, _identity(path)) for what, path in entries]
+
+        inputs, outputs, trees = named(self.inputs), named(self.outputs), named(self.trees)
+        for i, (what, path, ident) in enumerate(outputs):
+            for other, src, src_ident in inputs:
+                if not ident.isdisjoint(src_ident):
                     _refuse(what, path, f"is also the {other} {src} (an input)")
-            for other, dst in self.outputs[:i]:
-                if same_file(path, dst):
+            for other, _, dst_ident in outputs[:i]:
+                if not ident.isdisjoint(dst_ident):
                     _refuse(what, path, f"is also where {other} is written")
-            for other, tree in self.trees:
-                if same_file(path, tree):
+            for other, _, tree_ident in trees:
+                if not ident.isdisjoint(tree_ident):
                     _refuse(what, path, f"is also {other}, which this run creates")
-        for what, tree in self.trees:
-            for other, src in self.inputs:
-                if same_file(src, tree):
+        for what, tree, tree_ident in trees:
+            for other, src, src_ident in inputs:
+                if not src_ident.isdisjoint(tree_ident):
                     _refuse(what, tree, f"is also the {other} {src} (an input)")
 
 

@@ -81,11 +81,7 @@ def gain_scales(
     """
     bw = _positive(bandwidth, "--bandwidth", "Hz")
     dt = _positive(dt, "--dt", "s")
-    if not limits.MIN_DT_S <= dt <= limits.MAX_DT_S:
-        raise InputError(
-            f"--dt {dt:.4g}: must be from {limits.MIN_DT_S:g} to {limits.MAX_DT_S:g} [s] "
-            "(limits.MIN_DT_S, limits.MAX_DT_S)"
-        )
+    limits.check_dt(dt, f"--dt {dt:.4g}")
     # A loop sampled every dt cannot act on frequencies above the Nyquist rate
     # 1/(2 dt): a bandwidth above it gives gains that only make the sampled loop unstable.
     nyquist = 0.5 / dt

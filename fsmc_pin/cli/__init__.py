@@ -34,6 +34,7 @@ import warnings
 
 from .._version import __version__
 from ..errors import FsmcError
+from ..io import os_reason
 from ._common import OptionRefused, Terminated, bound_numeric_options, configure_logging
 
 __all__ = ["main", "build_parser", "EXIT_CODES"]
@@ -179,11 +180,7 @@ def main(argv=None) -> int:
         if args.debug or not exc.errno:
             raise
         where = f"{exc.filename}: " if exc.filename else ""
-        reason = os.strerror(exc.errno)
-        print(
-            f"fsmc-pin {args.command}: error: {where}{reason[:1].lower()}{reason[1:]}",
-            file=sys.stderr,
-        )
+        print(f"fsmc-pin {args.command}: error: {where}{os_reason(exc)}", file=sys.stderr)
         return 2
     except Exception as exc:
         if args.debug:

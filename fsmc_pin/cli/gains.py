@@ -15,7 +15,7 @@ import re
 from ..analysis.gains import DEFAULT_BANDWIDTH_HZ, gain_scales, has_gain_rule, suggest_gains
 from ..control.registry import available_controllers, controller_parameters, resolve_controller
 from ..errors import InputError
-from ..io import toml_key, toml_string
+from ..io import escape_undecodable, toml_key, toml_string
 from ._common import add_robot_arguments, format_table, json_ready, robot_from_args
 
 __all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run", "toml_tables"]
@@ -80,11 +80,7 @@ def _comment(text: str) -> str:
     A comment may hold any character but a control character (tab aside);
     a file name that is not UTF-8 is shown as its bytes (``\\xff``).
     """
-    try:
-        text = text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
-    except UnicodeEncodeError:  # a surrogate that is no escaped byte
-        text = text.encode("utf-8", "backslashreplace").decode("utf-8")
-    lines = text.split("\n")
+    lines = escape_undecodable(text).split("\n")
     return "\n".join(
         "# " + re.sub(r"[\x00-\x08\x0a-\x1f\x7f]", lambda m: f"\\x{ord(m.group()):02x}", ln)
         for ln in lines

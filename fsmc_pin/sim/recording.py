@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..limits import quote
+from ..limits import is_whole, quote
 from .result import _ARRAYS as _RESULT_ARRAYS
 
 __all__ = [
@@ -257,10 +257,7 @@ def check_memory(n_steps, record_every, nv, n_sig, available=None) -> dict:
 
 def check_record_every(record_every, n_steps: int) -> int:
     """``record_every`` as an integer in 1..n_steps; raises InputError naming it."""
-    try:
-        whole = not isinstance(record_every, bool) and int(record_every) == record_every
-    except (TypeError, ValueError, OverflowError):  # text, nan, inf
-        whole = False
+    whole = not isinstance(record_every, bool) and is_whole(record_every)  # text, nan, inf: no
     if not whole or record_every < 1:
         raise InputError(f"record_every={quote(repr(record_every))}: must be an integer >= 1")
     record_every = int(record_every)

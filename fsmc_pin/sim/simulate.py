@@ -303,12 +303,8 @@ def _check_timing(dt, substeps, duration):
     dt = float(dt)
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"dt={dt}: must be a positive sample time [s]")
-    if not limits.MIN_DT_S <= dt <= limits.MAX_DT_S:
-        raise InputError(
-            f"dt={dt:.4g}: must be from {limits.MIN_DT_S:g} to {limits.MAX_DT_S:g} [s] "
-            "(limits.MIN_DT_S, limits.MAX_DT_S)"
-        )
-    if isinstance(substeps, bool) or not _is_whole(substeps) or substeps < 1:
+    limits.check_dt(dt, f"dt={dt:.4g}")
+    if isinstance(substeps, bool) or not limits.is_whole(substeps) or substeps < 1:
         raise InputError(f"substeps={limits.quote(substeps)}: must be an integer >= 1")
     limits.check_at_most(substeps, limits.MAX_SUBSTEPS, "substeps", "RK4 steps per sample")
     duration = float(duration)
@@ -319,13 +315,6 @@ def _check_timing(dt, substeps, duration):
     if n_steps < 1 or abs(n_steps * dt - duration) > 1e-9 * max(1.0, duration):
         raise InputError(f"duration={duration} s is not a whole number of samples dt={dt} s")
     return dt, int(substeps), duration, n_steps
-
-
-def _is_whole(x) -> bool:
-    try:
-        return int(x) == x
-    except (TypeError, ValueError, OverflowError):
-        return False
 
 
 def _controller_name(controller) -> str:

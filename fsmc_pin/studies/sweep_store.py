@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ..errors import InputError
-from ..io import check_output_dir, write_atomic
+from ..io import check_output_dir, os_reason, write_atomic
 from .sweep_inputs import controller_changes
 from .sweep_params import params_hash
 
@@ -36,8 +36,10 @@ SAMPLES = "samples.jsonl"
 LOCK = ".lock"
 
 
-#: The stores open in this process: a forked child closes their locks (:func:`_forget_locks`).
-_OPEN: weakref.WeakSet = weakref.WeakSet()
+#: The locks held and the stores open in this process: a forked child closes the
+#: locks and drops the stores' files (:func:`_forget_locks`).
+_LOCKS: weakref.WeakSet = weakref.WeakSet()
+_STORES: weakref.WeakSet = weakref.WeakSet()
 
 #: How a changed input fingerprint (``params["inputs"]``, :mod:`.sweep_inputs`) reads.
 _INPUTS = {
@@ -54,13 +56,14 @@ def _forget_locks() -> None:
     open: a pool worker that kept one would keep the folder locked after
     its parent was killed.
     """
-    for store in list(_OPEN):
-        if store._lock_fd is not None:
+    for lock in list(_LOCKS):
+        if lock._lock_fd is not None:
             try:
-                os.close(store._lock_fd)
+                os.close(lock._lock_fd)
             except OSError:  # pragma: no cover - already closed
                 pass
-            store._lock_fd = None
+            lock._lock_fd = None
+    for store in list(_STORES):
         store._fh = None  # the parent's file object: never flushed or closed here
 
 
@@ -113,13 +116,13 @@ class SweepStore:
     exclusive lock is released.
     """
 
-    def __init__(self, path: Path, params: Mapping, lock_fd: int):
+    def __init__(self, path: Path, params: Mapping, lock: FolderLock | None):
         self.path = Path(path)
         self.params = dict(params)
-        self._lock_fd = lock_fd
+        self._lock = lock
         self._fh = None
-        if lock_fd is not None:
-            _OPEN.add(self)
+        if lock is not None:
+            _STORES.add(self)
 
     @property
     def samples_path(self) -> Path:
@@ -176,9 +179,9 @@ class SweepStore:
         if self._fh is not None:
             self._fh.close()
             self._fh = None
-        if self._lock_fd is not None:
-            os.close(self._lock_fd)  # releases the flock
-            self._lock_fd = None
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
 
     def __enter__(self):
         return self
@@ -212,19 +215,19 @@ class FolderLock:
         self._lock_path = self.path / name
         self._new_dir = not self.path.exists()
         self._new_lock = not self._lock_path.exists()
-        self._fh = None
         try:
             self.path.mkdir(parents=True, exist_ok=True)
             fd = os.open(self._lock_path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as exc:
-            raise InputError(f"{self._lock_path}: {exc.strerror or exc}") from None
+            where = exc.filename or self._lock_path
+            raise InputError(f"{where}: {os_reason(exc)}") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             os.close(fd)
             raise InputError(busy) from None
         self._lock_fd = fd
-        _OPEN.add(self)  # a forked worker closes its copy (_forget_locks)
+        _LOCKS.add(self)  # a forked worker closes its copy (_forget_locks)
 
     def release(self, *, undo: bool = False) -> None:
         """Release the lock (idempotent); with ``undo``, remove the lock file and folder made."""
@@ -251,18 +254,8 @@ def open_store(path, params: Mapping) -> SweepStore:
         difference), is not a sweep folder, or another process is writing to
         it.
     """
-    import fcntl  # POSIX only: deferred so that reading a sweep imports on any platform
-
     path = check_output_dir(path)
-    # A refusal leaves the folder as it was: what this call creates, it removes then.
-    new_dir, new_lock = not path.exists(), not (path / LOCK).exists()
-    path.mkdir(parents=True, exist_ok=True)
-    lock_fd = os.open(path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
-    try:
-        fcntl.flock(lock_fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        os.close(lock_fd)
-        raise InputError(f"--out {path}: another sweep is writing to this folder") from None
+    lock = FolderLock(path, LOCK, f"--out {path}: another sweep is writing to this folder")
     try:
         old_params = _check_manifest(path, params)
         if old_params is None:
@@ -272,9 +265,10 @@ def open_store(path, params: Mapping) -> SweepStore:
             # The folder's own spelling of an equal sweep (e.g. './a.toml' for 'a.toml').
             params = old_params
     except BaseException:
-        _undo(path, lock_fd, new_dir, new_lock)
+        # A refusal leaves the folder as it was: what this call created, it removes.
+        lock.release(undo=True)
         raise
-    return SweepStore(path, params, lock_fd)
+    return SweepStore(path, params, lock)
 
 
 def _scenario_key(spec):
@@ -361,18 +355,6 @@ def check_store(path, params: Mapping) -> None:
             raise InputError(f"--out {path}: another sweep is writing to this folder") from None
         finally:
             os.close(fd)  # releases the lock taken for the test
-
-
-def _undo(path: Path, lock_fd: int, new_dir: bool, new_lock: bool) -> None:
-    """Release the lock of a refused :func:`open_store`; remove the lock file and folder it made."""
-    if new_lock:
-        (path / LOCK).unlink(missing_ok=True)  # while still locked: no one else holds it
-    os.close(lock_fd)
-    if new_dir:
-        try:
-            path.rmdir()
-        except OSError:  # pragma: no cover - something else appeared in it
-            pass
 
 
 def load_records(path) -> tuple[dict, list[dict]]:

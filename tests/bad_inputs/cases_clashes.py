@@ -42,17 +42,22 @@ def _inputs(name: str = "clash") -> callable:
     return setup
 
 
+def _succeeds_in(work: Path, argv: list[str]) -> None:
+    """Run ``fsmc-pin -q ARGV`` in the folder ``work``; it must succeed."""
+    cwd = os.getcwd()
+    os.chdir(work)
+    try:
+        assert main(["-q", *argv]) == 0
+    finally:
+        os.chdir(cwd)
+
+
 def _compared(*more: str):
     """``in/`` as :func:`_inputs`, then a finished compare of in/s.toml into ``o``."""
 
     def setup(work: Path) -> None:
         _inputs()(work)
-        cwd = os.getcwd()
-        os.chdir(work)
-        try:
-            assert main(["-q", "compare", "in/s.toml", *_QUICK, *more, "--out", "o"]) == 0
-        finally:
-            os.chdir(cwd)
+        _succeeds_in(work, ["compare", "in/s.toml", *_QUICK, *more, "--out", "o"])
 
     return setup
 
@@ -68,12 +73,7 @@ def _locked(work: Path) -> None:
 
 def _scara_swept(work: Path) -> None:
     """``o/paper_scara`` holds a compare's sweep of pd only."""
-    cwd = os.getcwd()
-    os.chdir(work)
-    try:
-        assert main(["-q", "compare", "paper_scara", *_QUICK, "--out", "o"]) == 0
-    finally:
-        os.chdir(cwd)
+    _succeeds_in(work, ["compare", "paper_scara", *_QUICK, "--out", "o"])
 
 
 def _dangling(work: Path) -> None:
