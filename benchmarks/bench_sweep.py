@@ -41,6 +41,11 @@ def main(argv=None) -> int:
     ap.add_argument("--controller", default="fsmc")
     args = ap.parse_args(argv)
 
+    from fsmc_pin.threads import limit_thread_pools
+
+    # This process runs the baseline and the 1-worker sweep: one thread per
+    # BLAS/OpenMP pool, as `fsmc-pin sweep` and every pool worker run.
+    limit_thread_pools()
     from fsmc_pin.studies.sweep import (
         _Context,
         _init_worker,

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from fsmc_pin import limits
 from fsmc_pin import log as log_module
+from fsmc_pin import threads as threads_module
 from fsmc_pin.control import registry
 from fsmc_pin.io import write_atomic
 from fsmc_pin.model import robot as robot_module
@@ -616,6 +617,14 @@ def _logging() -> list[str]:
     return out
 
 
+def _threads() -> list[str]:
+    """The thread-pools section: the module docstring of fsmc_pin.threads and its function."""
+    doc = inspect.getdoc(threads_module).split("\n", 1)[1].strip()
+    out = ["## Thread pools", "", rst_to_md(doc), ""]
+    out += function_doc(threads_module.limit_thread_pools, "fsmc_pin.threads.limit_thread_pools")
+    return out
+
+
 def api_markdown() -> str:
     """The text of docs/api.md."""
     parts = [
@@ -627,6 +636,7 @@ def api_markdown() -> str:
         ("Result", _result),
         ("Scenarios", _scenarios),
         ("Logging", _logging),
+        ("Thread pools", _threads),
     ]
     out = [
         "# API reference",
@@ -655,7 +665,7 @@ def api_markdown() -> str:
         'print(result.metrics()["iae"])',
         "```",
         "",
-        "Contents: " + ", ".join(f"[{t}](#{t.lower()})" for t, _ in parts) + ".",
+        "Contents: " + ", ".join(f"[{t}](#{t.lower().replace(' ', '-')})" for t, _ in parts) + ".",
         "",
     ]
     for _, make in parts:

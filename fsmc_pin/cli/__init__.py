@@ -35,6 +35,7 @@ import warnings
 from .._version import __version__
 from ..errors import FsmcError
 from ..io import os_reason
+from ..threads import limit_thread_pools
 from ._common import OptionRefused, Terminated, bound_numeric_options, configure_logging
 
 __all__ = ["main", "build_parser", "EXIT_CODES"]
@@ -144,6 +145,9 @@ def main(argv=None) -> int:
     undo_logging = configure_logging(
         args.command, verbose=args.verbose, quiet=args.quiet, progress=args.progress
     )
+    # The command line's process is fsmc_pin's own: one thread per BLAS/OpenMP pool
+    # (fsmc_pin/threads.py), as in every worker it starts.
+    limit_thread_pools()
     caught = []
     try:
         with warnings.catch_warnings(record=True) as caught:

@@ -26,6 +26,7 @@ from ..log import ElapsedLog
 from ..sim import metrics
 from ..sim.recording import thinned
 from ..sim.simulate import simulate
+from ..threads import limit_thread_pools
 from .repro_experiment import CLAIM_THRESHOLDS, ROBOTS, STORE_DT, URDF_PAYLOAD, RunSpec
 from .scenarios import load_scenario
 from .sweep_lifeline import die_with
@@ -221,8 +222,7 @@ def _worker_init(main_pid: int | None = None) -> None:
     """
     if main_pid is not None:
         die_with(main_pid)
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    limit_thread_pools()
 
 
 def make_pool(workers: int):

@@ -20,6 +20,7 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
 from ..errors import InputError
 from ..log import PROGRESS
+from ..threads import limit_thread_pools
 from .sweep_lifeline import die_with, stop_pool
 from .sweep_params import params_hash
 from .sweep_worker import run_sample, warm_kernels
@@ -176,9 +177,11 @@ def _init_worker(main_pid: int | None = None, warm: bool = True) -> None:
     The compiled loop is numba's, cached on disk. ``main_pid`` None (a call
     in the main process, as the benchmark makes) only warms up.
     """
-    if main_pid is not None:
+    if main_pid is not None:  # a worker (None: the caller's own process, warming up)
         die_with(main_pid)
-    _warnings_as_log_lines()
+        # Only in the worker: the caller's warnings and thread pools stay its own.
+        _warnings_as_log_lines()
+        limit_thread_pools()
     if not warm:
         return
     try:

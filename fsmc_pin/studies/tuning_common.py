@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import InputError, SimulationDiverged
 from ..log import PROGRESS
+from ..threads import limit_thread_pools
 from .scenarios import load_scenario
 
 __all__ = [
@@ -147,7 +148,7 @@ def _map(tasks: list[dict], jobs: int) -> list[dict]:
     """``run_one`` of every task, in order; ``jobs`` > 1 runs them in a process pool."""
     if jobs <= 1:
         return [run_one(t) for t in tasks]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, initializer=limit_thread_pools) as pool:
         return list(pool.map(run_one, tasks, chunksize=1))
 
 
