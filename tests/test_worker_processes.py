@@ -57,6 +57,7 @@ def _pool_report(*_args) -> dict:
     finally:
         log.removeHandler(handler)
     return {
+        "pid": os.getpid(),
         "threads": sorted({i["num_threads"] for i in threadpool_info()}),
         "pools": len(threadpool_info()),
         "logged": seen,
@@ -67,10 +68,14 @@ def test_a_sweep_worker_runs_one_thread_per_pool_and_logs_its_warnings_once(unli
     params = {"samples": 2}
     reports = list(_run_local(_pool_report, params, [0, 1], workers=2))
     assert len(reports) == 2
+    logged = {}
     for r in reports:
         assert r["pools"] >= 1  # numpy's BLAS at least: the check is not empty
         assert r["threads"] == [1], r
-        assert r["logged"] == ["warning in a worker: RuntimeWarning: overflow in a test worker"]
+        logged.setdefault(r["pid"], []).extend(r["logged"])
+    # Once per worker process (one worker may have run both tasks), however often warned.
+    line = "warning in a worker: RuntimeWarning: overflow in a test worker"
+    assert all(lines == [line] for lines in logged.values()), logged
 
 
 def test_a_reproduce_worker_runs_one_thread_per_pool(unlimited):
