@@ -388,3 +388,19 @@ def test_many_substeps_give_the_same_run_in_smaller_chunks():
         recording.CHUNK_SAMPLES = saved
     np.testing.assert_array_equal(a.q, b.q)
     np.testing.assert_array_equal(a.tau, b.tau)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), "4", 2.5])
+def test_library_counts_that_are_not_whole_numbers_are_input_errors(bad):
+    """nan, inf or text as a count or a seed of the Python API: one InputError, not ValueError."""
+    from fsmc_pin.analysis.gains import gain_scales
+    from fsmc_pin.studies.sweep import check_workers, resolve_params
+
+    with pytest.raises(InputError, match=r"--samples .*: must be a positive integer"):
+        resolve_params("paper_two_link", samples=bad, controllers=["pd"])
+    with pytest.raises(InputError, match=r"--seed .*: must be an integer in \[0, 2\*\*63\)"):
+        resolve_params("paper_two_link", samples=2, controllers=["pd"], seed=bad)
+    with pytest.raises(InputError, match=r"--workers .*: must be a positive integer"):
+        check_workers(bad)
+    with pytest.raises(InputError, match=r"samples=.*: must be an integer >= 1"):
+        gain_scales(load_robot("two_link_payload"), samples=bad)

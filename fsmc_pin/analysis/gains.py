@@ -90,7 +90,7 @@ def gain_scales(
             f"--bandwidth {bw:.4g}: must be at most the Nyquist rate 1/(2 dt) = {nyquist:.4g} Hz "
             f"of the sample time dt = {dt:g} s"
         )
-    if isinstance(samples, bool) or int(samples) != samples or samples < 1:
+    if isinstance(samples, bool) or not limits.is_whole(samples) or samples < 1:
         raise InputError(f"samples={samples!r}: must be an integer >= 1")
     dyn = RobotDynamics(robot, velocity_limits, default_velocity)
     rng = np.random.default_rng(seed)

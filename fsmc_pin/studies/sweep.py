@@ -52,6 +52,7 @@ from collections.abc import Callable, Mapping
 
 from ..errors import InputError
 from ..io import check_output_dir
+from ..limits import is_whole
 from ..log import progress_wanted
 
 # The parts of the sweep. ``name as name``: re-exported although not in __all__, because
@@ -183,7 +184,7 @@ def check_workers(workers) -> int:
         Naming ``--workers`` and the value.
     """
     cores = os.cpu_count() or 1
-    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
+    if isinstance(workers, bool) or not is_whole(workers) or workers < 1:
         raise InputError(f"--workers {workers}: must be a positive integer")
     if workers > MAX_WORKERS_PER_CORE * cores:
         raise InputError(

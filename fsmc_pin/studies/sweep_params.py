@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..limits import is_whole
 from .scenarios import _bundled_dir, bundled_scenarios, load_scenario
 from .sweep_inputs import check_buildable, input_fingerprints
 
@@ -119,14 +120,14 @@ def sweep_params(
         Label -> the constructor's parameters (JSON-ready), replacing the
         scenario's for that label (``fsmc-pin compare --gains auto``).
     """
-    if isinstance(samples, bool) or int(samples) != samples or samples <= 0:
+    if isinstance(samples, bool) or not is_whole(samples) or samples <= 0:
         raise InputError(f"--samples {samples}: must be a positive integer")
     if samples > MAX_SAMPLES:
         raise InputError(
             f"--samples {samples}: at most {MAX_SAMPLES} per sweep (the summary holds "
             "every record in memory); split it into sweeps with different --seed"
         )
-    if isinstance(seed, bool) or int(seed) != seed or not 0 <= seed < SEED_LIMIT:
+    if isinstance(seed, bool) or not is_whole(seed) or not 0 <= seed < SEED_LIMIT:
         raise InputError(f"--seed {seed}: must be an integer in [0, 2**63)")
     if duration is not None:
         duration = float(duration)
