@@ -26,7 +26,8 @@ from pathlib import Path
 from fsmc_pin import limits
 from fsmc_pin import log as log_module
 from fsmc_pin import threads as threads_module
-from fsmc_pin.control import registry
+from fsmc_pin.analysis import gains as gains_module
+from fsmc_pin.control import gain_rule, registry
 from fsmc_pin.io import write_atomic
 from fsmc_pin.model import robot as robot_module
 from fsmc_pin.sim import disturbances, result, simulate, trajectories
@@ -410,22 +411,52 @@ def _controllers() -> list[str]:
     ):
         out += function_doc(fn, fn.__name__)
     out += [
-        "### The kernel protocol",
+        "### The law protocol",
         "",
-        "A controller runs at compiled speed when its `kernel()` returns a",
-        '`fsmc_pin.control.Kernel(step, params, nominal=None, needs="")`: `step` is a plain',
-        "function decorated with `@kernel_step` that numba compiles with the fixed",
-        "signature `status = step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig)`",
-        "(float64 arrays; it writes the torque into `tau` and the signals into `sig`,",
-        "updates `state` in place and returns 0, or non-zero to refuse an input, upon",
-        "which the simulation reruns in Python so that the controller's own error is",
-        "raised); `params` is its flat parameter array and `needs` the letters of",
-        '`"MNGH"` the engine computes on the `nominal` model (never the plant). The',
-        "compiled engine knows only this protocol; the built-ins use it too. Details,",
-        "the state layout and the cache: [architecture.md]("
-        "architecture.md#the-kernel-protocol-compiled-speed-for-any-controller).",
+        "A controller's law is one function decorated with `@control_law`",
+        "(`fsmc_pin.control.control_law`, protocol `PROTOCOL_VERSION` = 2) and named",
+        'in the class, `law = my_law`; both engines run it (`engine="debug"`: as',
+        "plain Python). Its arguments are named: the protocol inputs `t, q, v, qd,",
+        "vd, ad, M, N, G, H, tau_prev` (in that order, those it uses), `tau` (the",
+        "torque it writes), `scratch`, its signals and state by their names, and",
+        "constants: any other name is the controller's attribute of that name.",
+        '`lazy_law("module:name")` names a law whose module imports numba, imported',
+        "when first needed. `Controller.params()` is derived from the constructor",
+        "(each argument after `robot` read from the attribute of the same name);",
+        "`Controller.signal_units` gives each signal's unit; `tau_applied` holds the",
+        "torque last applied. The whole protocol, its checks and the cache:",
+        "[architecture.md](architecture.md#the-law-protocol-version-2-the-law-written-once-for-both-engines).",
         "",
     ]
+    return out
+
+
+def _gain_rule() -> list[str]:
+    """The gain-rule section: gain_scales, suggest_gains and every GainScales field's unit."""
+    cls = gain_rule.GainScales
+    out = [
+        "## Gain rule",
+        "",
+        "`fsmc_pin.suggest_gains` (`fsmc_pin.analysis.gains`): any controller's gains from",
+        "the arm alone, by the blind gain rule ([tuning.md](tuning.md#the-blind-gain-rule),",
+        "`fsmc-pin gains ROBOT`). `gain_scales` measures the arm's `GainScales`; a",
+        "controller class takes part by defining the classmethod `suggest_params(scales)`,",
+        "which returns its constructor's parameters (`dt` excluded) from those scales.",
+        "The bandwidth is given in Hz; the scales hold it as omega in rad/s",
+        "(`bandwidth_rad_s`), the omega of the rule's formulas.",
+        "",
+    ]
+    out += function_doc(gains_module.gain_scales, "gain_scales")
+    out += function_doc(gains_module.suggest_gains, "suggest_gains")
+    out += ["### `GainScales`", "", signature(cls, "GainScales"), "", summary(cls), ""]
+    for para in extended(cls):
+        out += [para, ""]
+    rows = [
+        [", ".join(code(n) for n in e["names"]), e["type"], units_of(e["text"]), e["text"]]
+        for e in doc_entries(cls, "Attributes")[0]
+    ]
+    out += [table(["field", "type", "unit", "meaning"], rows), ""]
+    out += [methods_table(cls, ("nv", "bandwidth")), ""]
     return out
 
 
@@ -537,7 +568,17 @@ def _result() -> list[str]:
     out += _class_doc(
         result.Result,
         "Result",
-        ("metrics", "save", "load", "to_csv", "error", "saturated", "duration", "joint_names"),
+        (
+            "metrics",
+            "save",
+            "load",
+            "to_csv",
+            "error",
+            "saturated",
+            "duration",
+            "joint_names",
+            "signal_units",
+        ),
     )
     out += [
         "`metrics()` returns a dict of per-joint lists: "
@@ -575,6 +616,8 @@ def _scenarios() -> list[str]:
     ]
     out += function_doc(scenarios.load_scenario, "load_scenario")
     out += function_doc(scenarios.bundled_scenarios, "bundled_scenarios")
+    out += function_doc(scenarios.bundled_scenario_text, "bundled_scenario_text")
+    out += function_doc(scenarios.controller_label, "controller_label")
     out += function_doc(scenarios.Scenario, "Scenario", skip=("self",))
     out += [
         methods_table(
@@ -630,6 +673,7 @@ def api_markdown() -> str:
     parts = [
         ("Robots", _robots),
         ("Controllers", _controllers),
+        ("Gain rule", _gain_rule),
         ("References", _references),
         ("Disturbances", _disturbances),
         ("Simulation", _simulate),
@@ -1008,7 +1052,9 @@ def scenarios_markdown() -> str:
         "`fsmc_pin.load_scenario(FILE).run(label)` from Python ([api.md](api.md#scenarios));",
         "a bundled scenario goes by its name instead of a file: "
         + ", ".join(code(n) for n in scenarios.bundled_scenarios())
-        + ". The schema is strict: an unknown key, a",
+        + " (`fsmc-pin scenarios` lists them; `fsmc-pin scenarios NAME > my.toml` writes",
+        "one's file, every key commented, to edit and run as `fsmc-pin run my.toml`).",
+        "The schema is strict: an unknown key, a",
         "missing required key, a value of the wrong type or one that breaks its rule is",
         "refused with one line naming the file and the key (`reference.kind`,",
         "`controllers.fsmc.kp`), before any simulation starts. The bundled files",

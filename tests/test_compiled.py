@@ -191,7 +191,7 @@ def test_saturation_tanh_friction_and_difference_init_match():
     p, c = ctrls["python"], ctrls["compiled"]
     for name in p.signal_names:
         np.testing.assert_allclose(c.signals[name], p.signals[name], rtol=1e-9, atol=1e-9)
-    np.testing.assert_allclose(c.ds, p.ds, rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(c.ds_filtered, p.ds_filtered, rtol=1e-9, atol=1e-6)
     assert c.samples == p.samples == 2001
 
 

@@ -2,11 +2,16 @@
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 import math
+import re
 import sys
+import warnings
 
 import numpy as np
 import pytest
+from two_link_scenario import two_link_scenario
 
 from fsmc_pin import load_robot, suggest_gains
 from fsmc_pin.analysis.gains import gain_scales, has_gain_rule
@@ -14,6 +19,7 @@ from fsmc_pin.cli import main
 from fsmc_pin.control import Controller, available_controllers, make_controller
 from fsmc_pin.control.gain_rule import BOUNDARY_LAYER_RHO, MODEL_ERROR
 from fsmc_pin.errors import GainError
+from fsmc_pin.studies.scenarios import load_scenario
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -52,7 +58,7 @@ def one_joint(tmp_path_factory):
 def test_scales_of_a_one_joint_arm_are_its_closed_forms(one_joint):
     s = gain_scales(one_joint, bandwidth=2.0, dt=1e-3)
     inertia = IYY + MASS * C**2
-    assert s.bandwidth == pytest.approx(4 * math.pi)
+    assert s.bandwidth_rad_s == pytest.approx(4 * math.pi)
     np.testing.assert_allclose(s.inertia_max, [inertia], rtol=1e-12)
     np.testing.assert_allclose(s.inertia_min, [inertia], rtol=1e-12)
     assert s.eig_min == pytest.approx(inertia, rel=1e-12)
@@ -129,14 +135,53 @@ def test_a_controller_without_a_rule_is_a_gain_error_naming_it():
         suggest_gains(robot, BadRule)
 
 
-def test_gains_toml_parses_and_builds_every_controller(capsys):
+def test_gains_toml_parses_and_builds_every_controller(capsys, tmp_path):
     assert main(["gains", "two_link_payload", "--toml"]) == 0
-    tables = tomllib.loads(capsys.readouterr().out)["controllers"]
-    assert {"pd", "ctc", "smc_bl", "fsmc"} <= set(tables)
+    text = capsys.readouterr().out
+    tables = tomllib.loads(text)["controllers"]
+    ruled = [i for i in available_controllers() if has_gain_rule(i.cls)]
+    # One table per controller with a rule, keyed by its registry name (Controller.name).
+    assert set(tables) == {i.cls.name for i in ruled} >= {"pd", "ctc", "smc_bl", "fsmc"}
     robot = load_robot("two_link_payload")
     for label, table in tables.items():
+        table = dict(table)
         spec = table.pop("controller")
         make_controller(spec, robot, label=label, **table)
+    # The same text is a scenario's [controllers]: it loads and every table builds.
+    path = tmp_path / "gains.toml"
+    path.write_text(two_link_scenario(name="g", description="g", duration=0.05, controllers=text))
+    sc = load_scenario(path)
+    assert list(sc.controllers) == list(tables)
+    for label in sc.controllers:
+        sc.make_controller(label)
+
+
+def test_gain_scales_name_their_unit_and_the_old_name_is_a_deprecated_alias(one_joint, monkeypatch):
+    from fsmc_pin.control import gain_rule
+
+    s = gain_scales(one_joint, bandwidth=2.0)
+    assert s.bandwidth_rad_s == pytest.approx(4 * math.pi)  # omega [rad/s] of 2 Hz
+    monkeypatch.setattr(gain_rule, "_BANDWIDTH_WARNED", False)
+    with pytest.warns(DeprecationWarning, match="bandwidth_rad_s"):
+        assert s.bandwidth == s.bandwidth_rad_s
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # once per process
+        assert s.bandwidth == s.bandwidth_rad_s
+
+
+def test_every_gain_scales_field_is_documented_with_its_unit():
+    from fsmc_pin.control.gain_rule import GainScales
+
+    doc = inspect.getdoc(GainScales).split("Attributes\n----------\n", 1)[1]
+    entries = {}
+    for block in re.split(r"\n(?=\S)", doc.strip()):
+        head, _, text = block.partition("\n")
+        for name in head.split(":")[0].split(","):
+            entries[name.strip()] = text
+    for field in dataclasses.fields(GainScales):
+        assert field.name in entries, field.name
+        assert re.search(r"\[[^\]]+\]", entries[field.name]), f"{field.name}: no [unit]"
+    assert "[rad/s]" in entries["bandwidth_rad_s"]
 
 
 def test_gains_table_json_and_bad_inputs(capsys):

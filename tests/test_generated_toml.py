@@ -12,11 +12,13 @@ import shutil
 import sys
 
 import pytest
+from two_link_scenario import two_link_scenario
 
 from fsmc_pin.cli import main
 from fsmc_pin.cli.gains import toml_tables
 from fsmc_pin.errors import InputError
 from fsmc_pin.io import toml_key, toml_string
+from fsmc_pin.studies.scenarios import load_scenario
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -56,21 +58,29 @@ def test_a_lone_surrogate_is_refused_naming_the_bytes():
         toml_string("x\ud800y")
 
 
-def test_toml_tables_parse_with_hostile_header_and_keys():
+def test_toml_tables_parse_with_hostile_header_and_keys(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "x.py").write_text(TUNED)
     header = os.fsdecode(b"fsmc-pin gains /a\xff/b\x01c.urdf\nsecond line\x7f")
     gains = {"fsmc": {"kp": [1.0, 2.0], "kd": 3.0}, "x.py:Tuned": {"kα": 2.0, "on": True}}
     text = toml_tables(gains, header)
     doc = tomllib.loads(text)
     assert doc["controllers"]["fsmc"] == {"controller": "fsmc", "kp": [1.0, 2.0], "kd": 3.0}
-    assert doc["controllers"]["Tuned"] == {"controller": "x.py:Tuned", "kα": 2.0, "on": True}
+    # Keyed by the registry name (Tuned.name), not the class name.
+    assert doc["controllers"]["tuned"] == {"controller": "x.py:Tuned", "kα": 2.0, "on": True}
     comments = [ln for ln in text.splitlines() if ln.startswith("#")]
     assert comments == ["# fsmc-pin gains /a\\xff/b\\x01c.urdf", "# second line\\x7f"]
+    assert 'controller = "x.py:Tuned"  # relative to the scenario file\'s folder' in text
 
 
-def test_toml_tables_refuse_two_specs_of_one_table():
-    clash = r"a\.py:PD and --controller b\.py:PD .*\[controllers\.PD\]"
+def test_toml_tables_refuse_two_specs_of_one_table(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for folder in ("a", "b"):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "pd.py").write_text(TUNED)
+    clash = r"a/pd\.py:Tuned and --controller b/pd\.py:Tuned .*\[controllers\.tuned\]"
     with pytest.raises(InputError, match=clash):
-        toml_tables({"a.py:PD": {}, "b.py:PD": {}})
+        toml_tables({"a/pd.py:Tuned": {}, "b/pd.py:Tuned": {}})
 
 
 TUNED = '''
@@ -85,7 +95,7 @@ class Tuned(Controller):
 
     def __init__(self, robot, kα=1.0, dt=1e-3):
         super().__init__(robot, dt)
-        self.k = kα
+        self.kα = kα  # kept under its own name: params() reads it
 
     @classmethod
     def suggest_params(cls, scales):
@@ -115,14 +125,15 @@ def test_gains_toml_of_plugins_with_hostile_file_names_parses(tmp_path, monkeypa
         folder.mkdir()
         path = os.path.join(os.fsencode(folder), name)
         with open(path, "w") as fh:
-            fh.write(TUNED.replace("Tuned", f"Tuned{k}"))
+            text = TUNED.replace("Tuned", f"Tuned{k}")
+            fh.write(text.replace('name = "tuned"', f'name = "tuned{k}"'))
         specs.append(f"{os.fsdecode(path)}:Tuned{k}")
     for spec in specs:
         argv += ["--controller", spec]
     assert main(argv + ["-c", "fsmc", "-c", "fsmc"]) == 0
     tables = tomllib.loads(capsys.readouterr().out)["controllers"]
     assert {t["controller"] for t in tables.values()} == {*specs, "fsmc"}
-    assert all(tables[f"Tuned{k}"]["kα"] == 2.0 for k in range(len(NAMES)))
+    assert all(tables[f"tuned{k}"]["kα"] == 2.0 for k in range(len(NAMES)))
 
 
 def _cli_refusal(argv, capsys) -> str:
@@ -150,11 +161,11 @@ def test_gains_toml_refuses_a_label_clash(tmp_path, monkeypatch, capsys):
         (tmp_path / folder / "tuned.py").write_text(TUNED)
     argv = ["gains", "two_link_payload", "--toml", "-c", "a/tuned.py:Tuned"]
     line = _cli_refusal(argv + ["-c", "b/tuned.py:Tuned"], capsys)
-    assert "both make the table [controllers.Tuned]" in line
-    # Two specs of one built-in class reduce to one table name too.
-    argv = ["gains", "two_link_payload", "--toml", "-c", "fsmc_pin.control:AdaptiveFSMC"]
+    assert "both make the table [controllers.tuned]" in line
+    # Two specs of one built-in class have one registry name, one table, too.
+    argv = ["gains", "two_link_payload", "--toml", "-c", "fsmc"]
     line = _cli_refusal(argv + ["-c", "fsmc_pin.control.fsmc:AdaptiveFSMC"], capsys)
-    assert "[controllers.AdaptiveFSMC]" in line
+    assert "[controllers.fsmc]" in line
 
 
 def test_gains_toml_of_a_robot_path_with_control_characters_parses(tmp_path, capsys):
@@ -167,3 +178,22 @@ def test_gains_toml_of_a_robot_path_with_control_characters_parses(tmp_path, cap
     assert main(argv) == 0
     doc = tomllib.loads(capsys.readouterr().out)
     assert set(doc["controllers"]) == {"pd"}
+
+
+def test_gains_toml_of_a_plugin_is_a_scenario_fragment_keyed_by_its_registry_name(
+    tmp_path, monkeypatch, capsys
+):
+    # The tables go under [controllers] of a scenario beside the plugin's file; the
+    # label is the one `run --controller NAME` and the scenario loader use.
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "tuned.py").write_text(TUNED)
+    argv = ["gains", "two_link_payload", "--toml", "-c", "tuned.py:Tuned", "-c", "ctc"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    scenario = two_link_scenario(name="frag", description="d", duration=0.02, controllers=text)
+    (tmp_path / "frag.toml").write_text(scenario)
+    sc = load_scenario("frag.toml")
+    assert list(sc.controllers) == ["tuned", "ctc"]
+    assert sc.controllers["tuned"] == {"controller": "tuned.py:Tuned", "params": {"kα": 2.0}}
+    assert main(["run", "frag.toml", "--controller", "tuned", "--out", "out", "--json"]) == 0
+    assert (tmp_path / "out" / "frag_tuned.npz").is_file()

@@ -24,7 +24,7 @@ import pytest
 from fsmc_pin import load_robot, load_scenario
 from fsmc_pin.control import CONTROLLERS, make_controller, resolve_controller
 from fsmc_pin.control.gain_rule import GainScales
-from fsmc_pin.control.kernel import kernel_status, pack_state
+from fsmc_pin.control.kernel import kernel_status
 from fsmc_pin.errors import GainError
 from fsmc_pin.sim.simulate import simulate
 from fsmc_pin.sim.trajectories import MultiSine
@@ -109,7 +109,7 @@ def test_sta_slides_in_finite_time_with_second_order_accuracy(arms):
         np.testing.assert_allclose(z[after], d + m * C * de[after], atol=2 * k2 * dt)
         late = res.t >= 2.5
         assert abs(z[late].mean() - d - m * C * de[late].mean()) < k2 * dt
-        assert abs(ctrl.get_state()["z"][0] - d) < 2 * k2 * dt + 0.01
+        assert abs(ctrl.get_state()["z_next"][0] - d) < 2 * k2 * dt + 0.01
     # 2-sliding under sampling: |s| = O(dt^2) (Levant 1993), not O(dt) as first-order SMC.
     assert bands[1] < 2e-5
     assert 3.0 < bands[0] / bands[1] < 5.0, bands
@@ -288,38 +288,6 @@ def test_sta_and_tdc_engines_agree_over_a_whole_run_on_one_joint(arms, name, par
         np.testing.assert_allclose(c[key], p[key], rtol=1e-9, atol=1e-12, err_msg=key)
 
 
-@pytest.mark.parametrize("label", sorted(TWO_LINK))
-def test_kernel_step_equals_the_python_law_on_the_same_inputs(label):
-    name = label.split("_b")[0]
-    sc = load_scenario("paper_two_link")
-    ctrl = make_controller(name, sc.nominal_robot(), **TWO_LINK[label])
-    plant = sc.plant(sc.nominal_robot())
-    res = simulate(plant, ctrl, sc.make_reference(), 2.0, engine="python", **sc.simulate_options(2))
-    ctrl.reset()
-    kernel = ctrl.kernel().validated(ctrl)
-    step = kernel.step.compile(name)
-    state = pack_state(ctrl.get_state(), ctrl.state_names)
-    nom = kernel.nominal
-    tau = np.zeros(2)
-    sig = np.zeros((len(ctrl.signal_names), 2))
-    zero_m, zero_v = np.zeros((2, 2)), np.zeros(2)
-    for i in range(res.t.size - 1):
-        q, v = res.q[i].copy(), res.v[i].copy()
-        ref = (res.qd[i].copy(), res.vd[i].copy(), res.ad[i].copy())
-        want = ctrl(res.t[i], q, v, *ref)
-        if kernel.needs:
-            cfg = nom.configuration(q)
-            terms = (nom.mass_matrix(cfg), nom.coriolis_matrix(cfg, v), nom.gravity(cfg))
-            terms = (*terms, nom.friction_torque(v))
-        else:
-            terms = (zero_m, zero_m, zero_v, zero_v)
-        assert step(res.t[i], q, v, *ref, *terms, kernel.params, state, tau, sig) == 0
-        # ismc's M a is a dot product in numpy, a loop in the kernel: equal to rounding.
-        np.testing.assert_allclose(tau, want, rtol=0, atol=1e-12 * max(1.0, np.abs(want).max()))
-    final = pack_state(ctrl.get_state(), ctrl.state_names)
-    np.testing.assert_allclose(state, final, rtol=1e-12, atol=1e-12)
-
-
 # --- registry, errors, the gain rule --------------------------------------------------------
 
 
@@ -357,7 +325,7 @@ def test_bad_parameters_give_a_one_line_gain_error(name, params, bad):
 def test_suggest_params_follow_the_documented_formulas():
     w, dt = 2 * math.pi * 3.0, 1e-3
     scales = GainScales(
-        bandwidth=w,
+        bandwidth_rad_s=w,
         inertia_max=np.array([4.0, 1.0]),
         inertia_min=np.array([0.9, 0.9]),
         gravity_max=np.array([30.0, 8.0]),

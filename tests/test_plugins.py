@@ -39,20 +39,17 @@ PLUGIN = '''
 """A user's controller: PD plus the nominal gravity, and an integral of E kept as state."""
 import numpy as np
 
-from fsmc_pin.control import Controller, Kernel, as_gain, kernel_step
+from fsmc_pin.control import Controller, as_gain, control_law
 
 SCALE = {scale}
 
 
-@kernel_step
-def step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
-    n = q.size
-    for i in range(n):
-        e = qd[i] - q[i]
-        sig[0, i] = e
-        state[i] += e * 0.001
-        tau[i] = SCALE * (params[i] * e + params[n + i] * (vd[i] - v[i])) + G[i]
-    return 0
+@control_law
+def law(q, v, qd, vd, G, kp, kd, tau, integral, e):
+    for i in range(q.size):
+        e[i] = qd[i] - q[i]
+        integral[i] += e[i] * 0.001
+        tau[i] = SCALE * (kp[i] * e[i] + kd[i] * (vd[i] - v[i])) + G[i]
 
 
 class MyPD(Controller):
@@ -74,6 +71,7 @@ class MyPD(Controller):
     model_based = True
     signal_names = ("e",)
     state_names = ("integral",)
+    law = law
 
     def __init__(self, robot, kp=55.0, kd=22.0, dt=1e-3):
         super().__init__(robot, dt)
@@ -85,37 +83,21 @@ class MyPD(Controller):
     def reset(self):
         super().reset()
         self.integral = np.zeros(self.n)
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        e = qd - q
-        self.signals["e"][:] = e
-        self.integral += e * 0.001
-        g = self.robot.gravity(self.robot.configuration(q))
-        return SCALE * (self.kp * e + self.kd * (vd - v)) + g
-
-    def kernel(self):
-        return Kernel(step, np.concatenate([self.kp, self.kd]), nominal=self.robot, needs="G")
 '''
 
 BROKEN = """
-from fsmc_pin.control import Controller, Kernel, kernel_step
+from fsmc_pin.control import Controller, control_law
 import numpy as np
 
 
-@kernel_step
-def bad_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+@control_law
+def bad_law(q, tau):
     tau[0] = "not a number"
-    return 0
 
 
 class Broken(Controller):
     name = "broken"
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        return np.zeros(self.n)
-
-    def kernel(self):
-        return Kernel(bad_step, np.zeros(1))
+    law = bad_law
 """
 
 
@@ -249,13 +231,13 @@ def test_broken_kernel_is_a_clear_error(tmp_path, capsys, monkeypatch):
     assert main(argv + ["--out", "o"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
-    assert "controller 'broken'" in err and "bad_step" in err and "does not compile" in err
+    assert "controller 'broken'" in err and "bad_law" in err and "does not compile" in err
     robot = fsmc_pin.load_robot("two_link_payload")
     ctrl = make_controller("broken.py:Broken", robot, base_dir=tmp_path)
     ref = load_scenario("paper_two_link").make_reference()
-    fsmc_pin.simulate(robot, ctrl, ref, 0.01, engine="python")  # no kernel needed there
-    with pytest.raises(KernelError, match="controller 'broken'.*bad_step"):
-        fsmc_pin.simulate(robot, ctrl, ref, 0.01)
+    for engine in ("python", "compiled"):  # one law, both engines: the same refusal
+        with pytest.raises(KernelError, match="controller .broken.*bad_law.*broken.py:8"):
+            fsmc_pin.simulate(robot, ctrl, ref, 0.01, engine=engine)
 
 
 def test_controllers_json_lists_builtins_and_plugins(plugin_dir, capsys):
@@ -376,26 +358,19 @@ def gain(x):
 """
 
 USES_HELPER = """
-import numpy as np
 import helper
-from fsmc_pin.control import Controller, Kernel, kernel_step
+from fsmc_pin.control import Controller, control_law
 
 
-@kernel_step(sources=[helper])
-def step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+@control_law(sources=[helper])
+def law(q, qd, tau):
     for i in range(q.size):
         tau[i] = helper.gain(qd[i] - q[i])
-    return 0
 
 
 class Mine(Controller):
     name = "mine"
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        return np.zeros(self.n)
-
-    def kernel(self):
-        return Kernel(step, np.zeros(1))
+    law = law
 """
 
 RUN_HELPER = """

@@ -43,7 +43,7 @@ def test_regressor_matches_pinocchio_dynamics():
     rng = np.random.default_rng(7)
     for robot in _arms():
         ctrl = _controller(robot)
-        params = ctrl.kernel().params
+        params = ctrl._geometry
         m, d = robot.model, robot.data
         for _ in range(10):
             th = rng.uniform(-np.pi, np.pi, robot.nv)
@@ -219,7 +219,7 @@ def test_models_it_cannot_parameterize_are_refused_naming_the_joint():
 def test_suggested_gains_follow_the_documented_rule():
     w = 2 * np.pi * 2.0
     scales = GainScales(
-        bandwidth=w,
+        bandwidth_rad_s=w,
         inertia_max=np.array([3.0, 1.0]),
         inertia_min=np.array([1.0, 1.0]),
         gravity_max=np.array([30.0, 15.0]),

@@ -4,11 +4,12 @@ Written only against fsmc_pin's public API (``fsmc_pin.control``): it is
 not part of the library. It shows the whole plugin contract:
 
 * a :class:`~fsmc_pin.control.Controller` subclass: ``__init__(robot, ...,
-  dt)``, ``signal_names`` filled in ``self.signals``, ``_compute``,
-  ``params()``; here model-free (it reads only the joint count);
-* a compiled kernel: a step function decorated with ``@kernel_step`` and a
-  ``kernel()`` method that packs the parameters, so that the compiled
-  engine runs it at the built-ins' speed;
+  dt)`` that keeps each argument under its own name, ``signal_names`` (and
+  their units); here model-free (it reads only the joint count);
+* its law, written once: a function decorated with ``@control_law`` whose
+  arguments are named (the protocol's inputs, the controller's attributes,
+  its signals and ``tau``), run compiled by both engines at the built-ins'
+  speed; ``params()`` comes from the constructor;
 * usable from a scenario (``controller = "terminal_smc.py:TerminalSMC"``),
   on the command line (``fsmc-pin run SCENARIO --controller
   terminal_smc.py:TerminalSMC``) and, once this folder is pip-installed,
@@ -31,29 +32,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from fsmc_pin.control import Controller, Kernel, as_gain, kernel_step
+from fsmc_pin.control import Controller, as_gain, control_law
 
-__all__ = ["TerminalSMC", "terminal_smc_step"]
+__all__ = ["TerminalSMC", "terminal_smc_law"]
 
 
-@kernel_step
-def terminal_smc_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
-    """The kernel: the operations of TerminalSMC._compute, on flat parameters.
-
-    params = kp, kd, k, 1/beta, gamma, 1/phi (nv each); signals s, u_r.
-    """
-    n = q.size
-    for i in range(n):
+@control_law
+def terminal_smc_law(q, v, qd, vd, kp, kd, k, beta, gamma, phi, tau, s, u_r):
+    """The law, run compiled by both engines (plain Python with engine="debug")."""
+    for i in range(q.size):
         e = qd[i] - q[i]
         de = vd[i] - v[i]
-        p = abs(de) ** params[4 * n + i]
-        s = e + params[3 * n + i] * (p if de >= 0 else -p)
-        sat = min(max(s * params[5 * n + i], -1.0), 1.0)
-        u_r = params[2 * n + i] * sat
-        sig[0, i] = s
-        sig[1, i] = u_r
-        tau[i] = params[i] * e + params[n + i] * de + u_r
-    return 0
+        p = abs(de) ** gamma[i]
+        s[i] = e + (p if de >= 0 else -p) / beta[i]
+        u_r[i] = k[i] * min(max(s[i] / phi[i], -1.0), 1.0)
+        tau[i] = kp[i] * e + kd[i] * de + u_r[i]
 
 
 class TerminalSMC(Controller):
@@ -81,6 +74,8 @@ class TerminalSMC(Controller):
 
     name = "terminal_smc"
     signal_names = ("s", "u_r")
+    signal_units = {"s": "rad", "u_r": "N m"}
+    law = terminal_smc_law
 
     def __init__(self, robot, kp=55.0, kd=22.0, k=50.0, beta=10.0, gamma=5 / 3, phi=0.05, dt=1e-3):
         super().__init__(robot, dt)
@@ -93,20 +88,3 @@ class TerminalSMC(Controller):
         if np.any(self.gamma <= 1) or np.any(self.gamma >= 2):
             raise ValueError(f"gain 'gamma': {self.gamma.tolist()} must be in (1, 2)")
         self.phi = as_gain(phi, n, "phi")
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        e = np.asarray(qd, dtype=float) - q
-        de = np.asarray(vd, dtype=float) - v
-        s = e + np.sign(de) * np.abs(de) ** self.gamma / self.beta
-        u_r = self.k * np.clip(s / self.phi, -1.0, 1.0)
-        self.signals["s"][:] = s
-        self.signals["u_r"][:] = u_r
-        return self.kp * e + self.kd * de + u_r
-
-    def kernel(self) -> Kernel:
-        params = [self.kp, self.kd, self.k, 1.0 / self.beta, self.gamma, 1.0 / self.phi]
-        return Kernel(terminal_smc_step, np.concatenate(params))
-
-    def params(self) -> dict:
-        names = ("kp", "kd", "k", "beta", "gamma", "phi")
-        return {"dt": self.dt, **{n: getattr(self, n).tolist() for n in names}}

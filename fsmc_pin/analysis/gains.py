@@ -57,7 +57,8 @@ def gain_scales(
         The arm (its nominal model).
     bandwidth : float
         Closed-loop bandwidth [Hz], at most the Nyquist rate 1/(2 dt) of the
-        sample time; the scales hold omega = 2 pi bandwidth [rad/s].
+        sample time; the scales hold omega = 2 pi bandwidth, in rad/s, as
+        ``GainScales.bandwidth_rad_s``.
     dt : float
         Controller sample time [s], from :data:`fsmc_pin.limits.MIN_DT_S` to
         :data:`fsmc_pin.limits.MAX_DT_S`.
@@ -116,7 +117,7 @@ def gain_scales(
     lam = np.linalg.eigvals(np.linalg.solve(masses, d[None, :, :])).real
     return GainScales(
         coupling_range=(float(lam.min()), float(lam.max())),
-        bandwidth=2.0 * math.pi * bw,
+        bandwidth_rad_s=2.0 * math.pi * bw,
         inertia_max=inertia.max(axis=0),
         inertia_min=inertia.min(axis=0),
         gravity_max=grav,

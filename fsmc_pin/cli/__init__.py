@@ -6,8 +6,10 @@ defines ``NAME``, ``HELP``, ``ORDER``, ``add_arguments(parser)`` and
 
 Exit statuses (:data:`EXIT_CODES`): 0 done; 1 a check failed (``check``
 only); 2 a user error (:class:`FsmcError`: bad input, bad file, bad
-option; argparse's own usage errors too); 3 an internal error (a bug: the
-one line says so, ``--debug`` shows the traceback); 130 interrupted
+option; argparse's own usage errors too; an exception or a ``sys.exit`` in
+a controller plugin's own code, naming its file and line); 3 an internal
+error (a bug of fsmc_pin: the one line says so, ``--debug`` shows the
+traceback); 130 interrupted
 (Ctrl-C); 143 terminated (SIGTERM, handled like Ctrl-C, by every command,
 the live viewer too). Every refusal is exactly one line on stderr,
 ``fsmc-pin COMMAND: error: ...``.
@@ -30,10 +32,11 @@ import pkgutil
 import signal
 import sys
 import threading
+import traceback
 import warnings
 
 from .._version import __version__
-from ..errors import FsmcError
+from ..errors import FsmcError, plugin_fault
 from ..io import os_reason
 from ..threads import limit_thread_pools
 from ._common import OptionRefused, Terminated, bound_numeric_options, configure_logging
@@ -124,6 +127,39 @@ def _warning_lines(command: str, caught) -> list[str]:
     return lines
 
 
+def _install_signal_handlers() -> dict:
+    """SIGTERM raises Terminated, SIGXFSZ is ignored (main thread only); the previous handlers."""
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, _on_sigterm)
+        if hasattr(signal, "SIGXFSZ"):
+            # Past `ulimit -f` a write then fails with EFBIG, which fsmc_pin.io turns
+            # into a refusal naming the file; by default the signal kills the process.
+            previous[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    return previous
+
+
+def _last_resort(args, exc: BaseException) -> int:
+    """The status of an exception no refusal caught: 2 if a plugin's own code raised it, else 3.
+
+    A plugin's (:func:`~fsmc_pin.errors.plugin_fault`: the innermost frame
+    outside the libraries is in a plugin's file) is one line naming its file
+    and line; anything else is a bug of fsmc_pin.
+    """
+    fault = plugin_fault(exc)
+    if fault is not None:
+        if args.debug:  # a SystemExit: re-raised, it would end the command as done
+            traceback.print_exception(exc)
+        print(f"fsmc-pin {args.command}: error: {_one_line(fault)}", file=sys.stderr)
+        return 2
+    print(
+        f"fsmc-pin {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)} "
+        "(a bug in fsmc-pin; rerun with --debug for the traceback)",
+        file=sys.stderr,
+    )
+    return 3
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     try:
@@ -135,13 +171,7 @@ def main(argv=None) -> int:
     except OptionRefused as exc:  # a numeric option out of bounds (one line)
         print(f"fsmc-pin {exc.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
-    previous = {}
-    if threading.current_thread() is threading.main_thread():
-        previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, _on_sigterm)
-        if hasattr(signal, "SIGXFSZ"):
-            # Past `ulimit -f` a write then fails with EFBIG, which fsmc_pin.io turns
-            # into a refusal naming the file; by default the signal kills the process.
-            previous[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    previous = _install_signal_handlers()
     undo_logging = configure_logging(
         args.command, verbose=args.verbose, quiet=args.quiet, progress=args.progress
     )
@@ -175,6 +205,12 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"fsmc-pin {args.command}: interrupted", file=sys.stderr)
         return 130
+    except SystemExit as exc:
+        # A plugin's sys.exit() (at import, in __init__, during a run) must not end a
+        # command as done: a refusal naming its file and line. fsmc_pin's own stay.
+        if plugin_fault(exc) is None:
+            raise
+        return _last_resort(args, exc)
     except BrokenPipeError:  # the reader (e.g. `| head`) went away: not an error
         sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - stop the flush at exit failing too
         return 0
@@ -189,12 +225,7 @@ def main(argv=None) -> int:
     except Exception as exc:
         if args.debug:
             raise
-        print(
-            f"fsmc-pin {args.command}: internal error: {type(exc).__name__}: {_one_line(exc)} "
-            "(a bug in fsmc-pin; rerun with --debug for the traceback)",
-            file=sys.stderr,
-        )
-        return 3
+        return _last_resort(args, exc)
     finally:
         undo_logging()
         for signum, handler in previous.items():

@@ -3,7 +3,9 @@
 Thin over :func:`fsmc_pin.analysis.gains.suggest_gains`: the arm's scales are
 sampled once (as ``fsmc-pin check`` samples), then each controller class's
 ``suggest_params`` turns them into its constructor's parameters. ``--toml``
-prints ``[controllers.NAME]`` tables ready to paste into a scenario; the rule
+prints ``[controllers.NAME]`` tables ready to paste into a scenario, NAME the
+controller's registry name (``Controller.name``: ``fsmc``, ``terminal_smc``),
+the label a scenario's ``fsmc-pin run --controller NAME`` selects; the rule
 is documented in docs/tuning.md ("The blind gain rule").
 """
 
@@ -11,14 +13,16 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
 
 from ..analysis.gains import DEFAULT_BANDWIDTH_HZ, gain_scales, has_gain_rule, suggest_gains
 from ..control.registry import available_controllers, controller_parameters, resolve_controller
 from ..errors import InputError
 from ..io import escape_undecodable, toml_key, toml_string
+from ..studies.scenarios import controller_label
 from ._common import add_robot_arguments, format_table, json_ready, robot_from_args
 
-__all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run", "toml_tables"]
+__all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run", "table_label", "toml_tables"]
 
 NAME = "gains"
 HELP = "suggest every controller's gains for an arm by the blind gain rule (docs/tuning.md)"
@@ -52,10 +56,26 @@ def add_arguments(parser) -> None:
     out.add_argument("--json", action="store_true", help="print JSON: scales and gains")
 
 
-def _label(name: str) -> str:
-    """A TOML bare key for a controller's table (a spec such as ``file.py:Class`` is reduced)."""
-    tail = name.rpartition(":")[2] or name
-    return re.sub(r"[^A-Za-z0-9_-]", "_", tail) or "_"
+def table_label(spec: str) -> str:
+    """The ``[controllers.LABEL]`` of a spec: its class's registry name (``Controller.name``).
+
+    The label :meth:`~fsmc_pin.studies.scenarios.Scenario.add_controller`
+    gives the spec (:func:`~fsmc_pin.studies.scenarios.controller_label`):
+    ``fsmc`` for ``fsmc`` and for ``fsmc_pin.control:AdaptiveFSMC``,
+    ``terminal_smc`` for ``examples/own_controller/terminal_smc.py:TerminalSMC``.
+
+    Raises
+    ------
+    ControllerError
+        If the spec cannot be resolved.
+    """
+    return controller_label(resolve_controller(spec).cls)
+
+
+def _relative_file(spec: str) -> bool:
+    """Whether ``spec`` is ``file.py:Class`` with a relative path (a scenario reads it so)."""
+    where = spec.rpartition(":")[0]
+    return where.endswith(".py") and not Path(where).expanduser().is_absolute()
 
 
 def _num(x: float) -> str:
@@ -92,7 +112,7 @@ def _table_labels(specs) -> dict[str, str]:
     labels: dict[str, str] = {}
     for spec in specs:
         toml_string(spec, "--controller")  # a spec TOML cannot hold is refused first
-        label = _label(spec)
+        label = table_label(spec)
         if label in labels:
             raise InputError(
                 f"--controller {labels[label]} and --controller {spec} both make the table "
@@ -105,21 +125,30 @@ def _table_labels(specs) -> dict[str, str]:
 def toml_tables(gains: dict, header: str = "") -> str:
     """``{controller spec: params}`` as ``[controllers.NAME]`` tables (TOML text).
 
-    Every string is a TOML basic string (:func:`fsmc_pin.io.toml_string`),
-    every key bare or quoted (:func:`fsmc_pin.io.toml_key`), so that the
-    text always parses; one table per label.
+    NAME is the controller's registry name (:func:`table_label`), each table
+    holds ``controller = SPEC`` and the parameters: the tables a scenario's
+    ``[controllers]`` holds (:mod:`fsmc_pin.studies.scenarios`). A relative
+    ``file.py`` path is kept as given, with a comment: a scenario resolves it
+    against its own folder. Every string is a TOML basic string
+    (:func:`fsmc_pin.io.toml_string`), every key bare or quoted
+    (:func:`fsmc_pin.io.toml_key`), so that the text always parses.
 
     Raises
     ------
     InputError
-        If two specs reduce to the same table name (``a.py:PD`` and
-        ``b.py:PD``), or a spec is not valid UTF-8 (a file name in another
-        encoding), naming them.
+        If two specs have the same registry name (``a.py:PD`` and
+        ``b.py:PD``, or ``fsmc`` and ``fsmc_pin.control:AdaptiveFSMC``), or
+        a spec is not valid UTF-8 (a file name in another encoding), naming them.
+    ControllerError
+        If a spec cannot be resolved.
     """
     lines = [_comment(header)] if header else []
     for label, spec in _table_labels(gains).items():
-        lines += ["", f"[controllers.{label}]"]
-        lines.append(f"controller = {toml_string(spec, '--controller')}")
+        lines += ["", f"[controllers.{toml_key(label, 'controller name')}]"]
+        line = f"controller = {toml_string(spec, '--controller')}"
+        if _relative_file(spec):
+            line += "  # relative to the scenario file's folder"
+        lines.append(line)
         for key, value in gains[spec].items():
             what = f"controller '{spec}': parameter"
             lines.append(f"{toml_key(key, what)} = {_toml_value(value, f'{what} {key!r}')}")
@@ -147,7 +176,8 @@ def run(args) -> int:
     gains = {spec: suggest_gains(robot, spec, scales=scales) for spec in specs}
     header = (
         f"fsmc-pin gains {args.robot}: blind gain rule (docs/tuning.md), "
-        f"bandwidth {args.bandwidth:g} Hz (omega = {scales.bandwidth:.4g} rad/s), dt {args.dt:g} s"
+        f"bandwidth {args.bandwidth:g} Hz (omega = {scales.bandwidth_rad_s:.4g} rad/s), "
+        f"dt {args.dt:g} s"
     )
     if args.toml:
         print(toml_tables(gains, header), end="")
@@ -157,9 +187,9 @@ def run(args) -> int:
             "robot": robot.name,
             "joints": robot.joint_names,
             "bandwidth_hz": args.bandwidth,
-            "omega": scales.bandwidth,
+            "omega": scales.bandwidth_rad_s,
             "dt": args.dt,
-            "scales": {k: v for k, v in vars(scales).items() if k not in ("bandwidth", "dt")},
+            "scales": {k: v for k, v in vars(scales).items() if k not in ("bandwidth_rad_s", "dt")},
             "controllers": gains,
         }
         print(json.dumps(json_ready(doc), indent=2, allow_nan=False))

@@ -1,64 +1,50 @@
-"""Classic baselines: PD (model-free), PD + gravity, computed torque; with their kernels.
+"""Classic baselines: PD (model-free), PD + gravity, computed torque; one law each.
 
-Each kernel (the protocol of :mod:`fsmc_pin.control.kernel`) performs the
-operations of its class's ``_compute`` in the same order. Parameters:
-``kp, kd`` (nv each); no state.
+Each law (the protocol of :mod:`fsmc_pin.control.kernel`) runs in both
+engines. Constants ``kp, kd`` (nv each); no state.
 """
 
 from __future__ import annotations
 
-import numpy as np
-
-from .base import Controller, as_gain, state_vector
+from .base import Controller, as_gain
 from .gain_rule import error_gains, torque_gains
-from .kernel import Kernel, kernel_step
+from .kernel import control_law
 
-__all__ = ["PD", "PDGravity", "ComputedTorque", "pd_step", "pd_gravity_step", "ctc_step"]
+__all__ = ["PD", "PDGravity", "ComputedTorque", "pd_law", "pd_gravity_law", "ctc_law"]
 
 
-@kernel_step
-def pd_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+@control_law
+def pd_law(q, v, qd, vd, kp, kd, tau, e, de):
     """tau = kp E + kd E'; signals e, de."""
-    n = q.size
-    for i in range(n):
-        e = qd[i] - q[i]
-        de = vd[i] - v[i]
-        sig[0, i] = e
-        sig[1, i] = de
-        tau[i] = params[i] * e + params[n + i] * de
-    return 0
+    for i in range(q.size):
+        e[i] = qd[i] - q[i]
+        de[i] = vd[i] - v[i]
+        tau[i] = kp[i] * e[i] + kd[i] * de[i]
 
 
-@kernel_step
-def pd_gravity_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+@control_law
+def pd_gravity_law(q, v, qd, vd, G, kp, kd, tau, e, de, g):
     """tau = kp E + kd E' + G(q) of the nominal model; signals e, de, g."""
-    n = q.size
-    for i in range(n):
-        e = qd[i] - q[i]
-        de = vd[i] - v[i]
-        sig[0, i] = e
-        sig[1, i] = de
-        sig[2, i] = G[i]
-        tau[i] = (params[i] * e + params[n + i] * de) + G[i]
-    return 0
+    for i in range(q.size):
+        e[i] = qd[i] - q[i]
+        de[i] = vd[i] - v[i]
+        g[i] = G[i]
+        tau[i] = (kp[i] * e[i] + kd[i] * de[i]) + G[i]
 
 
-@kernel_step
-def ctc_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+@control_law
+def ctc_law(q, v, qd, vd, ad, M, N, G, H, kp, kd, tau, e, de, a):
     """tau = M a + N q' + G + H with a = qd'' + kd E' + kp E; signals e, de, a."""
     n = q.size
     for i in range(n):
-        e = qd[i] - q[i]
-        de = vd[i] - v[i]
-        sig[0, i] = e
-        sig[1, i] = de
-        sig[2, i] = ad[i] + params[n + i] * de + params[i] * e
+        e[i] = qd[i] - q[i]
+        de[i] = vd[i] - v[i]
+        a[i] = ad[i] + kd[i] * de[i] + kp[i] * e[i]
     for i in range(n):
         acc = 0.0
         for j in range(n):
-            acc += M[i, j] * sig[2, j] + N[i, j] * v[j]
+            acc += M[i, j] * a[j] + N[i, j] * v[j]
         tau[i] = acc + G[i] + H[i]
-    return 0
 
 
 class PD(Controller):
@@ -78,24 +64,13 @@ class PD(Controller):
 
     name = "pd"
     signal_names = ("e", "de")
+    signal_units = {"e": "rad or m", "de": "rad/s or m/s"}
+    law = pd_law
 
     def __init__(self, robot, kp, kd, dt: float = 1e-3):
         super().__init__(robot, dt)
         self.kp = as_gain(kp, self.n, "kp")
         self.kd = as_gain(kd, self.n, "kd")
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        e = qd - q
-        de = vd - v
-        self.signals["e"][:] = e
-        self.signals["de"][:] = de
-        return self.kp * e + self.kd * de
-
-    def kernel(self) -> Kernel:
-        return Kernel(pd_step, np.concatenate([self.kp, self.kd]))
-
-    def params(self) -> dict:
-        return {"dt": self.dt, "kp": self.kp.tolist(), "kd": self.kd.tolist()}
 
     @classmethod
     def suggest_params(cls, scales) -> dict:
@@ -117,21 +92,13 @@ class PDGravity(PD):
 
     name = "pd_gravity"
     signal_names = ("e", "de", "g")
+    signal_units = {**PD.signal_units, "g": "N m or N"}
     model_based = True
+    law = pd_gravity_law
 
     def __init__(self, robot, kp, kd, dt: float = 1e-3):
         super().__init__(robot, kp, kd, dt)
         self.robot = robot
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        q = state_vector(q, self.n, "q")
-        g = self.robot.gravity(self.robot.configuration(q))
-        self.signals["g"][:] = g
-        return super()._compute(t, q, v, qd, vd, ad) + g
-
-    def kernel(self) -> Kernel:
-        params = np.concatenate([self.kp, self.kd])
-        return Kernel(pd_gravity_step, params, nominal=self.robot, needs="G")
 
 
 class ComputedTorque(Controller):
@@ -154,33 +121,15 @@ class ComputedTorque(Controller):
 
     name = "ctc"
     signal_names = ("e", "de", "a")
+    signal_units = {**PD.signal_units, "a": "rad/s^2 or m/s^2"}
     model_based = True
+    law = ctc_law
 
     def __init__(self, robot, kp, kd, dt: float = 1e-3):
         super().__init__(robot, dt)
         self.robot = robot
         self.kp = as_gain(kp, self.n, "kp")
         self.kd = as_gain(kd, self.n, "kd")
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        n = self.n
-        q = state_vector(q, n, "q")
-        v = state_vector(v, n, "q'")
-        e = state_vector(qd, n, "qd") - q
-        de = state_vector(vd, n, "qd'") - v
-        a = state_vector(ad, n, "qd''") + self.kd * de + self.kp * e
-        self.signals["e"][:] = e
-        self.signals["de"][:] = de
-        self.signals["a"][:] = a
-        # RNEA: M a + N q' + G (N q' does not depend on how N is factored), plus H.
-        return self.robot.inverse_dynamics(self.robot.configuration(q), v, a)
-
-    def kernel(self) -> Kernel:
-        params = np.concatenate([self.kp, self.kd])
-        return Kernel(ctc_step, params, nominal=self.robot, needs="MNGH")
-
-    def params(self) -> dict:
-        return {"dt": self.dt, "kp": self.kp.tolist(), "kd": self.kd.tolist()}
 
     @classmethod
     def suggest_params(cls, scales) -> dict:

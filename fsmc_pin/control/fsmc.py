@@ -37,11 +37,10 @@ import math
 
 import numpy as np
 
-from ..errors import GainError, InputError
-from . import fuzzy
-from .base import Controller, as_gain, state_vector
+from ..errors import GainError
+from .base import Controller, as_gain
 from .gain_rule import model_free_bound, torque_gains
-from .kernel import Kernel
+from .kernel import lazy_law
 
 __all__ = [
     "AdaptiveFSMC",
@@ -78,9 +77,18 @@ class _FuzzySliding(Controller):
     """Shared part: s, the s' estimate, the normalizations and u_eq."""
 
     signal_names = ("s", "ds", "u_eq", "u_f", "kr", "u_r")
-    #: s_prev: s at the previous sample [rad/s or m/s]; ds: the filtered s' [rad/s^2 or
-    #: m/s^2]; samples: how many samples the controller has run since reset.
-    state_names = ("s_prev", "ds", "samples")
+    signal_units = {
+        "s": "rad/s or m/s",
+        "ds": "rad/s^2 or m/s^2",
+        "u_eq": "N m or N",
+        "u_f": "-",
+        "kf": "-",
+        "kr": "N m or N",
+        "u_r": "N m or N",
+    }
+    #: s_prev: s at the previous sample [rad/s or m/s]; ds_filtered: the filtered s'
+    #: [rad/s^2 or m/s^2]; samples: how many samples the controller has run since reset.
+    state_names = ("s_prev", "ds_filtered", "samples")
 
     def __init__(
         self,
@@ -132,65 +140,18 @@ class _FuzzySliding(Controller):
                 f"parameter 'ds_init': {ds_init!r} is not one of " + ", ".join(_DS_INIT)
             )
         self.ds_init = ds_init
+        self._difference = ds_init == "difference"
         self._inv_s = 1.0 / self.s_scale
         self._inv_ds = 1.0 / self.ds_scale
         self._inv_sup = 1.0 / self.s_sup_scale
-        self._table = np.zeros(n)
-        self._kf = np.zeros(n)
+        self._gain = np.asarray(reaching_gain, dtype=float) * np.ones(n)
         self.reset()
 
     def reset(self) -> None:
         super().reset()
         self.s_prev = np.zeros(self.n)
-        self.ds = np.zeros(self.n)
+        self.ds_filtered = np.zeros(self.n)
         self.samples = 0
-
-    def _surface(self, q, v, qd, vd):
-        n = self.n
-        e = state_vector(qd, n, "qd") - state_vector(q, n, "q")
-        de = state_vector(vd, n, "qd'") - state_vector(v, n, "q'")
-        s = self.C * e + de
-        if self.samples == 0:
-            self.ds[:] = 0.0  # no difference yet: s'(0) = 0
-        else:
-            d = (s - self.s_prev) / self.dt
-            if self.samples == 1 and self.ds_init == "difference":
-                self.ds[:] = d
-            else:
-                self.ds += self.alpha * (d - self.ds)
-        self.samples += 1
-        self.s_prev[:] = s
-        return e, de, s
-
-    def _nan_check(self, exc: InputError, q, v, qd, vd):
-        for what, x in (("q", q), ("q'", v), ("qd", qd), ("qd'", vd)):
-            arr = np.asarray(x, dtype=float)
-            if np.isnan(arr).any():
-                j = int(np.flatnonzero(np.isnan(arr))[0])
-                return InputError(f"{what}: joint '{self.joint_names[j]}' is NaN")
-        return exc
-
-    def _finish(self, e, de, s, kr):
-        u_eq = self.kp * e + self.kd * de  # eq. (9); equals kd s
-        u_f = -self._table  # docs/paper.md E1: u_f = -table, so s u_f <= 0 on s' = 0
-        u_r = kr * u_f  # eq. (10)
-        sig = self.signals
-        sig["s"][:] = s
-        sig["ds"][:] = self.ds
-        sig["u_eq"][:] = u_eq
-        sig["u_f"][:] = u_f
-        sig["kr"][:] = kr
-        sig["u_r"][:] = u_r
-        return u_eq - u_r  # eq. (8)
-
-    def _kernel_params(self, gain, supervisor: bool) -> np.ndarray:
-        # The layout fsmc_kernel.fuzzy_sliding_step reads. The reciprocals are the
-        # ones _compute multiplies by, so both engines compute the same numbers.
-        flags = [self.alpha, self.dt, float(self.ds_init == "difference"), float(supervisor)]
-        inv_sup = self._inv_sup if supervisor else np.zeros(self.n)
-        return np.concatenate(
-            [self.kp, self.kd, self.C, gain, self._inv_s, self._inv_ds, inv_sup, flags]
-        )
 
     def _norm_params(self) -> dict:
         return {
@@ -248,6 +209,7 @@ class AdaptiveFSMC(_FuzzySliding):
 
     name = "fsmc"
     signal_names = ("s", "ds", "u_eq", "u_f", "kf", "kr", "u_r")
+    law = lazy_law("fsmc_pin.control.fsmc_kernel:adaptive_fsmc_law")
 
     def __init__(
         self,
@@ -277,22 +239,6 @@ class AdaptiveFSMC(_FuzzySliding):
             ds_init=ds_init,
         )
         self.k = k
-
-    def kernel(self) -> Kernel:
-        from . import fsmc_kernel  # deferred on purpose: it imports numba (~0.4 s)
-
-        return Kernel(fsmc_kernel.adaptive_fsmc_step, self._kernel_params(self.k, True))
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        e, de, s = self._surface(q, v, qd, vd)
-        try:
-            fuzzy._engine(
-                s * self._inv_s, self.ds * self._inv_ds, s * self._inv_sup, self._table, self._kf
-            )
-        except InputError as exc:
-            raise self._nan_check(exc, q, v, qd, vd) from None
-        self.signals["kf"][:] = self._kf
-        return self._finish(e, de, s, self.k * self._kf)
 
     def params(self) -> dict:
         return {**self._norm_params(), "k": self.k.tolist()}
@@ -337,6 +283,10 @@ class FuzzySMC(_FuzzySliding):
     """
 
     name = "fuzzy_smc"
+    law = lazy_law("fsmc_pin.control.fsmc_kernel:fuzzy_smc_law")
+
+    def scratch_shape(self) -> tuple[int, ...]:
+        return (1, self.n)  # stands in for the supervisor's arrays
 
     def __init__(
         self,
@@ -364,19 +314,6 @@ class FuzzySMC(_FuzzySliding):
             ds_init=ds_init,
         )
         self.kr = kr
-
-    def kernel(self) -> Kernel:
-        from . import fsmc_kernel  # deferred on purpose: it imports numba (~0.4 s)
-
-        return Kernel(fsmc_kernel.fuzzy_smc_step, self._kernel_params(self.kr, False))
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        e, de, s = self._surface(q, v, qd, vd)
-        try:
-            fuzzy._table_into(s * self._inv_s, self.ds * self._inv_ds, self._table)
-        except InputError as exc:
-            raise self._nan_check(exc, q, v, qd, vd) from None
-        return self._finish(e, de, s, self.kr)
 
     def params(self) -> dict:
         p = self._norm_params()

@@ -38,10 +38,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import as_gain, state_vector
+from .base import as_gain
 from .fsmc import DEFAULT_DS_CUTOFF_HZ, AdaptiveFSMC
 from .gain_rule import model_free_bound, torque_gains
-from .kernel import Kernel
+from .kernel import lazy_law
 
 __all__ = ["IntegralFSMC", "KI_PER_GAIN"]
 
@@ -94,6 +94,8 @@ class IntegralFSMC(AdaptiveFSMC):
     signal_names = AdaptiveFSMC.signal_names + ("u_i",)
     #: As fsmc's, and integral: the running int_0^t E [rad s or m s].
     state_names = AdaptiveFSMC.state_names + ("integral",)
+    signal_units = {**AdaptiveFSMC.signal_units, "u_i": "N m or N"}
+    law = lazy_law("fsmc_pin.control.fsmc_i_kernel:integral_fsmc_law")
 
     def __init__(
         self,
@@ -133,27 +135,12 @@ class IntegralFSMC(AdaptiveFSMC):
         else:
             self.integral_limit = as_gain(integral_limit, self.n, "integral_limit")
             self._i_bound = self.integral_limit / self.ki
+        self._use_bound = self.integral_limit is not None
+        self._i_bound = np.where(np.isinf(self._i_bound), 0.0, self._i_bound)
 
     def reset(self) -> None:
         super().reset()
         self.integral = np.zeros(self.n)
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        n = self.n
-        shifted = state_vector(vd, n, "qd'") + self.Ci * self.integral
-        tau = super()._compute(t, q, v, qd, shifted, ad)
-        self.signals["u_i"][:] = self.ki * self.integral
-        e = state_vector(qd, n, "qd") - state_vector(q, n, "q")
-        self.integral[:] = np.clip(self.integral + self.dt * e, -self._i_bound, self._i_bound)
-        return tau
-
-    def kernel(self) -> Kernel:
-        from . import fsmc_i_kernel  # deferred on purpose: it imports numba (~0.4 s)
-
-        bound = np.where(np.isinf(self._i_bound), 0.0, self._i_bound)
-        extra = [self.Ci, self.ki, bound, [float(self.integral_limit is not None)]]
-        params = np.concatenate([self._kernel_params(self.k, True), *extra])
-        return Kernel(fsmc_i_kernel.integral_fsmc_step, params)
 
     def params(self) -> dict:
         p = {**super().params(), "ki": self.ki.tolist()}
@@ -166,7 +153,7 @@ class IntegralFSMC(AdaptiveFSMC):
         """Parameters from the arm's scales (:class:`~fsmc_pin.control.gain_rule.GainScales`).
 
         The FSMC's blind gain rule (docs/tuning.md) plus the default ``ki``,
-        with ``w = scales.bandwidth`` [rad/s] and ``m = inertia_max``:
+        with ``w = scales.bandwidth_rad_s`` [rad/s] and ``m = inertia_max``:
 
         * ``kp = m w^2``, ``kd = 2 m w``: ``m E'' + kd E' + kp E`` critically
           damped at w (:func:`~fsmc_pin.control.gain_rule.torque_gains`);

@@ -1,47 +1,47 @@
-"""Compiled kernel of :class:`~fsmc_pin.control.fsmc_i.IntegralFSMC` (kernel protocol).
+"""The law of :class:`~fsmc_pin.control.fsmc_i.IntegralFSMC` (law protocol, both engines).
 
-It runs the FSMC kernel's own surface-and-table helper
-(:mod:`fsmc_pin.control.fsmc_kernel`, which calls the one copy of the fuzzy
-closed forms in :mod:`fsmc_pin.control.fuzzy_kernel`) on the shifted
-reference velocity ``qd' + Ci int E``, as the class's ``_compute`` does.
+It runs the FSMC's own surface-and-table helper
+(:func:`fsmc_pin.control.fsmc_kernel.surface_and_table`, which calls the one
+copy of the fuzzy closed forms in :mod:`fsmc_pin.control.fuzzy_kernel`) on
+the shifted reference velocity ``qd' + Ci int E``: nothing of the FSMC is
+copied. Constants: the FSMC's, then ``Ci, ki, _i_bound`` (nv each) and
+``_use_bound``. State: the FSMC's, then ``integral``. Signals: the FSMC's,
+then ``u_i``.
 
-Parameters: the FSMC's layout (``7 nv + 4`` values), then ``Ci, ki,
-bound`` (nv each) and ``use_bound``. State: the FSMC's ``s_prev, ds,
-samples`` (``2 nv + 1``), then ``integral`` (nv). Signals: the FSMC's seven
-rows, then ``u_i``.
-
-Importing this module imports numba (through the FSMC kernel).
+Importing this module imports numba (through the FSMC's helper).
 """
 
 from __future__ import annotations
 
 from . import fsmc_kernel, fuzzy_kernel
-from .fsmc_kernel import _surface_and_table
-from .kernel import kernel_step
+from .fsmc_kernel import surface_and_table
+from .kernel import control_law
 
-__all__ = ["integral_fsmc_step"]
+__all__ = ["integral_fsmc_law"]
 
 
-@kernel_step(sources=[fuzzy_kernel, fsmc_kernel])
-def integral_fsmc_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
+@control_law(sources=[fuzzy_kernel, fsmc_kernel])
+def integral_fsmc_law(
+    q, v, qd, vd, kp, kd, C, _gain, _inv_s, _inv_ds, _inv_sup, alpha, dt, _difference,
+    Ci, ki, _i_bound, _use_bound,
+    tau, s_prev, ds_filtered, samples, integral, s, ds, u_eq, u_f, kf, kr, u_r, u_i,
+):  # fmt: skip
     """The FSMC on the integral surface: tau = u_eq - kr u_f, u_eq = kd s."""
     n = q.size
-    p = 7 * n + 4
-    dt = params[7 * n + 1]
-    use_bound = params[p + 3 * n] != 0.0
-    off = 2 * n + 1
     # tau holds the shifted reference velocity until the torque is formed (no allocation).
     for i in range(n):
-        tau[i] = vd[i] + params[p + i] * state[off + i]
-    if _surface_and_table(q, v, qd, tau, params, state, sig, 4) < 0:
+        tau[i] = vd[i] + Ci[i] * integral[i]
+    if surface_and_table(
+        q, v, qd, tau, kp, kd, C, _gain, _inv_s, _inv_ds, _inv_sup, alpha, dt, _difference,
+        s_prev, ds_filtered, samples, s, ds, u_eq, u_f, kf, kr, u_r, True,
+    ) < 0:  # fmt: skip
         return 2
     for i in range(n):
-        integral = state[off + i]
-        sig[7, i] = params[p + n + i] * integral  # u_i
-        integral = integral + dt * (qd[i] - q[i])
-        if use_bound:
-            bound = params[p + 2 * n + i]
-            integral = min(max(integral, -bound), bound)
-        state[off + i] = integral
-        tau[i] = sig[2, i] - sig[6, i]
+        w = integral[i]
+        u_i[i] = ki[i] * w
+        w = w + dt * (qd[i] - q[i])
+        if _use_bound:
+            w = min(max(w, -_i_bound[i]), _i_bound[i])
+        integral[i] = w
+        tau[i] = u_eq[i] - u_r[i]
     return 0

@@ -24,6 +24,7 @@ The helpers below are the rule's pieces, so that every family states its
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,11 +62,17 @@ BOUNDARY_LAYER_RHO = 0.7
 class GainScales:
     """The arm's scales that a blind gain rule may use, one entry per joint.
 
+    Measured by :func:`fsmc_pin.analysis.gains.gain_scales`; a controller's
+    ``suggest_params(scales)`` reads them. Units: the first of each pair is
+    for a revolute joint, the second for a prismatic one.
+
     Attributes
     ----------
-    bandwidth : float
-        The closed-loop bandwidth asked for, omega [rad/s] (``2 pi`` times
-        the ``--bandwidth`` in Hz).
+    bandwidth_rad_s : float
+        The closed-loop bandwidth asked for as an angular frequency, omega
+        [rad/s]: ``2 pi`` times the bandwidth in Hz of ``--bandwidth`` and
+        of ``gain_scales(bandwidth=...)`` (3 Hz gives 18.85 rad/s). The
+        rule's formulas (docs/tuning.md) use it as omega: ``kp = omega^2``.
     inertia_max, inertia_min : ndarray, shape (nv,)
         Largest and smallest diagonal entry M_ii(q) over the sampled
         workspace [kg m^2 or kg].
@@ -83,19 +90,19 @@ class GainScales:
         The velocity box the scales were sampled over [rad/s or m/s].
     model_error : float
         Fraction of the rigid-body terms a model-based switching gain covers
-        (:data:`MODEL_ERROR`).
+        (:data:`MODEL_ERROR`) [1].
     eig_min : float or None
         Smallest eigenvalue of M(q) over the sampled workspace [kg m^2 or
         kg]: the lightest direction of the arm, which the sampled loop of a
         boundary layer sees (at most ``min(inertia_min)``).
     coupling_range : tuple of float or None
         ``(lambda_min, lambda_max)``: the extreme eigenvalues of
-        ``M(q)^-1 diag(inertia_min)`` over the sampled workspace [-] (real and
+        ``M(q)^-1 diag(inertia_min)`` over the sampled workspace [1] (real and
         positive). 1 and 1 for an arm whose M is diagonal and constant; the
         wider the range, the more the joints couple and the more M varies.
     """
 
-    bandwidth: float
+    bandwidth_rad_s: float
     inertia_max: np.ndarray
     inertia_min: np.ndarray
     gravity_max: np.ndarray
@@ -113,10 +120,33 @@ class GainScales:
         """The joint count."""
         return int(np.size(self.inertia_max))
 
+    @property
+    def bandwidth(self) -> float:
+        """Deprecated alias of :attr:`bandwidth_rad_s`: omega [rad/s], not the bandwidth in Hz.
+
+        The old name read like the ``--bandwidth`` option, which is in Hz;
+        it returns the same rad/s value as before, with a DeprecationWarning
+        (once per process).
+        """
+        global _BANDWIDTH_WARNED
+        if not _BANDWIDTH_WARNED:
+            _BANDWIDTH_WARNED = True
+            warnings.warn(
+                "GainScales.bandwidth is deprecated: use GainScales.bandwidth_rad_s "
+                "(the same value, omega in rad/s; the --bandwidth option is in Hz)",
+                DeprecationWarning,
+                stacklevel=2,
+            )
+        return self.bandwidth_rad_s
+
+
+#: Whether :attr:`GainScales.bandwidth` has warned in this process.
+_BANDWIDTH_WARNED = False
+
 
 def error_gains(scales: GainScales) -> tuple[np.ndarray, np.ndarray]:
     """``(kp, kd) = (omega^2, 2 omega)`` per joint [1/s^2, 1/s]: critically damped at omega."""
-    w = float(scales.bandwidth)
+    w = float(scales.bandwidth_rad_s)
     ones = np.ones(scales.nv)
     return w * w * ones, 2.0 * w * ones
 

@@ -36,53 +36,48 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Controller, as_gain, state_vector
+from .base import Controller, as_gain
 from .gain_rule import boundary_layer, error_gains, model_based_bound
-from .kernel import Kernel, kernel_step
-from .smc import switching
+from .kernel import control_law
 
-__all__ = ["IntegralSMC", "ismc_step"]
+__all__ = ["IntegralSMC", "ismc_law"]
 
 
-@kernel_step
-def ismc_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
-    """Kernel of :class:`IntegralSMC`.
-
-    Parameters: ``kp, kd, k, phi`` (nv each), then ``use_phi, dt``. State:
-    ``integral``, ``s0`` (nv each), ``samples``. Signals: s, a, u_eq, u_r.
-    """
+@control_law
+def ismc_law(
+    q, v, qd, vd, ad, M, N, G, H, kp, kd, k, _phi, _use_phi, dt,
+    tau, integral, s0, samples, s, a, u_eq, u_r,
+):  # fmt: skip
+    """The law of :class:`IntegralSMC` (module docstring)."""
     n = q.size
-    use_phi = params[4 * n] != 0.0
-    dt = params[4 * n + 1]
-    first = state[2 * n] == 0
+    first = samples[0] == 0
     for i in range(n):
         e = qd[i] - q[i]
         de = vd[i] - v[i]
-        kde = params[n + i] * e
+        kde = kd[i] * e
         if first:
-            state[n + i] = de + kde
-        sig[0, i] = de + kde + params[i] * state[i] - state[n + i]  # s
-        sig[1, i] = ad[i] + params[n + i] * de + params[i] * e  # a
-        state[i] = state[i] + dt * e
+            s0[i] = de + kde
+        s[i] = de + kde + kp[i] * integral[i] - s0[i]
+        a[i] = ad[i] + kd[i] * de + kp[i] * e
+        integral[i] = integral[i] + dt * e
     for i in range(n):
         ma = 0.0
         nv = 0.0
         for j in range(n):
-            ma += M[i, j] * sig[1, j]
+            ma += M[i, j] * a[j]
             nv += N[i, j] * v[j]
-        sig[2, i] = ma + nv + G[i] + H[i]  # u_eq
+        u_eq[i] = ma + nv + G[i] + H[i]
     for i in range(n):
-        s = sig[0, i]
-        if use_phi:
-            sw = min(max(s / params[3 * n + i], -1.0), 1.0)  # np.clip(s / phi, -1, 1)
-            if s != s:
-                sw = s
+        si = s[i]
+        if _use_phi:
+            sw = min(max(si / _phi[i], -1.0), 1.0)  # sat(s / phi)
+            if si != si:
+                sw = si
         else:
-            sw = 1.0 if s > 0 else (-1.0 if s < 0 else (0.0 if s == 0 else s))  # np.sign
-        sig[3, i] = params[2 * n + i] * sw
-        tau[i] = sig[2, i] + sig[3, i]
-    state[2 * n] += 1.0
-    return 0
+            sw = 1.0 if si > 0 else (-1.0 if si < 0 else (0.0 if si == 0 else si))  # sgn
+        u_r[i] = k[i] * sw
+        tau[i] = u_eq[i] + u_r[i]
+    samples[0] += 1.0
 
 
 class IntegralSMC(Controller):
@@ -116,7 +111,14 @@ class IntegralSMC(Controller):
 
     name = "ismc"
     signal_names = ("s", "a", "u_eq", "u_r")
+    signal_units = {
+        "s": "rad/s or m/s",
+        "a": "rad/s^2 or m/s^2",
+        "u_eq": "N m or N",
+        "u_r": "N m or N",
+    }
     model_based = True
+    law = ismc_law
     #: integral: int_0^t E; s0: E'(0) + kd E(0); samples: calls since reset (0: the first).
     state_names = ("integral", "s0", "samples")
 
@@ -127,6 +129,8 @@ class IntegralSMC(Controller):
         self.kd = as_gain(kd, self.n, "kd")
         self.k = as_gain(k, self.n, "k")
         self.phi = None if phi is None else as_gain(phi, self.n, "phi")
+        self._use_phi = self.phi is not None
+        self._phi = np.ones(self.n) if self.phi is None else self.phi
         self.reset()
 
     def reset(self) -> None:
@@ -134,39 +138,6 @@ class IntegralSMC(Controller):
         self.integral = np.zeros(self.n)
         self.s0 = np.zeros(self.n)
         self.samples = 0
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        n, rob = self.n, self.robot
-        q = state_vector(q, n, "q")
-        v = state_vector(v, n, "q'")
-        e = state_vector(qd, n, "qd") - q
-        de = state_vector(vd, n, "qd'") - v
-        kde = self.kd * e
-        if self.samples == 0:
-            self.s0[:] = de + kde
-        s = de + kde + self.kp * self.integral - self.s0
-        a = state_vector(ad, n, "qd''") + self.kd * de + self.kp * e
-        cfg = rob.configuration(q)  # joint coordinates -> nq configuration (checks q)
-        u_eq = (
-            rob.mass_matrix(cfg) @ a
-            + rob.coriolis_matrix(cfg, v) @ v
-            + rob.gravity(cfg)
-            + rob.friction_torque(v)
-        )
-        u_r = self.k * switching(s, self.phi)
-        self.integral += self.dt * e
-        self.samples += 1
-        self.signals["s"][:] = s
-        self.signals["a"][:] = a
-        self.signals["u_eq"][:] = u_eq
-        self.signals["u_r"][:] = u_r
-        return u_eq + u_r
-
-    def kernel(self) -> Kernel:
-        phi = np.ones(self.n) if self.phi is None else self.phi
-        flags = [float(self.phi is not None), self.dt]
-        params = np.concatenate([self.kp, self.kd, self.k, phi, flags])
-        return Kernel(ismc_step, params, nominal=self.robot, needs="MNGH")
 
     def params(self) -> dict:
         p = {"dt": self.dt, "kp": self.kp.tolist(), "kd": self.kd.tolist(), "k": self.k.tolist()}
@@ -178,7 +149,7 @@ class IntegralSMC(Controller):
     def suggest_params(cls, scales) -> dict:
         """Parameters from the arm's scales (:class:`~fsmc_pin.control.gain_rule.GainScales`).
 
-        The blind gain rule (docs/tuning.md), with ``w = scales.bandwidth`` [rad/s]:
+        The blind gain rule (docs/tuning.md), with ``w = scales.bandwidth_rad_s`` [rad/s]:
 
         * ``kp = w^2``, ``kd = 2 w`` [1/s^2, 1/s]: the nominal design
           critically damped at w (:func:`~fsmc_pin.control.gain_rule.error_gains`);

@@ -14,6 +14,15 @@ A controller *spec* is one of
 Every controller is built as ``cls(robot, dt=..., **params)``: model-free
 ones read only the joint count and names from ``robot``; model-based ones
 keep it as their *nominal* model, which must not be the plant's object.
+
+A plugin's own code failing while it is loaded or built (at import, in
+``__init__``, in ``params()``; an exception or a ``sys.exit``) is a
+:class:`~fsmc_pin.errors.PluginError` naming the controller and the file and
+line of the plugin where it happened; so is an ``__init__`` that skips
+``super().__init__(robot, dt)`` or a ``params()`` that is not a JSON-ready
+dict (:func:`checked_params`). Every file a plugin is loaded from is noted:
+:func:`plugin_fault` tells the command line whether an exception or a
+``sys.exit`` raised later (during a run) came from a plugin's code.
 """
 
 from __future__ import annotations
@@ -23,20 +32,31 @@ import importlib
 import importlib.metadata
 import importlib.util
 import inspect
+import json
 import math
 import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..errors import ControllerError, FsmcError, GainError
+from ..errors import (
+    ControllerError,
+    FsmcError,
+    GainError,
+    PluginError,
+    code_kind,
+    exit_call,
+    note_plugin_code,
+    shown_file,
+    user_code_location,
+)
 from ..io import check_regular_file
 from .base import Controller, as_gain
 from .classic import PD, ComputedTorque, PDGravity
 from .fsmc import AdaptiveFSMC, FuzzySMC
 from .fsmc_i import IntegralFSMC
 from .ismc import IntegralSMC
-from .kernel import Kernel, kernel_status, kernel_step
+from .kernel import PROTOCOL_VERSION, ControlLaw, control_law, kernel_status, lazy_law
 from .slotine_li import SlotineLi
 from .smc import BoundaryLayerSMC, SlidingModeController
 from .sta import SuperTwistingController
@@ -44,8 +64,10 @@ from .tdc import TimeDelayController
 
 __all__ = [
     "Controller",
-    "Kernel",
-    "kernel_step",
+    "ControlLaw",
+    "control_law",
+    "lazy_law",
+    "PROTOCOL_VERSION",
     "as_gain",
     "AdaptiveFSMC",
     "FuzzySMC",
@@ -155,20 +177,179 @@ def _check_class(cls, spec: str) -> None:
         )
 
 
+# -- a plugin's own code: which files are its, where it failed ----------------
+
+
+def _note_plugin(name: str, cls, new_modules=(), files=()) -> None:
+    """Note as plugin ``name``'s code: ``files``, ``cls``'s module, its package, ``new_modules``.
+
+    Of the modules first imported while the plugin was (``new_modules``),
+    only those that are neither fsmc_pin's nor a library's are noted.
+    """
+    files = list(files)
+    for module in new_modules:
+        file = getattr(sys.modules.get(module), "__file__", None)
+        if file and code_kind(file) == "other":
+            files.append(file)
+    module = sys.modules.get(cls.__module__) if cls is not None else None
+    files.append(getattr(module, "__file__", None))
+    for file in files:
+        if file:
+            note_plugin_code(name, file)
+    top = sys.modules.get(cls.__module__.partition(".")[0]) if cls is not None else None
+    if top is not None and top is not module:  # a module of a package: the whole package
+        for folder in getattr(top, "__path__", None) or ():
+            note_plugin_code(name, folder, folder=True)
+
+
+def _note_importing(name: str, module: str, exc: BaseException) -> None:
+    """Note as plugin ``name``'s the files in ``exc``'s traceback of ``module``'s package.
+
+    An import of ``module`` (a ``module:Class`` spec, an entry point) failed:
+    its frames are the plugin's, even installed among the libraries.
+    """
+    top = module.partition(".")[0]
+    tb = exc.__traceback__
+    while tb is not None:
+        frame_module = str(tb.tb_frame.f_globals.get("__name__", ""))
+        if frame_module == top or frame_module.startswith(top + "."):
+            note_plugin_code(name, tb.tb_frame.f_code.co_filename)
+        tb = tb.tb_next
+
+
+def _plugin_failure(name: str, exc: BaseException, what: str = "") -> PluginError:
+    """The one-line PluginError of plugin ``name``'s code raising ``exc`` (``what`` it did)."""
+    where = user_code_location(exc)
+    at = f" ({where})" if where else ""
+    if isinstance(exc, SystemExit):
+        return PluginError(f"controller '{name}'{at} called {exit_call(exc)}")
+    lead = f"{what}: " if what else ""
+    text = f": {exc}" if str(exc) else ""
+    return PluginError(f"controller '{name}'{at}: {lead}{type(exc).__name__}{text}")
+
+
+def _defined_at(func) -> str | None:
+    """``"file.py:LINE"`` where ``func`` is defined (None for a built-in)."""
+    code = getattr(func, "__code__", None) or getattr(
+        getattr(func, "__func__", None), "__code__", None
+    )
+    return f"{shown_file(code.co_filename)}:{code.co_firstlineno}" if code else None
+
+
+_MISSING = object()
+#: What ``Controller.__init__`` sets, that the engines and the results read.
+_BASE_ATTRIBUTES = ("n", "joint_names", "dt", "signals")
+
+
+def check_constructed(controller, label: str | None = None) -> None:
+    """Refuse a controller whose ``__init__`` skipped ``super().__init__(robot, dt)``.
+
+    Raises
+    ------
+    PluginError
+        Naming the controller and where its ``__init__`` is defined.
+    """
+    missing = [
+        a for a in _BASE_ATTRIBUTES if inspect.getattr_static(controller, a, _MISSING) is _MISSING
+    ]
+    if missing:
+        cls = type(controller)
+        label = label or getattr(cls, "name", None) or cls.__name__
+        where = _defined_at(cls.__init__)
+        at = f" ({where})" if where else ""
+        raise PluginError(
+            f"controller '{label}'{at}: __init__ did not call super().__init__(robot, dt) "
+            f"(no {', '.join(missing)})"
+        )
+
+
+def _not_json(value, key: str, depth: int = 0) -> tuple[str, str] | None:
+    """(where, type) of the first part of ``value`` that ``json.dumps`` refuses, else None."""
+    if value is None or isinstance(value, (str, bool, int, float)):
+        return None
+    if depth > 50:
+        return key, "a structure nested too deep (or containing itself)"
+    if isinstance(value, (list, tuple)):
+        for i, item in enumerate(value):
+            found = _not_json(item, f"{key}[{i}]", depth + 1)
+            if found:
+                return found
+        return None
+    if isinstance(value, dict):
+        for k, item in value.items():
+            if not isinstance(k, str):
+                return f"{key} key {k!r}", type(k).__name__
+            found = _not_json(item, f"{key}[{k!r}]", depth + 1)
+            if found:
+                return found
+        return None
+    return key, type(value).__name__
+
+
+def checked_params(controller, label: str | None = None) -> dict:
+    """``controller.params()``, checked to be what results store: a JSON-ready dict.
+
+    String keys, values that :func:`json.dumps` writes (numbers, strings,
+    booleans, None, lists and dicts of them; ``ndarray.tolist()``, not the array).
+
+    Raises
+    ------
+    PluginError
+        Naming the controller, where its ``params`` is defined, and the key
+        and type at fault; or where ``params()`` raised (or called ``sys.exit``).
+    """
+    cls = type(controller)
+    label = label or getattr(cls, "name", None) or cls.__name__
+    where = _defined_at(getattr(cls, "params", None))
+    at = f" ({where})" if where else ""
+    try:
+        params = controller.params()
+    except (Exception, SystemExit) as exc:
+        raise _plugin_failure(label, exc, "params()") from exc
+    if not isinstance(params, dict):
+        raise PluginError(
+            f"controller '{label}'{at}: params() returned {type(params).__name__}, not a dict"
+        )
+    for key, value in params.items():
+        if not isinstance(key, str):
+            raise PluginError(
+                f"controller '{label}'{at}: params() has the key {key!r} "
+                f"({type(key).__name__}), not a string"
+            )
+        found = _not_json(value, f"'{key}'")
+        if found:
+            raise PluginError(
+                f"controller '{label}'{at}: params() gives {found[0]} as {found[1]}, "
+                "which is not JSON (give numbers, strings, lists: ndarray.tolist())"
+            )
+    try:
+        json.dumps(params, sort_keys=True)
+    except (TypeError, ValueError) as exc:  # pragma: no cover - _not_json found it first
+        raise PluginError(f"controller '{label}'{at}: params() is not JSON: {exc}") from None
+    return params
+
+
 def _entry_points() -> dict:
     return {ep.name: ep for ep in importlib.metadata.entry_points(group=ENTRY_POINT_GROUP)}
 
 
 def _load_entry_point(ep) -> ControllerInfo:
     dist = getattr(getattr(ep, "dist", None), "name", None) or "?"
+    before = set(sys.modules)
     try:
         cls = ep.load()
-    except Exception as exc:
-        raise ControllerError(
-            f"controller '{ep.name}' (entry point {ep.value} of {dist}) cannot be loaded: "
-            f"{type(exc).__name__}: {exc}"
-        ) from None
+    except (Exception, SystemExit) as exc:
+        _note_importing(ep.name, getattr(ep, "module", None) or ep.value.partition(":")[0], exc)
+        if user_code_location(exc) is None and not isinstance(exc, SystemExit):
+            raise ControllerError(
+                f"controller '{ep.name}' (entry point {ep.value} of {dist}) cannot be loaded: "
+                f"{type(exc).__name__}: {exc}"
+            ) from None
+        raise _plugin_failure(
+            ep.name, exc, f"entry point {ep.value} of {dist} cannot be loaded"
+        ) from exc
     _check_class(cls, ep.name)
+    _note_plugin(ep.name, cls, set(sys.modules) - before)
     return ControllerInfo(ep.name, cls, "entry point", f"{ep.value} ({dist})")
 
 
@@ -193,13 +374,13 @@ def _load_file(path: Path, spec: str):
     mspec = importlib.util.spec_from_file_location(mod_name, path)
     module = importlib.util.module_from_spec(mspec)
     sys.modules[mod_name] = module  # before exec: dataclasses and pickle look it up
+    before = set(sys.modules)
     try:
         mspec.loader.exec_module(module)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # a sys.exit() at import is no success
         sys.modules.pop(mod_name, None)
-        raise ControllerError(
-            f"controller '{spec}': {path} cannot be imported: {type(exc).__name__}: {exc}"
-        ) from None
+        raise _plugin_failure(spec, exc, "cannot be imported") from exc
+    _note_plugin(spec, None, set(sys.modules) - before, [str(path)])
     _FILE_MODULES[path] = (stamp, module)
     return module
 
@@ -215,18 +396,19 @@ def _resolve_qualified(spec: str, base_dir) -> ControllerInfo:
         path = path.resolve()
         module, origin, source = _load_file(path, spec), "path", str(path)
     else:
+        before = set(sys.modules)
         try:
             module = importlib.import_module(where)
-        except Exception as exc:
-            raise ControllerError(
-                f"controller '{spec}': module '{where}' cannot be imported: "
-                f"{type(exc).__name__}: {exc}"
-            ) from None
+        except (Exception, SystemExit) as exc:
+            _note_importing(spec, where, exc)
+            raise _plugin_failure(spec, exc, f"module '{where}' cannot be imported") from exc
+        _note_plugin(spec, None, set(sys.modules) - before)
         origin, source = "module", where
     cls = getattr(module, attr, None)
     if cls is None:
         raise ControllerError(f"controller '{spec}': {source} has no attribute '{attr}'")
     _check_class(cls, spec)
+    _note_plugin(spec, cls)
     return ControllerInfo(spec, cls, origin, source)
 
 
@@ -369,15 +551,22 @@ def make_controller(spec, robot, *, label: str | None = None, base_dir=None, **p
     label = label or info.name
     _check_params(info, label, params)
     try:
-        return info.cls(robot, **params)
+        controller = info.cls(robot, **params)
     except FsmcError as exc:
         if str(exc).startswith(f"controller '{label}'"):
             raise
         raise type(exc)(f"controller '{label}': {exc}") from None
-    except TypeError as exc:
-        raise GainError(f"controller '{label}': {exc}") from None
-    except Exception as exc:  # a plugin's own check (ValueError, ...): name it
+    except (Exception, SystemExit) as exc:  # a plugin's own check or bug: where, in its file
+        if user_code_location(exc) is not None or isinstance(exc, SystemExit):
+            raise _plugin_failure(label, exc) from exc
+        if isinstance(exc, TypeError):  # the call itself: the parameters do not fit
+            raise GainError(f"controller '{label}': {exc}") from None
         raise GainError(f"controller '{label}': {type(exc).__name__}: {exc}") from None
+    if info.origin in ("path", "module", "entry point"):  # its label, for later messages
+        note_plugin_code(info.name, None, label=label)
+    check_constructed(controller, label)
+    checked_params(controller, label)
+    return controller
 
 
 # The built-ins' names, for `help(make_controller)`.

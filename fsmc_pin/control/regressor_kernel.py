@@ -27,9 +27,9 @@ import math
 import numba
 import numpy as np
 
-from .kernel import kernel_step
+from .kernel import control_law
 
-__all__ = ["regressor_into", "project_into", "slotine_li_step", "JOINT_BLOCK", "HEADER"]
+__all__ = ["regressor_into", "project_into", "slotine_li_law", "JOINT_BLOCK", "HEADER"]
 
 _jit = numba.njit(cache=True, nogil=True)
 
@@ -375,57 +375,52 @@ def project_into(lo, hi, gam, tri, theta):
     return count
 
 
-@kernel_step
-def slotine_li_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
-    """The law of ``SlotineLi._compute``, in the same order (protocol of :mod:`.kernel`).
+@control_law
+def slotine_li_law(
+    q, v, qd, vd, ad, _geometry, lam, kd, lower, upper, Gamma, triangle, dt,
+    tau, theta_hat, scratch, e, s, m, mcx, mcy, mcz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz, fv, fc,
+):  # fmt: skip
+    """The Slotine-Li law (:class:`~fsmc_pin.control.slotine_li.SlotineLi`).
 
     State: theta_hat (12 nv). Signals: e, s, then the 12 estimate rows (the
-    estimate the torque used, before this sample's update).
+    estimate the torque used, before this sample's update). Scratch: w, ar
+    (nv each) and the regressor Y (nv x 12 nv).
     """
     n = q.size
-    for i in range(n):
-        if not (
-            math.isfinite(q[i])
-            and math.isfinite(v[i])
-            and math.isfinite(qd[i])
-            and math.isfinite(vd[i])
-            and math.isfinite(ad[i])
-        ):
-            return 1  # the Python engine raises the InputError that names it
     p = 12 * n
-    o = HEADER + JOINT_BLOCK * n
-    lam = params[o : o + n]
-    kd = params[o + n : o + 2 * n]
-    lo = params[o + 2 * n : o + 2 * n + p]
-    hi = params[o + 2 * n + p : o + 2 * n + 2 * p]
-    gam = params[o + 2 * n + 2 * p : o + 2 * n + 3 * p]
-    tri = params[o + 2 * n + 3 * p : o + 5 * n + 3 * p]
-    dt = params[2]
-    w = np.empty(n)
-    ar = np.empty(n)
+    w = scratch[0:n]
+    ar = scratch[n : 2 * n]
+    Y = scratch[2 * n : 2 * n + n * p].reshape((n, p))
     for i in range(n):
-        e = qd[i] - q[i]
+        ei = qd[i] - q[i]
         de = vd[i] - v[i]
-        sig[0, i] = e
-        sig[1, i] = de + lam[i] * e
-        w[i] = vd[i] + lam[i] * e
+        e[i] = ei
+        s[i] = de + lam[i] * ei
+        w[i] = vd[i] + lam[i] * ei
         ar[i] = ad[i] + lam[i] * de
-    Y = np.empty((n, p))
-    regressor_into(params, q, v, w, ar, Y)
+    regressor_into(_geometry, q, v, w, ar, Y)
     for i in range(n):
         acc = 0.0
         for k in range(p):
-            acc += Y[i, k] * state[k]
-        arm = params[HEADER + JOINT_BLOCK * i + 17]
-        tau[i] = acc + arm * ar[i] + kd[i] * sig[1, i]
-        for r in range(10):
-            sig[2 + r, i] = state[10 * i + r]
-        sig[12, i] = state[10 * n + i]
-        sig[13, i] = state[11 * n + i]
+            acc += Y[i, k] * theta_hat[k]
+        arm = _geometry[HEADER + JOINT_BLOCK * i + 17]
+        tau[i] = acc + arm * ar[i] + kd[i] * s[i]
+        b = 10 * i
+        m[i] = theta_hat[b]
+        mcx[i] = theta_hat[b + 1]
+        mcy[i] = theta_hat[b + 2]
+        mcz[i] = theta_hat[b + 3]
+        Ixx[i] = theta_hat[b + 4]
+        Ixy[i] = theta_hat[b + 5]
+        Iyy[i] = theta_hat[b + 6]
+        Ixz[i] = theta_hat[b + 7]
+        Iyz[i] = theta_hat[b + 8]
+        Izz[i] = theta_hat[b + 9]
+        fv[i] = theta_hat[10 * n + i]
+        fc[i] = theta_hat[11 * n + i]
     for k in range(p):
         acc = 0.0
         for i in range(n):
-            acc += Y[i, k] * sig[1, i]
-        state[k] += dt * gam[k] * acc
-    project_into(lo, hi, gam, tri, state)
-    return 0
+            acc += Y[i, k] * s[i]
+        theta_hat[k] += dt * Gamma[k] * acc
+    project_into(lower, upper, Gamma, triangle, theta_hat)

@@ -40,9 +40,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ControllerError, GainError
-from .base import Controller, as_gain, state_vector
+from .base import Controller, as_gain
 from .gain_rule import model_free_bound, torque_gains
-from .kernel import Kernel
+from .kernel import lazy_law
 
 __all__ = [
     "SlotineLi",
@@ -85,7 +85,7 @@ def suggested_gamma(scales, kd) -> float:
     with T the largest ``gravity_max + friction_max + coriolis_max`` (the
     torques Y models; ``inertia_max omega^2`` if they are all zero).
     """
-    w = float(scales.bandwidth)
+    w = float(scales.bandwidth_rad_s)
     T = float(np.max(model_free_bound(scales)))
     if T <= 0.0:
         T = float(np.max(scales.inertia_max)) * w * w
@@ -180,6 +180,7 @@ class SlotineLi(Controller):
     model_based = True
     signal_names = ("e", "s", *INERTIAL_NAMES, "fv", "fc")
     state_names = ("theta_hat",)
+    law = lazy_law("fsmc_pin.control.regressor_kernel:slotine_li_law")
 
     def __init__(self, robot, lam, kd, gamma, bound_fraction: float = BOUND_FRACTION, dt=1e-3):
         super().__init__(robot, dt)
@@ -200,6 +201,7 @@ class SlotineLi(Controller):
         self.lower, self.upper, self.triangle = self._bounds()
         self.theta_hat = self.theta_nominal.copy()
         self._joints = [_joint_axis(robot.model.joints[j]) for j in range(1, n + 1)]
+        self._geometry = self._geometry_array()
 
     # -- parameters and their bounds ---------------------------------------
     def _nominal_parameters(self) -> np.ndarray:
@@ -296,32 +298,9 @@ class SlotineLi(Controller):
         super().reset()
         self.theta_hat[:] = self.theta_nominal
 
-    def _compute(self, t, q, v, qd, vd, ad):
-        n = self.n
-        q = state_vector(q, n, "q")
-        v = state_vector(v, n, "q'")
-        vd = state_vector(vd, n, "qd'")
-        e = state_vector(qd, n, "qd") - q
-        de = vd - v
-        s = de + self.lam * e
-        w = vd + self.lam * e
-        ar = state_vector(ad, n, "qd''") + self.lam * de
-        Y = self.regressor(self.robot.configuration(q), v, w, ar)
-        th = self.theta_hat
-        tau = Y @ th + self.robot.model.armature * ar + self.kd * s
-        sig = self.signals
-        sig["e"][:] = e
-        sig["s"][:] = s
-        for r, name in enumerate(INERTIAL_NAMES):
-            sig[name][:] = th[r : 10 * n : 10]
-        sig["fv"][:] = th[10 * n : 11 * n]
-        sig["fc"][:] = th[11 * n :]
-        th += self.dt * self.Gamma * (Y.T @ s)
-        th[:] = _project(th, self.lower, self.upper, self.Gamma, self.triangle)
-        return tau
-
-    def kernel(self) -> Kernel:
-        from . import regressor_kernel as rk  # deferred on purpose: it imports numba (~0.4 s)
+    def _geometry_array(self) -> np.ndarray:
+        """The nominal model's geometry as the law's regressor reads it (regressor_kernel)."""
+        from .regressor_kernel import HEADER, JOINT_BLOCK
 
         model, n = self.robot.model, self.n
         head = [n, self.robot.coulomb_velocity_scale, self.dt, *model.gravity.linear]
@@ -331,14 +310,12 @@ class SlotineLi(Controller):
             M = model.jointPlacements[j]
             joints += [model.parents[j] - 1, kind, *axis, *M.rotation.reshape(-1)]
             joints += [*M.translation, model.armature[j - 1]]
-        params = np.concatenate(
-            [
-                head, joints, self.lam, self.kd, self.lower, self.upper, self.Gamma,
-                self.triangle,
-            ]
-        )  # fmt: skip
-        assert params.size == rk.HEADER + rk.JOINT_BLOCK * n + 41 * n
-        return Kernel(rk.slotine_li_step, params, nominal=self.robot)
+        geometry = np.array(head + joints, dtype=float)
+        assert geometry.size == HEADER + JOINT_BLOCK * n
+        return geometry
+
+    def scratch_shape(self) -> tuple[int, ...]:
+        return (2 * self.n + 12 * self.n * self.n,)  # w, ar and the regressor Y
 
     def params(self) -> dict:
         return {
@@ -355,7 +332,7 @@ class SlotineLi(Controller):
         :func:`suggested_gamma`; the box keeps :data:`BOUND_FRACTION`.
         """
         _, kd = torque_gains(scales)
-        lam = float(scales.bandwidth) * np.ones(scales.nv)
+        lam = float(scales.bandwidth_rad_s) * np.ones(scales.nv)
         return {"lam": lam, "kd": kd, "gamma": suggested_gamma(scales, kd)}
 
 

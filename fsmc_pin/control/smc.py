@@ -18,55 +18,43 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import GainError
-from .base import Controller, as_gain, state_vector
+from .base import Controller, as_gain
 from .gain_rule import boundary_layer, model_based_bound, torque_gains
-from .kernel import Kernel, kernel_step
+from .kernel import control_law
 
-__all__ = ["SlidingModeController", "BoundaryLayerSMC", "smc_step", "switching"]
-
-
-def switching(s: np.ndarray, phi) -> np.ndarray:
-    """``sgn(s)``, or ``sat(s / phi)`` with a boundary layer ``phi`` (None: none)."""
-    if phi is None:
-        return np.sign(s)
-    return np.clip(s / phi, -1.0, 1.0)
+__all__ = ["SlidingModeController", "BoundaryLayerSMC", "smc_law"]
 
 
-@kernel_step
-def smc_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
-    """The kernel of both classes (protocol of :mod:`fsmc_pin.control.kernel`).
-
-    Parameters: ``C, k, phi`` (nv each), then ``use_phi``; the operations of
-    ``_compute`` in the same order; signals s, u_eq, u_r.
-    """
+@control_law
+def smc_law(q, v, qd, vd, ad, M, N, G, H, C, k, _phi, _use_phi, tau, scratch, s, u_eq, u_r):
+    """The law of both classes: s = C E + E', tau = u_eq + k sw(s) (module docstring)."""
     n = q.size
-    use_phi = params[3 * n] != 0.0
-    # qr' is kept in tau and qr'' in the u_r row until u_eq is formed (no allocation).
+    qr_d = scratch[0]
+    qr_dd = scratch[1]
     for i in range(n):
         e = qd[i] - q[i]
         de = vd[i] - v[i]
-        ce = params[i] * e
-        sig[0, i] = ce + de  # s
-        tau[i] = vd[i] + ce  # qr', eq. (19)
-        sig[2, i] = ad[i] + params[i] * de  # qr''
+        ce = C[i] * e
+        s[i] = ce + de
+        qr_d[i] = vd[i] + ce  # eq. (19)
+        qr_dd[i] = ad[i] + C[i] * de
     for i in range(n):
         mq = 0.0
         nq = 0.0
         for j in range(n):
-            mq += M[i, j] * sig[2, j]
-            nq += N[i, j] * tau[j]
-        sig[1, i] = mq + nq + G[i] + H[i]  # u_eq
+            mq += M[i, j] * qr_dd[j]
+            nq += N[i, j] * qr_d[j]
+        u_eq[i] = mq + nq + G[i] + H[i]
     for i in range(n):
-        s = sig[0, i]
-        if use_phi:
-            sw = min(max(s / params[2 * n + i], -1.0), 1.0)  # np.clip(s / phi, -1, 1)
-            if s != s:
-                sw = s
+        si = s[i]
+        if _use_phi:
+            sw = min(max(si / _phi[i], -1.0), 1.0)  # sat(s / phi)
+            if si != si:
+                sw = si
         else:
-            sw = 1.0 if s > 0 else (-1.0 if s < 0 else (0.0 if s == 0 else s))  # np.sign
-        sig[2, i] = params[n + i] * sw
-        tau[i] = sig[1, i] + sig[2, i]
-    return 0
+            sw = 1.0 if si > 0 else (-1.0 if si < 0 else (0.0 if si == 0 else si))  # sgn
+        u_r[i] = k[i] * sw
+        tau[i] = u_eq[i] + u_r[i]
 
 
 class SlidingModeController(Controller):
@@ -96,7 +84,9 @@ class SlidingModeController(Controller):
 
     name = "smc"
     signal_names = ("s", "u_eq", "u_r")
+    signal_units = {"s": "rad/s or m/s", "u_eq": "N m or N", "u_r": "N m or N"}
     model_based = True
+    law = smc_law
 
     def __init__(self, robot, kp, kd, k, dt: float = 1e-3, phi=None):
         super().__init__(robot, dt)
@@ -106,34 +96,11 @@ class SlidingModeController(Controller):
         self.C = self.kp / self.kd
         self.k = as_gain(k, self.n, "k")
         self.phi = None if phi is None else as_gain(phi, self.n, "phi")
+        self._use_phi = self.phi is not None
+        self._phi = np.ones(self.n) if self.phi is None else self.phi
 
-    def _compute(self, t, q, v, qd, vd, ad):
-        n, rob = self.n, self.robot
-        q = state_vector(q, n, "q")
-        v = state_vector(v, n, "q'")
-        e = state_vector(qd, n, "qd") - q
-        de = state_vector(vd, n, "qd'") - v
-        ce = self.C * e
-        s = ce + de
-        qr_d = state_vector(vd, n, "qd'") + ce  # eq. (19)
-        qr_dd = state_vector(ad, n, "qd''") + self.C * de
-        cfg = rob.configuration(q)  # joint coordinates -> nq configuration (checks q)
-        u_eq = (
-            rob.mass_matrix(cfg) @ qr_dd
-            + rob.coriolis_matrix(cfg, v) @ qr_d
-            + rob.gravity(cfg)
-            + rob.friction_torque(v)
-        )
-        u_r = self.k * switching(s, self.phi)
-        self.signals["s"][:] = s
-        self.signals["u_eq"][:] = u_eq
-        self.signals["u_r"][:] = u_r
-        return u_eq + u_r
-
-    def kernel(self) -> Kernel:
-        phi = np.ones(self.n) if self.phi is None else self.phi
-        params = np.concatenate([self.C, self.k, phi, [float(self.phi is not None)]])
-        return Kernel(smc_step, params, nominal=self.robot, needs="MNGH")
+    def scratch_shape(self) -> tuple[int, ...]:
+        return (2, self.n)  # qr' and qr''
 
     def params(self) -> dict:
         p = {"dt": self.dt, "kp": self.kp.tolist(), "kd": self.kd.tolist(), "k": self.k.tolist()}

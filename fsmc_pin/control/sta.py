@@ -35,11 +35,11 @@ import math
 import numpy as np
 
 from ..errors import GainError
-from .base import Controller, as_gain, state_vector
+from .base import Controller, as_gain
 from .gain_rule import model_free_bound, torque_gains
-from .kernel import Kernel, kernel_step
+from .kernel import control_law
 
-__all__ = ["SuperTwistingController", "sta_step", "LEVANT_K1", "LEVANT_K2"]
+__all__ = ["SuperTwistingController", "sta_law", "LEVANT_K1", "LEVANT_K2"]
 
 #: Levant's rule (Automatica 1998, IJC 2003): k1 = LEVANT_K1 sqrt(inertia L).
 LEVANT_K1 = 1.5
@@ -47,30 +47,23 @@ LEVANT_K1 = 1.5
 LEVANT_K2 = 1.1
 
 
-@kernel_step
-def sta_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
-    """Kernel of :class:`SuperTwistingController`.
-
-    Parameters: ``kp, kd, C, k1, k2`` (nv each), then ``dt``. State: ``z``.
-    Signals: s, u_eq, u_st, z (the z this sample uses).
-    """
-    n = q.size
-    dt = params[5 * n]
-    for i in range(n):
+@control_law
+def sta_law(q, v, qd, vd, kp, kd, C, k1, k2, dt, tau, z_next, s, u_eq, u_st, z):
+    """The law of :class:`SuperTwistingController` (module docstring)."""
+    for i in range(q.size):
         e = qd[i] - q[i]
         de = vd[i] - v[i]
-        s = params[2 * n + i] * e + de
-        u_eq = params[i] * e + params[n + i] * de
-        sg = 1.0 if s > 0 else (-1.0 if s < 0 else (0.0 if s == 0 else s))  # np.sign
-        u_st = params[3 * n + i] * math.sqrt(abs(s)) * sg
-        z = state[i]
-        sig[0, i] = s
-        sig[1, i] = u_eq
-        sig[2, i] = u_st
-        sig[3, i] = z
-        tau[i] = u_eq + u_st + z
-        state[i] = z + dt * params[4 * n + i] * sg
-    return 0
+        si = C[i] * e + de
+        ueq = kp[i] * e + kd[i] * de
+        sg = 1.0 if si > 0 else (-1.0 if si < 0 else (0.0 if si == 0 else si))  # np.sign
+        ust = k1[i] * math.sqrt(abs(si)) * sg
+        zi = z_next[i]
+        s[i] = si
+        u_eq[i] = ueq
+        u_st[i] = ust
+        z[i] = zi
+        tau[i] = ueq + ust + zi
+        z_next[i] = zi + dt * k2[i] * sg
 
 
 class SuperTwistingController(Controller):
@@ -105,13 +98,15 @@ class SuperTwistingController(Controller):
     Notes
     -----
     Signals: ``s``, ``u_eq`` (``kp E + kd E'``), ``u_st`` (``k1 |s|^(1/2)
-    sgn(s)``), ``z`` (the value used at that sample). State: ``z`` [N m or N].
+    sgn(s)``), ``z`` (the value used at that sample). State: ``z_next`` [N m or N].
     """
 
     name = "sta"
     signal_names = ("s", "u_eq", "u_st", "z")
-    #: z: the integral term [N m or N] the next sample uses.
-    state_names = ("z",)
+    signal_units = {"s": "rad/s or m/s", "u_eq": "N m or N", "u_st": "N m or N", "z": "N m or N"}
+    law = sta_law
+    #: z_next: the integral term [N m or N] the next sample uses.
+    state_names = ("z_next",)
 
     def __init__(self, robot, kp, kd, k1=None, k2=None, dt: float = 1e-3, *, L=None, inertia=1.0):
         super().__init__(robot, dt)
@@ -136,28 +131,7 @@ class SuperTwistingController(Controller):
 
     def reset(self) -> None:
         super().reset()
-        self.z = np.zeros(self.n)
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        n = self.n
-        e = state_vector(qd, n, "qd") - state_vector(q, n, "q")
-        de = state_vector(vd, n, "qd'") - state_vector(v, n, "q'")
-        s = self.C * e + de
-        u_eq = self.kp * e + self.kd * de
-        sg = np.sign(s)
-        u_st = self.k1 * np.sqrt(np.abs(s)) * sg
-        sig = self.signals
-        sig["s"][:] = s
-        sig["u_eq"][:] = u_eq
-        sig["u_st"][:] = u_st
-        sig["z"][:] = self.z
-        tau = u_eq + u_st + self.z
-        self.z += self.dt * self.k2 * sg
-        return tau
-
-    def kernel(self) -> Kernel:
-        params = np.concatenate([self.kp, self.kd, self.C, self.k1, self.k2, [self.dt]])
-        return Kernel(sta_step, params)
+        self.z_next = np.zeros(self.n)
 
     def params(self) -> dict:
         return {
@@ -172,7 +146,7 @@ class SuperTwistingController(Controller):
     def suggest_params(cls, scales) -> dict:
         """Parameters from the arm's scales (:class:`~fsmc_pin.control.gain_rule.GainScales`).
 
-        The blind gain rule (docs/tuning.md), with ``w = scales.bandwidth``
+        The blind gain rule (docs/tuning.md), with ``w = scales.bandwidth_rad_s``
         [rad/s], ``m = inertia_max`` and ``D = gravity_max + friction_max +
         coriolis_max`` [N m], what a model-free controller does not model:
 
@@ -183,7 +157,7 @@ class SuperTwistingController(Controller):
         """
         kp, kd = torque_gains(scales)
         m = np.asarray(scales.inertia_max, dtype=float)
-        rate = float(scales.bandwidth) * model_free_bound(scales)
+        rate = float(scales.bandwidth_rad_s) * model_free_bound(scales)
         return {
             "kp": kp,
             "kd": kd,

@@ -31,37 +31,32 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Controller, as_gain, state_vector
+from .base import Controller, as_gain
 from .gain_rule import error_gains
-from .kernel import Kernel, kernel_step
+from .kernel import control_law
 
-__all__ = ["TimeDelayController", "tdc_step"]
+__all__ = ["TimeDelayController", "tdc_law"]
 
 
-@kernel_step
-def tdc_step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
-    """Kernel of :class:`TimeDelayController`.
-
-    Parameters: ``mbar, kp, kd`` (nv each), then ``dt``. State: ``v_prev``,
-    ``tau_prev`` (nv each), ``samples``. Signals: a, qdd_est, u_tde.
-    """
-    n = q.size
-    dt = params[3 * n]
-    first = state[2 * n] == 0
-    for i in range(n):
+@control_law
+def tdc_law(
+    q, v, qd, vd, ad, mbar, kp, kd, dt, tau, v_prev, tau_cmd_prev, samples, a, qdd_est, u_tde
+):
+    """The law of :class:`TimeDelayController` (module docstring)."""
+    first = samples[0] == 0
+    for i in range(q.size):
         e = qd[i] - q[i]
         de = vd[i] - v[i]
-        a = ad[i] + params[2 * n + i] * de + params[n + i] * e
-        qdd = 0.0 if first else (v[i] - state[i]) / dt
-        u_tde = state[n + i] - params[i] * qdd
-        sig[0, i] = a
-        sig[1, i] = qdd
-        sig[2, i] = u_tde
-        tau[i] = params[i] * a + u_tde
-        state[i] = v[i]
-        state[n + i] = tau[i]
-    state[2 * n] += 1.0
-    return 0
+        ai = ad[i] + kd[i] * de + kp[i] * e
+        qdd = 0.0 if first else (v[i] - v_prev[i]) / dt
+        ui = tau_cmd_prev[i] - mbar[i] * qdd
+        a[i] = ai
+        qdd_est[i] = qdd
+        u_tde[i] = ui
+        tau[i] = mbar[i] * ai + ui
+        v_prev[i] = v[i]
+        tau_cmd_prev[i] = tau[i]
+    samples[0] += 1.0
 
 
 class TimeDelayController(Controller):
@@ -88,14 +83,16 @@ class TimeDelayController(Controller):
     -----
     Signals: ``a`` (the desired acceleration), ``qdd_est`` (``q''_prev``),
     ``u_tde`` (``tau_prev - Mbar q''_prev``, the estimate of ``h``). State:
-    ``v_prev`` [rad/s or m/s], ``tau_prev`` [N m or N], ``samples``.
+    ``v_prev`` [rad/s or m/s], ``tau_cmd_prev`` [N m or N], ``samples``.
     """
 
     name = "tdc"
     signal_names = ("a", "qdd_est", "u_tde")
-    #: v_prev: the velocity measured at the previous sample; tau_prev: the torque
+    signal_units = {"a": "rad/s^2 or m/s^2", "qdd_est": "rad/s^2 or m/s^2", "u_tde": "N m or N"}
+    law = tdc_law
+    #: v_prev: the velocity measured at the previous sample; tau_cmd_prev: the torque
     #: commanded there; samples: how many samples since reset (0: the first).
-    state_names = ("v_prev", "tau_prev", "samples")
+    state_names = ("v_prev", "tau_cmd_prev", "samples")
 
     def __init__(self, robot, mbar, kp, kd, dt: float = 1e-3):
         super().__init__(robot, dt)
@@ -108,29 +105,8 @@ class TimeDelayController(Controller):
     def reset(self) -> None:
         super().reset()
         self.v_prev = np.zeros(self.n)
-        self.tau_prev = np.zeros(self.n)
+        self.tau_cmd_prev = np.zeros(self.n)
         self.samples = 0
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        n = self.n
-        v = state_vector(v, n, "q'")
-        e = state_vector(qd, n, "qd") - state_vector(q, n, "q")
-        de = state_vector(vd, n, "qd'") - v
-        a = state_vector(ad, n, "qd''") + self.kd * de + self.kp * e
-        qdd = np.zeros(n) if self.samples == 0 else (v - self.v_prev) / self.dt
-        u_tde = self.tau_prev - self.mbar * qdd
-        tau = self.mbar * a + u_tde
-        self.signals["a"][:] = a
-        self.signals["qdd_est"][:] = qdd
-        self.signals["u_tde"][:] = u_tde
-        self.v_prev[:] = v
-        self.tau_prev[:] = tau
-        self.samples += 1
-        return tau
-
-    def kernel(self) -> Kernel:
-        params = np.concatenate([self.mbar, self.kp, self.kd, [self.dt]])
-        return Kernel(tdc_step, params)
 
     def params(self) -> dict:
         return {
@@ -144,7 +120,7 @@ class TimeDelayController(Controller):
     def suggest_params(cls, scales) -> dict:
         """Parameters from the arm's scales (:class:`~fsmc_pin.control.gain_rule.GainScales`).
 
-        The blind gain rule (docs/tuning.md), with ``w = scales.bandwidth`` [rad/s]:
+        The blind gain rule (docs/tuning.md), with ``w = scales.bandwidth_rad_s`` [rad/s]:
 
         * ``kp = w^2``, ``kd = 2 w`` [1/s^2, 1/s]: error dynamics critically
           damped at w (:func:`~fsmc_pin.control.gain_rule.error_gains`);

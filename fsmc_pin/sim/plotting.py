@@ -10,7 +10,11 @@ these functions: ``import fsmc_pin`` never imports it.
 
 Units follow the joint types a :class:`~fsmc_pin.sim.result.Result` records
 (``metadata["joint_types"]``): rad and N m for a revolute joint, m and N for
-a prismatic one (:func:`joint_unit`, :func:`signal_unit`).
+a prismatic one (:func:`joint_unit`, :func:`signal_unit`). A signal's unit is
+the one its result records (:attr:`~fsmc_pin.sim.result.Result.signal_units`,
+which the controller declares), else the built-in signals' table, else
+"unit not declared" (:func:`result_signal_unit`); a unit ``A or B`` reads A
+on a revolute joint and B on a prismatic one.
 
 A trace that chatters (:func:`is_chattering`: its variation is mostly
 sample-to-sample switching) is drawn thin, translucent and behind the
@@ -37,6 +41,7 @@ __all__ = [
     "is_prismatic",
     "joint_unit",
     "signal_unit",
+    "result_signal_unit",
     "is_chattering",
     "draw_overlay",
     "envelope",
@@ -140,6 +145,29 @@ def signal_unit(name: str, joint_type) -> str | None:
     """Unit of a built-in controller's signal ``name`` on a joint; None if not known."""
     quantity = _SIGNALS.get(name)
     return None if quantity is None else joint_unit(quantity, joint_type)
+
+
+def _on_joint(unit: str, joint_type) -> str:
+    """``"A or B"`` (revolute or prismatic) as the unit on a joint of ``joint_type``."""
+    first, sep, second = unit.partition(" or ")
+    if not sep or " or " in second or joint_type is None:
+        return unit
+    return second if is_prismatic(joint_type) else first
+
+
+def result_signal_unit(result, name: str, joint_type) -> str | None:
+    """Unit of signal ``name`` of ``result`` on a joint of ``joint_type``; None if not known.
+
+    The unit the result records (:attr:`~fsmc_pin.sim.result.Result.signal_units`:
+    the controller's declaration), else :func:`signal_unit` (the built-in
+    signals' table); ``"rad/s or m/s"`` gives rad/s on a revolute joint, m/s
+    on a prismatic one.
+    """
+    units = getattr(result, "signal_units", None) or {}
+    unit = units.get(name)
+    if isinstance(unit, str) and unit:
+        return _on_joint(unit, joint_type)
+    return signal_unit(name, joint_type)
 
 
 def is_chattering(y, share: float = 0.25, size: float = 0.02) -> bool:
@@ -304,7 +332,8 @@ def _series(result, quantity: str, j: int) -> np.ndarray:
     return result.signals[quantity][:, j]
 
 
-def _ylabel(quantity: str, joint_type) -> str:
+def _ylabel(quantity: str, joint_type, results=()) -> str:
+    """The y label; a signal's unit from ``results`` (those drawn on the axis), each one's own."""
     if quantity == "position":
         return f"position q [{joint_unit('position', joint_type)}]"
     if quantity == "error":
@@ -312,8 +341,11 @@ def _ylabel(quantity: str, joint_type) -> str:
     if quantity == "torque":
         word = "force" if is_prismatic(joint_type) else "torque"
         return f"{word} [{joint_unit('torque', joint_type)}]"
-    unit = signal_unit(quantity, joint_type)
-    return f"{quantity} [{unit if unit is not None else 'unit not declared'}]"
+    units = [result_signal_unit(r, quantity, joint_type) for r in results]
+    if not units:
+        units = [signal_unit(quantity, joint_type)]
+    shown = list(dict.fromkeys(u if u is not None else "unit not declared" for u in units))
+    return f"{quantity} [{', '.join(shown)}]"
 
 
 def _rows(quantities, labels, layout: str) -> list[tuple[str, list[int]]]:
@@ -423,7 +455,7 @@ def plot_results(
                 ax.axhline(0.0, color="0.6", lw=0.6, zorder=0)
             if len(members) == 1 and len(labels) > 1:
                 ax.set_title(labels[members[0]], loc="left", fontsize=8)
-            ax.set_ylabel(_ylabel(quantity, jtype), fontsize=8)
+            ax.set_ylabel(_ylabel(quantity, jtype, [results[i] for i in members]), fontsize=8)
             ax.set_xlabel("time [s]", fontsize=8)
             ax.tick_params(labelbottom=True, labelsize=7)
             ax.grid(True, lw=0.4, alpha=0.5)

@@ -102,6 +102,33 @@ def _rk4(plant, li: LoopInputs, q, theta, v, tau, j):
     return q, theta, v, j
 
 
+_LIBRARIES = {"numpy", "numba", "llvmlite", "pinocchio", "scipy"}
+
+
+def _where(exc: BaseException) -> str:
+    """`` (file.py:N)``: the innermost frame of the traceback outside fsmc_pin, if any."""
+    import sysconfig
+    import traceback
+    from pathlib import Path
+
+    package = Path(__file__).resolve().parents[1]
+    frames = traceback.extract_tb(exc.__traceback__)
+    stdlib = {Path(sysconfig.get_paths()[k]).resolve() for k in ("stdlib", "platstdlib")}
+    for fr in reversed(frames):
+        path = Path(fr.filename)
+        if not path.is_file():
+            continue
+        parents = path.resolve().parents
+        if any(lib in parents for lib in stdlib) or _LIBRARIES & set(path.parts):
+            continue  # the standard library's, numpy's, numba's own frames
+        try:
+            path.resolve().relative_to(package)
+        except ValueError:
+            return f" ({path.name}:{fr.lineno})"
+        return ""
+    return ""
+
+
 def run_python_loop(plant, controller, li: LoopInputs, q, theta, v, Q, V, TAU, TAU_CMD):
     """Run one chunk from the state (q, theta, v), filling Q, V, TAU, TAU_CMD in place.
 
@@ -128,16 +155,20 @@ def run_python_loop(plant, controller, li: LoopInputs, q, theta, v, Q, V, TAU, T
             TAU_CMD[k] = controller(li.T[k], qm, vm, li.QD[k], li.VD[k], li.AD[k])
         except FsmcError:
             raise
-        except Exception as exc:  # the controller's own bug: name it, with the time
+        except (Exception, SystemExit) as exc:  # the controller's own bug: name it, with the time
             name = getattr(controller, "name", type(controller).__name__)
             raise ControllerError(
                 f"controller '{name}' failed at t={li.T[k]:.6g} s: {type(exc).__name__}: {exc}"
+                + _where(exc)
             ) from exc
         if li.sat_on:
             tau = np.minimum(np.maximum(TAU_CMD[k], neg_limit), li.limit)
         else:
             tau = TAU_CMD[k].copy()
         TAU[k] = tau
+        applied = getattr(controller, "tau_applied", None)
+        if applied is not None:
+            applied[:] = tau
         Q[k] = theta
         V[k] = v
         if sig_names:

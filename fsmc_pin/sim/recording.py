@@ -25,6 +25,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..limits import is_whole, quote
+from .plotting import signal_unit
 from .result import _ARRAYS as _RESULT_ARRAYS
 
 __all__ = [
@@ -38,6 +39,7 @@ __all__ = [
     "check_memory",
     "check_record_every",
     "check_run_memory",
+    "signal_units",
     "thinned",
 ]
 
@@ -273,6 +275,28 @@ def check_run_memory(controller, n_steps: int, record_every: int, nv: int) -> di
     """:func:`check_memory` for a run of ``controller`` (its signals are recorded too)."""
     n_sig = sum(int(np.size(x)) for x in getattr(controller, "signals", {}).values())
     return check_memory(n_steps, record_every, nv, n_sig)
+
+
+def signal_units(controller, names) -> dict[str, str]:
+    """Name -> unit of the signals ``names`` a run of ``controller`` recorded.
+
+    The unit the controller's class declares (its attribute
+    ``signal_units``, a dict of non-empty strings; read with ``getattr``, so
+    any object will do), else the built-in signals' table
+    (:func:`fsmc_pin.sim.plotting.signal_unit`, for either joint type:
+    ``"rad/s or m/s"``); a signal found in neither is left out. Stored in
+    the result's metadata (:attr:`~fsmc_pin.sim.result.Result.signal_units`).
+    """
+    declared = getattr(controller, "signal_units", None)
+    declared = declared if isinstance(declared, dict) else {}
+    out = {}
+    for name in names:
+        unit = declared.get(name)
+        if not (isinstance(unit, str) and unit.strip()):
+            unit = signal_unit(name, None)
+        if unit:
+            out[str(name)] = unit
+    return out
 
 
 def thinned(result, every: int):

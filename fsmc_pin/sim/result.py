@@ -18,6 +18,13 @@ entry                     shape       meaning
 ``tau_cmd``               (N+1, nv)   torque the controller asked for
 ``signal__<name>``        (N+1, nv)   the controller's internal signal <name>
 ========================  ==========  =========================================
+
+The unit of each signal is in the metadata, ``metadata["signal_units"]``
+(name -> unit, e.g. ``{"s": "rad/s or m/s", "u_r": "N m or N"}``; read as
+:attr:`Result.signal_units`): what the controller declares in its class
+attribute ``signal_units``, else the built-in signals' table of
+:mod:`fsmc_pin.sim.plotting`; a signal of unknown unit is not listed. ``A or
+B`` reads A on a revolute joint and B on a prismatic one.
 """
 
 from __future__ import annotations
@@ -53,10 +60,25 @@ class Result:
     metadata : dict
         JSON-ready: robot spec, locked joints, perturbation record, seeds,
         controller name and parameters, simulate options, scenario name,
-        saturation report, library versions, wall time.
+        saturation report, library versions, wall time, the signals' units
+        (``signal_units``, given to the constructor or from the file).
     """
 
-    def __init__(self, *, t, q, v, qd, vd, ad, tau, tau_cmd, signals=None, metadata=None):
+    def __init__(
+        self,
+        *,
+        t,
+        q,
+        v,
+        qd,
+        vd,
+        ad,
+        tau,
+        tau_cmd,
+        signals=None,
+        metadata=None,
+        signal_units=None,
+    ):
         self.t = np.asarray(t, dtype=float)
         self.q = np.asarray(q, dtype=float)
         self.v = np.asarray(v, dtype=float)
@@ -67,12 +89,28 @@ class Result:
         self.tau_cmd = np.asarray(tau_cmd, dtype=float)
         self.signals = {k: np.asarray(val, dtype=float) for k, val in (signals or {}).items()}
         self.metadata = dict(metadata or {})
+        if signal_units is not None:
+            units = self.metadata.get("signal_units")
+            units = {**(units if isinstance(units, dict) else {}), **signal_units}
+            self.metadata["signal_units"] = {str(k): str(u) for k, u in units.items()}
 
     # -- derived -------------------------------------------------------------
     @property
     def joint_names(self) -> list[str]:
         names = self.metadata.get("joint_names")
         return list(names) if names else [f"joint{i + 1}" for i in range(self.q.shape[1])]
+
+    @property
+    def signal_units(self) -> dict[str, str]:
+        """Signal name -> unit (``metadata["signal_units"]``); a signal of unknown unit is absent.
+
+        A result saved before the units were recorded has none: the plot
+        then falls back to the built-in signals' table.
+        """
+        units = self.metadata.get("signal_units")
+        if not isinstance(units, dict):
+            return {}
+        return {k: u for k, u in units.items() if isinstance(u, str) and u}
 
     @property
     def error(self) -> np.ndarray:

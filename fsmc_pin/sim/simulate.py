@@ -119,8 +119,11 @@ def simulate(
         Scenario name recorded in the metadata.
     metadata : dict, optional
         Extra JSON-ready entries merged into the result's metadata.
-    engine : {"auto", "python", "compiled"}
-        "python": :mod:`~fsmc_pin.sim.python_loop`, the reference.
+    engine : {"auto", "python", "compiled", "debug"}
+        "python": :mod:`~fsmc_pin.sim.python_loop`, the reference (a
+        controller's law runs compiled and bounds-checked there). "debug":
+        the Python loop with the law run as plain Python (pdb and ``print``
+        work inside it; slow).
         "compiled": the same loop compiled with numba
         (:mod:`fsmc_pin.sim.compiled`; plants of one-DoF revolute,
         continuous or prismatic joints under any controller with a kernel,
@@ -173,12 +176,17 @@ def simulate(
         compiled.warm_up()  # compile (or load) once per process, outside the timing
     run = _Run(plant, controller, ref, dist, levels, seed, dt, substeps, n_steps, bounds)
     wall0 = _time.perf_counter()
+    if engine == "debug":
+        controller._law_mode = "python"  # the instance's own, removed below
     try:
         rec, sat, acc = run.execute(plan, record_every, theta, v)
     except _KernelRefused:  # the kernel refused an input: rerun in Python for its own error
         plan, fallback = None, "the kernel refused an input (rerun in Python)"
         wall0 = _time.perf_counter()
         rec, sat, acc = run.execute(None, record_every, theta, v)
+    finally:
+        if engine == "debug":
+            vars(controller).pop("_law_mode", None)
     wall = _time.perf_counter() - wall0
     a = rec.arrays
     options = {
@@ -188,7 +196,8 @@ def simulate(
         "disturbance": None if dist is None else dist.describe(),
         "reference": ref.describe() if hasattr(ref, "describe") else None,
         "divergence_factor": divergence_factor, "record_every": record_every,
-        "engine": "python" if plan is None else "compiled", "engine_fallback": fallback,
+        "engine": engine if engine == "debug" else ("python" if plan is None else "compiled"),
+        "engine_fallback": fallback,
     }  # fmt: skip
     meta = _metadata(plant, controller, scenario, options, sat.report(), wall)
     if acc is not None:
@@ -198,6 +207,7 @@ def simulate(
     return Result(
         t=rec.t, q=a["q"], v=a["v"], qd=a["qd"], vd=a["vd"], ad=a["ad"], tau=a["tau"],
         tau_cmd=a["tau_cmd"], signals=rec.signals, metadata=meta,
+        signal_units=_recording.signal_units(controller, rec.signals),
     )  # fmt: skip
 
 
@@ -445,14 +455,14 @@ def _plant_bounds(plant, saturate, divergence_factor) -> dict:
     )  # fmt: skip
 
 
-_ENGINES = ("auto", "python", "compiled")
+_ENGINES = ("auto", "python", "compiled", "debug")
 
 
 def _compiled_plan(engine, plant, controller):
     """(plan of the compiled loop or None, why not) for the engine option."""
     if engine not in _ENGINES:
         raise InputError(f"engine={engine!r}: must be one of " + ", ".join(_ENGINES))
-    if engine == "python":
+    if engine in ("python", "debug"):
         return None, None
     try:
         from . import compiled  # deferred on purpose: it imports numba (~0.4 s)

@@ -13,6 +13,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from ..control.kernel import kernel_status
 from ..errors import SimulationDiverged
 from ..sim.metrics import summary
 from ..sim.simulate import simulate
@@ -123,17 +124,22 @@ def compile_scenario_kernels(
     """Compile (or load from the disk cache) the kernels of ``scenario``'s controllers ``labels``.
 
     Returns ``(label, seconds)`` per step compiled here; a step already in
-    ``seen`` (updated), such as ``smc``'s for ``smc_bl``, is not compiled again.
+    ``seen`` (updated: adapter keys), such as one for the same law and layout, is not
+    compiled again.
     """
     seen = set() if seen is None else seen
     out = []
     for label in labels:
-        kernel = scenario.make_controller(label, nominal).kernel()
-        if kernel is None or kernel.step.py_func in seen:
+        controller = scenario.make_controller(label, nominal)
+        if not kernel_status(type(controller))[0]:
+            continue
+        binding = controller.law_binding()
+        if binding.key in seen:
             continue
         t0 = time.perf_counter()
-        kernel.step.compile(owner=label)
-        seen.add(kernel.step.py_func)
+        binding.adapter("compiled")
+        binding.adapter("checked")  # the first sample of every compiled run goes through it
+        seen.add(binding.key)
         out.append((label, time.perf_counter() - t0))
     return out
 

@@ -10,7 +10,7 @@ from .case import Case
 
 _BAD_CTRL = """
 import numpy as np
-from fsmc_pin.control import Controller, Kernel, kernel_step
+from fsmc_pin.control import Controller, control_law
 
 
 class Raises(Controller):
@@ -31,29 +31,28 @@ class NotAController:
     pass
 
 
-@kernel_step
-def step(t, q, v, qd, vd, ad, M, N, G, H, params, state, tau, sig):
-    return 0
+@control_law
+def law(q, G, tau):
+    pass
+
+
+@control_law
+def law_with_gain(q, gain, tau):
+    pass
 
 
 class NeedsNominal(Controller):
     name = "needs_nominal"
-
-    def _compute(self, t, q, v, qd, vd, ad):
-        return np.zeros(self.n)
-
-    def kernel(self):
-        return Kernel(step, np.zeros(1), needs="G")
+    law = law
 
 
 class NanParams(Controller):
     name = "nan_params"
+    law = law_with_gain
 
-    def _compute(self, t, q, v, qd, vd, ad):
-        return np.zeros(self.n)
-
-    def kernel(self):
-        return Kernel(step, np.array([np.nan]))
+    def __init__(self, robot, dt=1e-3):
+        super().__init__(robot, dt)
+        self.gain = np.nan
 """
 
 
@@ -88,6 +87,11 @@ CASES = [
     Case("cli-unknown-option", ["info", "ur5", "--frobnicate"], match="unrecognized"),
     Case("cli-unknown-robot", ["info", "no_such_robot"], match="no_such_robot"),
     Case("cli-unknown-scenario", ["run", "nowhere.toml"], match="unknown scenario"),
+    Case(
+        "cli-unknown-bundled-scenario",
+        ["scenarios", "nowhere"],
+        match=r"no bundled scenario 'nowhere' \(bundled: .*paper_two_link",
+    ),
     Case(
         "cli-unknown-controller-label",
         _run("--controller", "lqr"),
@@ -144,13 +148,13 @@ CASES = [
         "ctrl-kernel-needs-nominal",
         _run("--controller", "ctrl.py:NeedsNominal"),
         setup=_plugin,
-        match="needs 'G' but no nominal model",
+        match="its law uses G but the controller has no nominal model",
     ),
     Case(
         "ctrl-kernel-nan-params",
         _run("--controller", "ctrl.py:NanParams"),
         setup=_plugin,
-        match=r"Kernel.params \[nan\] not finite",
+        match="law 'law_with_gain' argument 'gain': holds NaN",
     ),
     # the simulation API
     Case(
@@ -227,7 +231,7 @@ CASES = [
         ),
         setup=_plugin,
         error=InputError,
-        match="has no kernel",
+        match="has no law",
     ),
     Case(
         "api-broken-kernel-named",

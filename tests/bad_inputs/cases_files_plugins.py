@@ -253,13 +253,13 @@ CASES = [
         ["gains", "two_link_payload", "--toml", "-c", "a/tuned.py:Tuned", "-c", "b/tuned.py:Tuned"],
         setup=_tuned("a/tuned.py", "b/tuned.py"),
         match=r"--controller a/tuned\.py:Tuned and --controller b/tuned\.py:Tuned both make the "
-        r"table \[controllers\.Tuned\]",
+        r"table \[controllers\.tuned\]",
     ),
     Case(
         "toml_gains_two_specs_of_one_class",
         ["gains", "two_link_payload", "--toml"]
         + ["-c", "fsmc_pin.control:AdaptiveFSMC", "-c", "fsmc_pin.control.fsmc:AdaptiveFSMC"],
-        match=r"both make the table \[controllers\.AdaptiveFSMC\]",
+        match=r"both make the table \[controllers\.fsmc\]",
     ),
     Case(
         "toml_gains_file_name_not_utf8",

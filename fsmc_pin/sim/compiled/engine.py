@@ -1,7 +1,7 @@
 """The compiled engine's Python side: what it can run, argument marshalling, write-back.
 
 :func:`plan` decides whether a (plant, controller) pair runs compiled. It
-asks the controller for its kernel (:meth:`~fsmc_pin.control.base.Controller.kernel`,
+asks the controller for its law (:attr:`~fsmc_pin.control.base.Controller.law`,
 the protocol of :mod:`fsmc_pin.control.kernel`) and never looks at the
 controller's class otherwise: a built-in controller and a user's plugin go
 through the same door.
@@ -15,7 +15,7 @@ import numba
 import numpy as np
 import pinocchio as pin
 
-from ...control.kernel import kernel_status, pack_state, unpack_state
+from ...control.kernel import kernel_status
 from ...errors import FsmcError, KernelError
 from ...model.robot import Robot
 from .loop import loop_function
@@ -41,13 +41,15 @@ class Plan:
     :func:`~fsmc_pin.sim.simulate.simulate` with the arrays it has precomputed.
     """
 
-    def __init__(self, arrays: ModelArrays, controller, kernel, step, nominal=None):
+    def __init__(self, arrays: ModelArrays, controller, binding, step, nominal=None):
         self.arrays = arrays
         self.controller = controller
-        self.kernel = kernel
+        self.binding = binding
         self.step = step
-        self.params = _vec(kernel.params)
-        self.needs = np.array([int(c in kernel.needs) for c in "MNGH"], dtype=np.int64)
+        self.needs = np.array([int(c in binding.law.needs) for c in "MNGH"], dtype=np.int64)
+        self.tau_off = int(binding.tau.start)
+        self.sig_off = np.array([e.start for e in binding.signals], dtype=np.int64)
+        self._probed = False
         n = arrays.parent.size
         if nominal is None:
             # The plant's arrays stand in, unused, so that the loop has one signature.
@@ -61,18 +63,32 @@ class Plan:
             self.ncscale = float(nominal[1].coulomb_velocity_scale)
         self.signal_names = tuple(controller.signal_names)
 
+    def _probe(self, T, qm, vm, QD, VD, AD):
+        """The first sample through the bounds-checked law, on copies (nothing changes)."""
+        b = self.binding
+        saved = (b.controller.get_state(), b.controller.tau_applied.copy())
+        try:
+            b.call(T[0], qm, vm, QD[0], VD[0], AD[0], "checked")
+        finally:
+            b.controller.set_state(saved[0])
+            b.controller.tau_applied[:] = saved[1]
+        self._probed = True
+
     def run(self, *, theta, v, T, QD, VD, AD, D, NQ, NV, Q, V, TAU, TAU_CMD, **plant):
         """Run the loop, filling Q, V, TAU, TAU_CMD in place.
 
         ``plant`` holds fv, fc, cscale, has_coulomb, limit, sat_on, center,
         inv_halfwidth, inv_vbound, euclidean, n_steps, final, substeps, h as
-        :func:`~fsmc_pin.sim.simulate.simulate` computes them.
+        :func:`~fsmc_pin.sim.simulate.simulate` computes them. The first run
+        of a plan sends its first sample through the bounds-checked law first
+        (an index outside the law's arrays is a one-line error there); after
+        every run the guard cells around the law's arrays are checked.
 
         Returns
         -------
         status : int
-            0 done, 1 diverged after integrating sample ``k``, 2 the kernel
-            refused an input at sample ``k`` (nothing usable: rerun in Python).
+            0 done, 1 diverged after integrating sample ``k``, 2 the law
+            returned a non-zero status at sample ``k`` (rerun in Python).
         k : int
         theta, v : ndarray
             Final state (the diverged one for status 1).
@@ -81,15 +97,19 @@ class Plan:
         """
         n = theta.size
         c = self.controller
-        template = c.get_state()
-        state = _vec(pack_state(template, c.state_names)).copy()
+        if not self._probed:
+            qm = _vec(theta if NQ is None else theta + NQ[0])
+            vm = _vec(v if NV is None else v + NV[0])
+            self._probe(T, qm, vm, _vec(QD), _vec(VD), _vec(AD))
+        mem = self.binding.new_mem()
+        tau_last = _vec(c.tau_applied).copy()
         theta = _vec(theta).copy()
         v = _vec(v).copy()
         SIG = np.zeros((T.size, len(self.signal_names), n))
         dummy = np.zeros((1, n))
         p = plant
         status, k = _loop()(
-            self.step, self.params, state, self.needs,
+            self.step, mem, self.tau_off, self.sig_off, tau_last, self.needs,
             self.nominal.dyn_args, self.nfv, self.nfc, self.ncscale,
             self.arrays.args, _vec(p["fv"]), _vec(p["fc"]), float(p["cscale"]),
             bool(p["has_coulomb"]), _vec(p["limit"]), bool(p["sat_on"]), _vec(p["center"]),
@@ -101,11 +121,13 @@ class Plan:
             theta, v, Q, V, TAU, TAU_CMD, SIG,
         )  # fmt: skip
         status, k = int(status), int(k)
+        self.binding.check_memory(mem, " in the compiled run")
         signals = [(name, SIG[:, r, :]) for r, name in enumerate(self.signal_names)]
         if status != 2:
             # Leave the controller as the Python loop leaves it: its last call was on
             # row k (diverged) or on the chunk's last row.
-            c.set_state(unpack_state(state, template, c.state_names))
+            self.binding.unpack(mem)
+            c.tau_applied[:] = tau_last
             last = min(k, T.size - 1)
             for name, buf in signals:
                 c.signals[name][:] = buf[last]
@@ -116,24 +138,28 @@ def _controller_name(controller) -> str:
     return getattr(controller, "name", type(controller).__name__)
 
 
-def _kernel_of(controller):
-    """The validated kernel, or None; a kernel() that raises becomes a KernelError naming it."""
+def _binding_of(controller):
+    """The controller's law binding; a KernelError names the controller on any failure."""
     name = _controller_name(controller)
     try:
-        kernel = controller.kernel()
+        return controller.law_binding()
     except FsmcError:
         raise
     except Exception as exc:
         raise KernelError(
-            f"controller '{name}': kernel() raised {type(exc).__name__}: {exc}"
-        ) from None
-    return None if kernel is None else kernel.validated(controller)
+            f"controller '{name}': binding its law raised {type(exc).__name__}: {exc}"
+        ) from exc
 
 
-def _nominal_arrays(name, kernel, n):
-    rob = kernel.nominal
-    if rob is None:
+def _nominal_arrays(name, controller, law, n):
+    if not law.needs:
         return None, None
+    rob = getattr(controller, "robot", None)
+    if rob is None:
+        raise KernelError(
+            f"controller '{name}': its law uses {', '.join(law.needs)} but the controller "
+            "has no nominal model (self.robot)"
+        )
     if type(rob) is not Robot:
         # A Robot subclass may compute M, N, G or H differently from its Pinocchio model.
         return None, (
@@ -157,16 +183,17 @@ def plan(plant, controller):
 
     Supported: a plant whose ``pin.Model`` has only one-DoF revolute,
     continuous or prismatic joints (any axis, serial or tree) and any
-    controller whose ``kernel()`` returns a kernel (a subclass that changes
-    ``_compute`` without its own ``kernel()`` runs in Python). A model-based
-    kernel's nominal model must be a plain :class:`~fsmc_pin.model.robot.Robot`
-    of the same kind of joints and the plant's joint count.
+    controller with a law (a subclass that changes ``_compute`` but inherits
+    ``law`` runs in Python). A law that uses M, N, G or H reads the
+    controller's nominal model, ``robot``, which must be a plain
+    :class:`~fsmc_pin.model.robot.Robot` of the same kind of joints and the
+    plant's joint count.
 
     Raises
     ------
     KernelError
-        If the controller's kernel is malformed or its step does not compile
-        (a broken kernel is an error, never a silent fallback).
+        If the controller's law is malformed or does not compile (a broken
+        law is an error, never a silent fallback).
     """
     name = _controller_name(controller)
     ok, why = kernel_status(type(controller))
@@ -179,20 +206,18 @@ def plan(plant, controller):
         arrays = model_arrays(model)
     except Unsupported as exc:
         return None, f"robot '{getattr(plant, 'name', '?')}': {exc}"
-    kernel = _kernel_of(controller)
-    if kernel is None:
-        return None, f"controller '{name}': kernel() returned None"
     n = arrays.parent.size
     if controller.n != n:
         return None, f"controller '{name}' is built for {controller.n} joints, the plant has {n}"
     for sig in controller.signal_names:
         if np.shape(controller.signals.get(sig)) != (n,):
             return None, f"controller '{name}': signal '{sig}' is not one value per joint"
-    nominal, why = _nominal_arrays(name, kernel, n)
+    binding = _binding_of(controller)
+    nominal, why = _nominal_arrays(name, controller, binding.law, n)
     if why:
         return None, why
-    step = kernel.step.compile(owner=name)
-    return Plan(arrays, controller, kernel, step, nominal), None
+    step = binding.adapter("compiled")
+    return Plan(arrays, controller, binding, step, nominal), None
 
 
 _PENDULUM = None
@@ -220,7 +245,7 @@ def compile_seconds() -> float | None:
 def warm_up() -> float:
     """Compile (or load from the disk cache) the loop once per process; returns seconds.
 
-    Kernels compile on their own (:meth:`~fsmc_pin.control.kernel.KernelStep.compile`)
+    Laws compile on their own (:meth:`~fsmc_pin.control.binding.LawBinding.adapter`)
     when :func:`plan` first meets them.
     """
     global _COMPILE_SECONDS

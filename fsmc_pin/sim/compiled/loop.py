@@ -25,7 +25,7 @@ import numba
 import numpy as np
 from numba import types as nt
 
-from ...control.kernel import step_signature
+from ...control.binding import adapter_signature
 from ...jit import cached_njit
 from .aba import _aba_into, _workspace
 from .terms import _coriolis_into, _dyn_workspace, _gravity_into, _mass_into, _world_kinematics
@@ -50,7 +50,7 @@ def _friction_into(vel, fv, fc, cscale, has_coulomb, out):
 
 
 def closed_loop(
-    step, params, state, needs,
+    step, mem, tau_off, sig_off, tau_last, needs,
     dm, nfv, nfc, ncscale,
     mdl, fv, fc, cscale, has_coulomb, limit, sat_on, center, inv_halfwidth, inv_vbound, euclidean,
     n_steps, final, substeps, h, T, QD, VD, AD, has_dist, D, has_noise, NQ, NV,
@@ -62,7 +62,10 @@ def closed_loop(
     sample k (theta, v hold it); 2: the step returned non-zero at sample k
     (the caller reruns in Python, which raises the controller's own error).
     needs: int64 flags (M, N, G, H) of the nominal terms to compute on the
-    nominal model ``dm`` with friction ``nfv, nfc, ncscale``.
+    nominal model ``dm`` with friction ``nfv, nfc, ncscale``. ``mem`` is the
+    law's buffer (:class:`~fsmc_pin.control.binding.LawBinding`): the torque at
+    ``tau_off``, signal r at ``sig_off[r]``; ``tau_last`` the torque last
+    applied (the law's ``tau_prev``), updated in place.
     """
     n = theta.size
     model_terms = needs[0] != 0 or needs[1] != 0 or needs[2] != 0
@@ -71,7 +74,6 @@ def closed_loop(
     N = dws[13] if model_terms else np.zeros((n, n))
     G = dws[14] if model_terms else np.zeros(n)
     H = np.zeros(n)
-    sig = np.zeros((SIG.shape[1], n))
     tau = np.empty(n)
     qm = np.empty(n)
     vm = np.empty(n)
@@ -99,15 +101,15 @@ def closed_loop(
                 _gravity_into(dm, dws, G)
         if needs[3] != 0:
             _friction_into(vm, nfv, nfc, ncscale, True, H)
-        status = step(T[k], qm, vm, QD[k], VD[k], AD[k], M, N, G, H, params, state, tau, sig)
+        status = step(T[k], qm, vm, QD[k], VD[k], AD[k], M, N, G, H, tau_last, mem)
         if status != 0:
             return 2, k
-        for r in range(sig.shape[0]):
+        for r in range(sig_off.size):
             for i in range(n):
-                SIG[k, r, i] = sig[r, i]
+                SIG[k, r, i] = mem[sig_off[r] + i]
         # -- saturation, zero-order hold, logging --------------------------------
         for i in range(n):
-            x = tau[i]
+            x = mem[tau_off + i]
             TAU_CMD[k, i] = x
             if sat_on:
                 # np.minimum(np.maximum(x, -lim), lim), NaN passing through
@@ -116,6 +118,7 @@ def closed_loop(
                 elif x > limit[i]:
                     x = limit[i]
             tau[i] = x
+            tau_last[i] = x
             TAU[k, i] = x
             Q[k, i] = theta[i]
             V[k, i] = v[i]
@@ -178,7 +181,7 @@ def loop_signature(model_args_type, dyn_args_type):
     v1, m2, m3 = nt.float64[::1], nt.float64[:, ::1], nt.float64[:, :, ::1]
     f8, i8, b1 = nt.float64, nt.int64, nt.boolean
     return nt.Tuple((i8, i8))(
-        nt.FunctionType(step_signature()), v1, v1, nt.int64[::1],
+        nt.FunctionType(adapter_signature()), v1, i8, nt.int64[::1], v1, nt.int64[::1],
         dyn_args_type, v1, v1, f8,
         model_args_type, v1, v1, f8, b1, v1, b1, v1, v1, v1, b1,
         i8, b1, i8, f8, v1, m2, m2, m2, b1, m2, b1, m2, m2,
@@ -194,7 +197,7 @@ def loop_function(model_args_type, dyn_args_type):
     global _LOOP
     if _LOOP is None:
         here = Path(__file__).parent
-        sources = sorted(here.glob("*.py")) + [Path(step_signature.__code__.co_filename)]
+        sources = sorted(here.glob("*.py")) + [Path(adapter_signature.__code__.co_filename)]
         _LOOP = cached_njit(
             closed_loop, loop_signature(model_args_type, dyn_args_type), sources=sources
         )

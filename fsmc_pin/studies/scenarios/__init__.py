@@ -49,7 +49,13 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-__all__ = ["Scenario", "load_scenario", "bundled_scenarios"]
+__all__ = [
+    "Scenario",
+    "load_scenario",
+    "bundled_scenarios",
+    "bundled_scenario_text",
+    "controller_label",
+]
 
 # -- the schema -------------------------------------------------------------
 # Each entry: key -> (type, required[, rule]). Types: "float" (int accepted,
@@ -404,9 +410,7 @@ class Scenario:
                     f"and no such controller in the registry (or give 'module:Class' or "
                     f"'file.py:Class')"
                 ) from None
-            label = getattr(info.cls, "name", None) or info.cls.__name__.lower()
-            if label == "controller":  # the base class's placeholder name
-                label = info.cls.__name__.lower()
+            label = controller_label(info.cls)
         if label in self.controllers:
             raise ScenarioError(f"{where}: the scenario already has a controller '{label}'")
         entry = _check_controller(label, table, where, base)
@@ -511,6 +515,35 @@ def bundled_scenarios() -> list[str]:
     )
 
 
+def bundled_scenario_text(name: str) -> str:
+    """The TOML text of the bundled scenario ``name``, exactly as shipped (comments too).
+
+    Read from the package's data (``importlib.resources``), so it works from
+    a wheel as from the repository. Saved to a file, it is a scenario that
+    ``fsmc-pin run FILE`` runs like the bundled one.
+
+    Raises
+    ------
+    ScenarioError
+        If ``name`` is not a bundled scenario, listing the bundled ones.
+    """
+    known = bundled_scenarios()
+    if name not in known:
+        raise ScenarioError(f"no bundled scenario {name!r} (bundled: {', '.join(known)})")
+    return (_bundled_dir() / f"{name}.toml").read_text(encoding="utf-8")
+
+
+def controller_label(cls) -> str:
+    """The default ``[controllers.LABEL]`` of a controller class: its registry name.
+
+    ``cls.name`` (``Controller.name``, e.g. ``fsmc``, ``terminal_smc``); the
+    class name in lower case for a class that keeps the base class's
+    placeholder ``"controller"``.
+    """
+    label = getattr(cls, "name", None) or cls.__name__.lower()
+    return cls.__name__.lower() if label == "controller" else str(label)
+
+
 def load_scenario(spec) -> Scenario:
     """Load a bundled scenario by name, or a scenario TOML file by path.
 
@@ -521,8 +554,7 @@ def load_scenario(spec) -> Scenario:
     """
     text = os.fspath(spec)
     if text in bundled_scenarios():
-        res = _bundled_dir() / f"{text}.toml"
-        raw = res.read_text(encoding="utf-8")
+        raw = bundled_scenario_text(text)
         source, base = f"{text}.toml", None
     else:
         path = Path(text).expanduser()
