@@ -266,7 +266,7 @@ def test_unsupported_cases_fall_back_or_say_why():
         def _compute(self, t, q, v, qd, vd, ad):
             return np.zeros(self.n)
 
-    with pytest.raises(InputError, match="has no kernel"):
+    with pytest.raises(InputError, match="has no law"):
         simulate(plant, Zero(plant), ref, 0.05, engine="compiled")
 
     # A joint type without a compiled model (a spherical joint).
