@@ -109,7 +109,7 @@ CASES = [
         "ctrl-wrong-torque-shape",
         _run("--controller", "ctrl.py:WrongShape"),
         setup=_plugin,
-        match=r"controller 'wrong_shape' failed at t=0 s",
+        match=r"controller 'wrong_shape' returned a torque of shape \(5,\); expected \(2,\)",
     ),
     Case(
         "ctrl-not-a-controller",
