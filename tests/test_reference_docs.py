@@ -135,7 +135,7 @@ def test_simulate_and_the_public_objects_are_in_the_api_manual():
         "Scenario.run",
     ):
         assert f"\n### `{name}`\n" in API, name
-    assert "architecture.md" in _section(API, "### The kernel protocol")
+    assert "architecture.md" in _section(API, "### The law protocol")
 
 
 def test_the_example_scenario_loads_and_runs(tmp_path):
