@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ControllerError, FsmcError
+from ..errors import ControllerError, FsmcError, user_code_location
 
 __all__ = ["LoopInputs", "run_python_loop"]
 
@@ -102,31 +102,10 @@ def _rk4(plant, li: LoopInputs, q, theta, v, tau, j):
     return q, theta, v, j
 
 
-_LIBRARIES = {"numpy", "numba", "llvmlite", "pinocchio", "scipy"}
-
-
 def _where(exc: BaseException) -> str:
-    """`` (file.py:N)``: the innermost frame of the traceback outside fsmc_pin, if any."""
-    import sysconfig
-    import traceback
-    from pathlib import Path
-
-    package = Path(__file__).resolve().parents[1]
-    frames = traceback.extract_tb(exc.__traceback__)
-    stdlib = {Path(sysconfig.get_paths()[k]).resolve() for k in ("stdlib", "platstdlib")}
-    for fr in reversed(frames):
-        path = Path(fr.filename)
-        if not path.is_file():
-            continue
-        parents = path.resolve().parents
-        if any(lib in parents for lib in stdlib) or _LIBRARIES & set(path.parts):
-            continue  # the standard library's, numpy's, numba's own frames
-        try:
-            path.resolve().relative_to(package)
-        except ValueError:
-            return f" ({path.name}:{fr.lineno})"
-        return ""
-    return ""
+    """`` (file.py:N)``: where in the user's code ``exc`` was raised, if it was."""
+    loc = user_code_location(exc)
+    return f" ({loc})" if loc else ""
 
 
 def run_python_loop(plant, controller, li: LoopInputs, q, theta, v, Q, V, TAU, TAU_CMD):
