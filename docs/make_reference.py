@@ -23,15 +23,17 @@ import re
 import sys
 from pathlib import Path
 
-from fsmc_pin import limits
+from fsmc_pin import limits, testing
 from fsmc_pin import log as log_module
 from fsmc_pin import threads as threads_module
 from fsmc_pin.analysis import gains as gains_module
 from fsmc_pin.control import gain_rule, registry
+from fsmc_pin.control.kernel import kernel_status
 from fsmc_pin.io import write_atomic
 from fsmc_pin.model import robot as robot_module
 from fsmc_pin.sim import disturbances, result, simulate, trajectories
 from fsmc_pin.studies import scenarios
+from fsmc_pin.testing import REQUIRES, RULES
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -387,13 +389,14 @@ def _controllers() -> list[str]:
         "[controllers.md](controllers.md).",
         "",
         table(
-            ["name", "class", "model-based", "compiled", "summary"],
+            ["name", "class", "model-based", "law (both engines)", "summary"],
             [
                 [
                     code(i["name"]),
                     code(i["class"]),
                     "yes" if i["model_based"] else "no",
-                    "yes" if i["compiled"] else "no",
+                    # whether it has a law, not this machine's compile record
+                    "yes" if kernel_status(registry.CONTROLLERS[i["name"]])[0] else "no",
                     rst_to_md(i["doc"]),
                 ]
                 for i in infos
@@ -431,6 +434,43 @@ def _controllers() -> list[str]:
     return out
 
 
+def _contract() -> list[str]:
+    out = [
+        "## Contract check",
+        "",
+        "`fsmc_pin.testing` checks a controller (yours or a built-in) against the",
+        "contract the engines, sweeps and results rely on, after scikit-learn's",
+        "`check_estimator`; the command line's door is",
+        "`fsmc-pin check-controller SPEC [--robot ROBOT]` (exit status 1 if a rule",
+        "fails). In a test suite:",
+        "",
+        "```python",
+        "from fsmc_pin.testing import parametrize_with_checks",
+        "",
+        '@parametrize_with_checks(["my_controller.py:MyController"])',
+        "def test_contract(controller, check):",
+        "    check(controller)",
+        "```",
+        "",
+        "The rules, in the order they run (`fsmc_pin.testing.RULES`); a rule whose",
+        "prerequisite fails is skipped, naming it (`REQUIRES`):",
+        "",
+        table(
+            ["rule", "checks", "needs"],
+            [
+                [code(name), rst_to_md(summary(fn)), ", ".join(code(r) for r in REQUIRES[name])]
+                for name, fn in RULES.items()
+            ],
+        ),
+        "",
+    ]
+    for fn in (testing.check_controller, testing.parametrize_with_checks):
+        out += function_doc(fn, fn.__name__)
+    out += _class_doc(testing.ControllerReport, "ControllerReport", ["raise_for_failures"])
+    out += _class_doc(testing.ControllerCheckError, "ControllerCheckError")
+    return out
+
+
 def _gain_rule() -> list[str]:
     """The gain-rule section: gain_scales, suggest_gains and every GainScales field's unit."""
     cls = gain_rule.GainScales
@@ -457,6 +497,20 @@ def _gain_rule() -> list[str]:
     ]
     out += [table(["field", "type", "unit", "meaning"], rows), ""]
     out += [methods_table(cls, ("nv", "bandwidth")), ""]
+    out += [
+        "The rule's pieces, in `fsmc_pin.control.gain_rule`, for a plugin's",
+        "`suggest_params` to state its gains in the same terms as the built-ins':",
+        "",
+    ]
+    helpers = (
+        gain_rule.error_gains,
+        gain_rule.torque_gains,
+        gain_rule.model_free_bound,
+        gain_rule.model_based_bound,
+        gain_rule.boundary_layer,
+    )
+    for fn in helpers:
+        out += function_doc(fn, fn.__name__, level="####")
     return out
 
 
@@ -673,6 +727,7 @@ def api_markdown() -> str:
     parts = [
         ("Robots", _robots),
         ("Controllers", _controllers),
+        ("Contract check", _contract),
         ("Gain rule", _gain_rule),
         ("References", _references),
         ("Disturbances", _disturbances),

@@ -9,7 +9,8 @@ Code a user wrote (a controller plugin) may fail in any way, not only with
 these: :func:`code_kind` tells whose a traceback's file is (fsmc_pin's, a
 library's, a plugin's that :func:`note_plugin_code` noted), so that such a
 failure is refused naming the user's file and line (:func:`user_code_location`,
-:func:`plugin_fault`) and only fsmc_pin's own are called its bugs.
+:func:`plugin_fault`, :func:`plugin_label`) and only fsmc_pin's own are called
+its bugs.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ __all__ = [
     "note_plugin_code",
     "user_code_location",
     "plugin_fault",
+    "plugin_label",
     "exit_call",
     "shown_file",
 ]
@@ -62,13 +64,17 @@ class ControllerError(GainError):
 
 
 class PluginError(ControllerError):
-    """A controller plugin's own code failed while fsmc_pin loaded or built it.
+    """A controller plugin's own code failed while fsmc_pin loaded, built or asked it.
 
     It raised, called ``sys.exit``, or broke the controller protocol (an
     ``__init__`` that skips ``super().__init__``, a ``params()`` that is not
-    JSON). The message names the controller and, where there is one, the
-    file and line of the plugin at fault: ``controller 'mine' (mine.py:42):
-    ZeroDivisionError: division by zero``.
+    JSON): at import, in ``__init__``, in ``params()`` (also when
+    ``simulate`` records it) or in ``suggest_params``. The message names the
+    controller and, where there is one, the file and line of the plugin at
+    fault: ``controller 'mine' (mine.py:42): ZeroDivisionError: division by
+    zero``, ``controller 'mine' (mine.py:7) called sys.exit(0)``. The command
+    line prints it as one line and exits with status 2. (A failure during a
+    run is a :class:`ControllerError` naming the time the same way.)
     """
 
 
@@ -227,6 +233,16 @@ def user_code_location(exc: BaseException) -> str | None:
     """
     user = [f for f in _frames(exc) if f[2] in ("plugin", "other")]
     return _at(user[-1]) if user else None
+
+
+def plugin_label(exc: BaseException) -> str | None:
+    """The name of the plugin whose noted code ``exc``'s traceback passed through last.
+
+    The label it was last built under (:func:`note_plugin_code`), else its
+    spec; None when the traceback passes through no noted plugin file.
+    """
+    names = [_plugin_name(f[0]) for f in _frames(exc) if f[2] == "plugin"]
+    return names[-1] if names else None
 
 
 def exit_call(exc: SystemExit) -> str:

@@ -103,6 +103,8 @@ def test_compare_auto_gains_from_the_command_line(tmp_path, scenario, capsys):
     rows = json.loads(capsys.readouterr().out)
     assert {r["gains"] for r in rows} == {"auto"}
     assert all(r["params"]["kp"] for r in rows)
+    # --no-figures: no PNG anywhere, the sweep folders' boxplots and histograms included.
+    assert sorted((tmp_path / "c").rglob("*.png")) == []
 
 
 @pytest.mark.parametrize(

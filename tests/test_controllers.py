@@ -75,10 +75,7 @@ def test_every_controller_returns_n_torques(robots, robot_name, name):
     for sig in c.signal_names:
         assert c.signals[sig].shape == (n,)
         assert np.all(np.isfinite(c.signals[sig]))
-    # params() is JSON-ready and rebuilds the same controller
-    c.reset()
-    again = make_controller(name, robot, **c.params())
-    np.testing.assert_array_equal(again(0.0, q, v, qd, vd, ad), c(0.0, q, v, qd, vd, ad))
+    # params(), reset() and the state: the contract check (tests/test_contract.py).
 
 
 @pytest.mark.parametrize("name", ["fsmc", "fuzzy_smc", "pd"])
@@ -198,20 +195,6 @@ def test_ds_estimate_is_a_filtered_backward_difference(ds_init):
     c(0.0, z, z, z, a, z)
     c(dt, z, z, a * dt, a, z)
     np.testing.assert_allclose(c.signals["ds"], rate, rtol=1e-9)
-
-
-def test_reset_restores_the_initial_state(robots):
-    robot = robots["two_link_payload"]
-    q, v, qd, vd, ad = _state(2, seed=5)
-    for cls, kw in [(AdaptiveFSMC, PARAMS["fsmc"]), (FuzzySMC, PARAMS["fuzzy_smc"])]:
-        c = cls(robot, **kw)
-        first = c(0.0, q, v, qd, vd, ad).copy()
-        for k in range(1, 20):
-            c(k * 1e-3, q + 0.02 * k, v, qd, vd, ad)
-        assert np.any(c.signals["ds"] != 0)
-        c.reset()
-        np.testing.assert_array_equal(c(0.0, q, v, qd, vd, ad), first)
-        np.testing.assert_array_equal(c.signals["ds"], 0.0)
 
 
 def test_fuzzy_smc_has_a_fixed_kr(robots):

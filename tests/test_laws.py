@@ -12,7 +12,7 @@ from reference_laws import reference
 
 from fsmc_pin import load_robot, load_scenario
 from fsmc_pin.analysis.gains import gain_scales
-from fsmc_pin.control import CONTROLLERS, Controller, as_gain, control_law
+from fsmc_pin.control import CONTROLLERS, Controller, as_gain, binding, control_law
 from fsmc_pin.control.kernel import PROTOCOL_VERSION, kernel_status
 from fsmc_pin.errors import ControllerError, KernelError
 from fsmc_pin.sim.simulate import simulate
@@ -135,18 +135,24 @@ def _good(q, kp, tau, s):
         tau[i] = -kp[i] * q[i]
 
 
-def test_a_law_writing_outside_its_arrays_is_one_error_in_both_engines(two_link):
+def test_a_law_writing_outside_its_arrays_is_one_error_in_both_engines(two_link, monkeypatch):
     cls = _plugin(_writes_past_tau)
     for engine in ("python", "compiled"):
         with pytest.raises(KernelError, match="law '_writes_past_tau' indexes outside its arrays"):
             simulate(two_link, cls(two_link), lambda t: (np.zeros(2),) * 3, 0.01, engine=engine)
-    # The guard cells catch it too where no bounds check runs (the debug engine runs numpy).
-    ctrl = cls(two_link)
-    b = ctrl.law_binding()
+    # The loop's adapter is bounds-checked: it writes nothing and returns the status
+    # that makes the run be redone in Python (which reports it, above).
+    args = (0.0, *(np.ones(2),) * 5, *(np.zeros((2, 2)),) * 2, *(np.zeros(2),) * 3)
+    b = cls(two_link).law_binding()
     mem = b.new_mem()
-    b.adapter("compiled")(
-        0.0, *(np.ones(2),) * 5, *(np.zeros((2, 2)),) * 2, *(np.zeros(2),) * 3, mem
-    )
+    assert b.adapter("compiled")(*args, mem) == binding.LAW_RAISED
+    b.check_memory(mem)  # untouched
+    # The guard cells catch it where no bounds check runs (here: the loop's law compiled
+    # without them, as a jitted helper of the law would be).
+    monkeypatch.setattr(binding, "LOOP_BOUNDS_CHECK", False)
+    b = cls(two_link).law_binding()
+    mem = b.new_mem()
+    assert b.adapter("compiled")(*args, mem) == 0
     with pytest.raises(KernelError, match=r"wrote outside its arrays \(past 'tau'\)"):
         b.check_memory(mem)
 

@@ -222,15 +222,6 @@ def test_fsmc_i_removes_the_gravity_offset_of_fsmc():
 
 # --- both engines ---------------------------------------------------------------------------
 
-TWO_LINK = {
-    "sta": dict(kp=55.0, kd=22.0, L=200.0, inertia=3.0),
-    "tdc": dict(mbar=[0.5, 0.2], kp=25.0, kd=10.0),
-    "ismc": dict(kp=25.0, kd=10.0, k=30.0),
-    "ismc_bl": dict(kp=25.0, kd=10.0, k=30.0, phi=0.2),
-    "fsmc_i": dict(kp=55.0, kd=22.0, k=50.0),
-    "fsmc_i_bounded": dict(kp=55.0, kd=22.0, k=50.0, integral_limit=5.0),
-}
-
 
 def _assert_same(a, b, atol=1e-9):
     for name in ("q", "v", "tau"):
@@ -239,30 +230,6 @@ def _assert_same(a, b, atol=1e-9):
     for name in a.signals:
         x, y = a.signals[name], b.signals[name]
         np.testing.assert_allclose(y, x, rtol=0, atol=atol * max(1.0, np.abs(x).max()))
-
-
-@pytest.mark.parametrize("label", sorted(TWO_LINK))
-def test_compiled_engine_reproduces_the_python_engine(label):
-    name = label.split("_b")[0]
-    sc = load_scenario("paper_two_link")
-    ctrls, runs = {}, {}
-    # On this coupled arm the STA's |s|^(1/2) and TDC's velocity difference amplify the
-    # engines' last-bit plant differences once the arm slides (to ~1e-6 of the torque);
-    # their whole runs are compared on one joint below, and their kernels on identical inputs.
-    duration = 0.15 if name in ("sta", "tdc") else 2.0
-    for engine in ("python", "compiled"):
-        ctrls[engine] = make_controller(name, sc.nominal_robot(), **TWO_LINK[label])
-        plant = sc.plant(sc.nominal_robot())
-        options = sc.simulate_options(2)
-        runs[engine] = simulate(
-            plant, ctrls[engine], sc.make_reference(), duration, engine=engine, **options
-        )
-    assert runs["compiled"].metadata["simulate"]["engine"] == "compiled"
-    _assert_same(runs["python"], runs["compiled"])
-    p, c = ctrls["python"].get_state(), ctrls["compiled"].get_state()
-    assert p.keys() == c.keys()
-    for key in p:
-        np.testing.assert_allclose(c[key], p[key], rtol=1e-9, atol=1e-12, err_msg=key)
 
 
 @pytest.mark.parametrize(

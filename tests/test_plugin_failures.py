@@ -16,9 +16,14 @@ import sys
 import textwrap
 
 import pytest
+from two_link_scenario import two_link_scenario
 
+from fsmc_pin import cli, errors, load_robot, simulate, suggest_gains
+from fsmc_pin.cli import EXIT_CODES
+from fsmc_pin.control import Controller
 from fsmc_pin.control.registry import checked_params, resolve_controller
-from fsmc_pin.errors import PluginError, plugin_fault
+from fsmc_pin.errors import ControllerError, PluginError, plugin_fault
+from fsmc_pin.sim.trajectories import paper_two_link_reference
 
 HEAD = """\
 import sys
@@ -165,15 +170,13 @@ class Mine(Controller):
 """
 
 
-def _names_the_exit(line: str, at: int) -> bool:
+def _names_the_exit(line: str, at: int, label: str = "mine") -> bool:
     """Whether ``line`` refuses mine.py's sys.exit(0) at line ``at`` during the run.
 
-    In the command line's words (``called sys.exit(0)``), or in the Python
-    engine's, which name the simulated time too (``failed at t=...: SystemExit: 0``).
+    In the words of every other plugin's ``sys.exit`` (``called sys.exit(0)``),
+    whichever part of fsmc_pin caught it; the Python engine adds the time.
     """
-    if f"controller 'mine' (mine.py:{at}) called sys.exit(0)" in line:
-        return True
-    return "controller 'mine' failed at t=" in line and f"SystemExit: 0 (mine.py:{at})" in line
+    return f"controller '{label}' (mine.py:{at}) called sys.exit(0)" in line
 
 
 def _plugin(folder, body: str) -> int:
@@ -317,8 +320,7 @@ def test_exit_with_debug_shows_the_traceback_and_is_no_success(tmp_path):
     code, err = _run(tmp_path, "mine.py:Mine", "--debug")
     assert code not in (0, 3), err
     assert "Traceback (most recent call last):" in err, err
-    assert f"mine.py:{line}" in err[-1], err
-    assert "sys.exit(0)" in err[-1] or "SystemExit: 0" in err[-1], err
+    assert f"(mine.py:{line}) called sys.exit(0) at t=" in err[-1], err
 
 
 def test_exit_in_a_gain_rule_is_a_refusal(tmp_path):
@@ -411,3 +413,175 @@ def test_checked_params_accepts_what_results_store():
     assert checked_params(Fine())["kp"] == [1.0, 2.0]
     with pytest.raises(PluginError, match=r"params\(\) gives 'table'\['a'\]\[1\] as set"):
         checked_params(Nested())
+
+
+# -- the label a controller is given, a params() that fails when simulate records it,
+# -- a gain rule's own bug, and the documents that say so.
+
+
+def _labelled_scenario(folder, label: str = "custom") -> str:
+    """scenario.toml in ``folder``: mine.py:Mine under ``[controllers.LABEL]``; its name."""
+    controllers = f'[controllers.{label}]\ncontroller = "mine.py:Mine"\n'
+    text = two_link_scenario(
+        name="labelled", description="a plugin under a label", duration=0.02,
+        controllers=controllers,
+    )  # fmt: skip
+    (folder / "scenario.toml").write_text(text)
+    return "scenario.toml"
+
+
+@pytest.mark.parametrize("command", ["run", "sweep"])
+def test_an_exit_in_the_run_names_the_scenario_s_label(tmp_path, command):
+    line = _plugin(tmp_path, EXIT_IN_COMPUTE)  # its class's name is "mine"
+    scenario = _labelled_scenario(tmp_path)
+    if command == "run":
+        code, err = _cli(tmp_path, "run", scenario, "--controller", "custom", "--out", "out")
+    else:  # in worker processes, which are given no metadata: the plugin's noted label
+        code, err = _cli(tmp_path, "sweep", scenario, "-n", "2", "-j", "2", "-c", "custom",
+                         "--out", "sw")  # fmt: skip
+    assert code == 2 and len(err) == 1, err
+    assert _names_the_exit(err[0], line, "custom"), err
+    assert "'mine'" not in err[0], err
+
+
+def test_an_exception_in_the_run_names_the_scenario_s_label(tmp_path):
+    line = _plugin(
+        tmp_path,
+        """
+        class Mine(Controller):
+            name = "mine"
+
+            def _compute(self, t, q, v, qd, vd, ad):
+                return np.zeros(self.n) + {}["gain"]  # <-
+        """,
+    )
+    code, err = _cli(tmp_path, "run", _labelled_scenario(tmp_path), "--out", "out")
+    assert code == 2 and len(err) == 1, err
+    assert f"controller 'custom' failed at t=0 s: KeyError: 'gain' (mine.py:{line})" in err[0], err
+
+
+class _Unnoted(Controller):
+    """A controller of no plugin file: its errors name the label given, else its name."""
+
+    name = "unnoted"
+
+    def _compute(self, t, q, v, qd, vd, ad):
+        raise ValueError("no torque")
+
+
+@pytest.mark.parametrize(
+    "metadata, named", [(None, "unnoted"), ({"controller_label": "lab"}, "lab")]
+)
+def test_simulate_names_the_controller_by_its_label_when_given(metadata, named):
+    robot = load_robot("two_link_payload")
+    ctrl = _Unnoted(load_robot("two_link_payload"))
+    ref = paper_two_link_reference()
+    with pytest.raises(
+        ControllerError, match=rf"^controller '{named}' failed at t=0 s: ValueError"
+    ):
+        simulate(robot, ctrl, ref, 0.01, engine="python", metadata=metadata)
+
+
+PARAMS_FAIL_AFTER_THE_RUN = """
+class Mine(Controller):
+    name = "mine"
+
+    def __init__(self, robot, dt=1e-3):
+        super().__init__(robot, dt)
+        self.steps = 0
+
+    def params(self):
+        return {"dt": self.dt, "gain": 1.0 / (1 - bool(self.steps))}  # <-
+
+    def _compute(self, t, q, v, qd, vd, ad):
+        self.steps += 1
+        return np.zeros(self.n)
+"""
+
+
+def test_a_params_that_fails_after_the_run_is_a_refusal_not_lost_gains(tmp_path):
+    line = _plugin(tmp_path, PARAMS_FAIL_AFTER_THE_RUN)  # passes make_controller's check
+    code, err = _run(tmp_path)
+    assert code == 2 and len(err) == 1, err
+    assert (
+        f"controller 'mine' (mine.py:{line}): params(): ZeroDivisionError: float division by zero"
+        in err[0]
+    ), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_simulate_refuses_a_params_that_is_not_json(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    line = _plugin(tmp_path, CASES[6][1])  # params-not-json
+    cls = resolve_controller("mine.py:Mine").cls
+    robot = load_robot("two_link_payload")
+    ctrl = cls(load_robot("two_link_payload"))  # built directly: no registry check before
+    expected = rf"^controller 'lab' \(mine.py:{line}\): params\(\) gives 'kp' as ndarray"
+    with pytest.raises(PluginError, match=expected):
+        simulate(robot, ctrl, paper_two_link_reference(), 0.01, engine="python",
+                 metadata={"controller_label": "lab"})  # fmt: skip
+
+
+GAIN_RULE = """
+class Mine(Controller):
+    name = "mine"
+
+    def __init__(self, robot, kp=1.0, dt=1e-3):
+        super().__init__(robot, dt)
+        self.kp = kp
+
+    @classmethod
+    def suggest_params(cls, scales):
+        {body}  # <-
+
+    def _compute(self, t, q, v, qd, vd, ad):
+        return np.zeros(self.n)
+"""
+
+
+def test_an_exception_in_a_gain_rule_names_its_file_and_line(tmp_path):
+    line = _plugin(tmp_path, GAIN_RULE.format(body='return {"kp": {}["kp"]}'))
+    code, err = _cli(tmp_path, "gains", "two_link_payload", "-c", "mine.py:Mine")
+    assert code == 2 and len(err) == 1, err
+    assert (
+        f"controller 'mine.py:Mine' (mine.py:{line}): suggest_params: KeyError: 'kp'" in err[0]
+    ), err
+
+
+def test_an_exit_in_a_gain_rule_is_a_plugin_error_in_python(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    line = _plugin(tmp_path, GAIN_RULE.format(body="sys.exit(3)"))
+    robot = load_robot("two_link_payload")
+    with pytest.raises(PluginError, match=rf"\(mine.py:{line}\) called sys.exit\(3\)"):
+        suggest_gains(robot, "mine.py:Mine", samples=10)
+
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _readme_row(status: int) -> str:
+    with open(os.path.join(ROOT, "README.md"), encoding="utf-8") as f:
+        return next(line for line in f if line.startswith(f"| {status} |"))
+
+
+def test_the_exit_statuses_are_documented_alike():
+    checks = EXIT_CODES[1].partition("(")[2].rstrip(")").split(", ")  # fsmc-pin check, ...
+    commands = [c.removeprefix("fsmc-pin ") for c in checks]
+    assert commands == ["check", "check-controller"]
+    for command in commands:
+        assert f"`fsmc-pin {command}`" in _readme_row(1)
+        assert f"``{command}``" in cli.__doc__
+    assert "``check``\nonly" not in cli.__doc__ and "only" not in _readme_row(1)
+    assert "`PluginError`" in _readme_row(2) and "PluginError" in cli.__doc__
+
+
+def test_every_error_kind_and_exit_status_is_in_the_troubleshooting_page():
+    with open(os.path.join(ROOT, "docs", "troubleshooting.md"), encoding="utf-8") as f:
+        text = f.read()
+    kinds = [n for n in errors.__all__ if isinstance(getattr(errors, n), type)]
+    assert "PluginError" in kinds
+    for name in kinds:
+        assert f"`{name}`" in text, name
+    for status in EXIT_CODES:
+        assert f"| {status} |" in text, status
+    assert "docs/troubleshooting.md" in open(os.path.join(ROOT, "README.md")).read()

@@ -240,14 +240,27 @@ def test_broken_kernel_is_a_clear_error(tmp_path, capsys, monkeypatch):
             fsmc_pin.simulate(robot, ctrl, ref, 0.01, engine=engine)
 
 
-def test_controllers_json_lists_builtins_and_plugins(plugin_dir, capsys):
-    assert main(["controllers", "--json", f"{plugin_dir / 'my_pd.py'}:MyPD"]) == 0
+def test_controllers_json_lists_builtins_and_plugins(plugin_dir, capsys, monkeypatch, tmp_path):
+    # A new cache folder: no law has compiled there, so none is listed as compiled.
+    monkeypatch.setenv("FSMC_PIN_CACHE_DIR", str(tmp_path / "cache"))
+    spec = f"{plugin_dir / 'my_pd.py'}:MyPD"
+    assert main(["controllers", "--json", spec]) == 0
     rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
     for name in ("fsmc", "fuzzy_smc", "smc", "smc_bl", "pd", "pd_gravity", "ctc"):
-        assert rows[name]["origin"] == "built-in" and rows[name]["compiled"] is True
+        assert rows[name]["origin"] == "built-in" and rows[name]["compiled"] is None
+        assert "not been compiled yet" in rows[name]["compiled_why_not"]
     assert rows["smc"]["model_based"] is True and rows["fsmc"]["model_based"] is False
-    mine = rows[f"{plugin_dir / 'my_pd.py'}:MyPD"]
-    assert mine["origin"] == "path" and mine["compiled"] and mine["model_based"]
+    mine = rows[spec]
+    assert mine["origin"] == "path" and mine["compiled"] is None and mine["model_based"]
+    # --compile with a SPEC compiles that one only; then it (and only it) is "compiled".
+    assert main(["controllers", "--json", "--compile", spec]) == 0
+    rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
+    assert rows[spec]["compiled"] is True and rows["pd"]["compiled"] is None
+    # An edited law has no record: not compiled yet, until it compiles again.
+    file = plugin_dir / "my_pd.py"
+    file.write_text(file.read_text() + "\n# edited\n")
+    assert main(["controllers", "--json", spec]) == 0
+    assert {r["name"]: r for r in json.loads(capsys.readouterr().out)}[spec]["compiled"] is None
     params = {p["name"]: p for p in mine["parameters"]}
     assert params["kp"] == {"name": "kp", "required": False, "default": 55.0, "unit": "N m/rad"}
     fsmc = {p["name"]: p for p in rows["fsmc"]["parameters"]}
@@ -266,9 +279,10 @@ def test_entry_point_plugin_found_by_short_name(capsys, tmp_path):
         pytest.skip("pip install ./examples/own_controller to run this test")
     info = resolve_controller("terminal_smc")
     assert info.origin == "entry point" and info.cls.__name__ == "TerminalSMC"
-    assert main(["controllers", "--json"]) == 0
+    assert main(["controllers", "--json", "--compile", "terminal_smc"]) == 0
     rows = {r["name"]: r for r in json.loads(capsys.readouterr().out)}
-    assert rows["terminal_smc"]["origin"] == "entry point" and rows["terminal_smc"]["compiled"]
+    assert rows["terminal_smc"]["origin"] == "entry point"
+    assert rows["terminal_smc"]["compiled"] is True
     argv = ["run", "paper_two_link", "--controller", "terminal_smc", "--duration", "0.5"]
     assert main(argv + ["--json", "--out", str(tmp_path)]) == 0
     summary = json.loads(capsys.readouterr().out)

@@ -160,32 +160,6 @@ def test_estimates_stay_in_their_bounds_when_adaptation_is_aggressive():
     assert all(_feasible(ctrl, row, tol=1e-12) for row in est[::25])
 
 
-def _assert_same(a, b, tol=1e-9):
-    for name in ("q", "v", "tau", "tau_cmd"):
-        x, y = getattr(a, name), getattr(b, name)
-        np.testing.assert_allclose(y, x, rtol=0, atol=tol * max(1.0, np.abs(x).max()), err_msg=name)
-    assert list(a.signals) == list(b.signals)
-    for name, x in a.signals.items():
-        scale = max(1.0, np.abs(x).max())
-        np.testing.assert_allclose(b.signals[name], x, rtol=0, atol=tol * scale, err_msg=name)
-    assert a.metadata["simulate"]["engine"] == "python"
-    assert b.metadata["simulate"]["engine"] == "compiled"
-
-
-@pytest.mark.parametrize("arm, duration", [("two_link_payload", 2.0), ("scara3", 1.0)])
-def test_compiled_engine_reproduces_the_python_engine(arm, duration):
-    plant = load_robot(arm).perturbed(mass=0.3, friction=0.2)
-    ref = MultiSine(np.zeros(plant.nv), [(j, 0.2, 1.5 + j, 0.3 * j) for j in range(plant.nv)])
-    runs, ctrls = {}, {}
-    for engine in ("python", "compiled"):
-        ctrls[engine] = _controller(load_robot(arm), gamma=50.0)
-        runs[engine] = simulate(plant, ctrls[engine], ref, duration, engine=engine)
-    _assert_same(runs["python"], runs["compiled"])
-    p, c = ctrls["python"].get_state()["theta_hat"], ctrls["compiled"].get_state()["theta_hat"]
-    np.testing.assert_allclose(c, p, rtol=0, atol=1e-9 * np.abs(p).max())
-    assert np.abs(p - ctrls["python"].theta_nominal).max() > 1e-3  # it did adapt
-
-
 def test_state_reset_and_the_nominal_model_rules():
     robot = load_robot("two_link_payload")
     ctrl = _controller(robot)

@@ -19,7 +19,7 @@ import numpy as np
 from .. import limits
 from ..control.gain_rule import DEFAULT_BANDWIDTH_HZ, GainScales
 from ..control.registry import resolve_controller
-from ..errors import FsmcError, GainError, InputError
+from ..errors import FsmcError, GainError, InputError, PluginError, exit_call, user_code_location
 from ._dynamics import RobotDynamics
 from .closed_form import DEFAULT_VELOCITY
 
@@ -214,10 +214,8 @@ def suggest_gains(
         params = rule(scales)
     except FsmcError as exc:
         raise GainError(f"controller '{name}': suggest_params: {exc}") from None
-    except Exception as exc:  # a plugin's own bug: named, never a traceback
-        raise GainError(
-            f"controller '{name}': suggest_params failed: {type(exc).__name__}: {exc}"
-        ) from None
+    except (Exception, SystemExit) as exc:  # a plugin's own bug: named, never a traceback
+        raise _rule_failure(name, exc) from exc
     if not isinstance(params, dict):
         raise GainError(
             f"controller '{name}': suggest_params returned {type(params).__name__}, not a dict"
@@ -234,6 +232,25 @@ def suggest_gains(
             )
         out[key] = _json_value(value, key, name)
     return out
+
+
+def _rule_failure(name: str, exc: BaseException) -> GainError:
+    """The one-line error of ``suggest_params`` raising ``exc`` (or calling ``sys.exit``).
+
+    A :class:`~fsmc_pin.errors.PluginError` naming the file and line of the
+    plugin's code at fault, as every plugin failure does: ``controller 'mine'
+    (mine.py:12): suggest_params: KeyError: 'kp'``, ``controller 'mine'
+    (mine.py:12) called sys.exit(3) in suggest_params``. An exception of no
+    user code (a built-in's rule) stays a GainError.
+    """
+    where = user_code_location(exc)
+    at = f" ({where})" if where else ""
+    if isinstance(exc, SystemExit):
+        return PluginError(f"controller '{name}'{at} called {exit_call(exc)} in suggest_params")
+    text = f": {exc}" if str(exc) else ""
+    if where is None:  # not the user's code (a built-in's rule)
+        return GainError(f"controller '{name}': suggest_params failed: {type(exc).__name__}{text}")
+    return PluginError(f"controller '{name}'{at}: suggest_params: {type(exc).__name__}{text}")
 
 
 def _accepted(cls) -> set | None:

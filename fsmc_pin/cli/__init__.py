@@ -4,15 +4,16 @@ Each subcommand lives in its own module of this package and
 defines ``NAME``, ``HELP``, ``ORDER``, ``add_arguments(parser)`` and
 ``run(args) -> int``.
 
-Exit statuses (:data:`EXIT_CODES`): 0 done; 1 a check failed (``check``
-only); 2 a user error (:class:`FsmcError`: bad input, bad file, bad
-option; argparse's own usage errors too; an exception or a ``sys.exit`` in
-a controller plugin's own code, naming its file and line); 3 an internal
-error (a bug of fsmc_pin: the one line says so, ``--debug`` shows the
-traceback); 130 interrupted
-(Ctrl-C); 143 terminated (SIGTERM, handled like Ctrl-C, by every command,
-the live viewer too). Every refusal is exactly one line on stderr,
-``fsmc-pin COMMAND: error: ...``.
+Exit statuses (:data:`EXIT_CODES`): 0 done; 1 a check failed (``check``: a
+property; ``check-controller``: a rule of the controller contract); 2 a
+user error (:class:`FsmcError`: bad input, bad file, bad option; argparse's
+own usage errors too; an exception or a ``sys.exit`` in a controller
+plugin's own code, a :class:`~fsmc_pin.errors.PluginError` naming its file
+and line: ``controller 'mine' (mine.py:7) called sys.exit(0)``); 3 an
+internal error (a bug of fsmc_pin: the one line says so, ``--debug`` shows
+the traceback); 130 interrupted (Ctrl-C); 143 terminated (SIGTERM, handled
+like Ctrl-C, by every command, the live viewer too). Every refusal is
+exactly one line on stderr, ``fsmc-pin COMMAND: error: ...``.
 
 Numeric options are parsed by bounded types (:func:`._common.bound_numeric_options`,
 bounds in :mod:`fsmc_pin.limits`). A write that hits the file-size limit
@@ -46,7 +47,7 @@ __all__ = ["main", "build_parser", "EXIT_CODES"]
 #: Exit status -> meaning (also in the README).
 EXIT_CODES = {
     0: "done",
-    1: "a check failed (fsmc-pin check only)",
+    1: "a check failed (fsmc-pin check, check-controller)",
     2: "user error: bad input, file or option (one line on stderr)",
     3: "internal error: a bug (one line; --debug shows the traceback)",
     130: "interrupted (Ctrl-C)",

@@ -136,6 +136,7 @@ def run(args) -> int:
         print(json.dumps(json_ready(board["rows"]), indent=2, allow_nan=False))
     else:
         print(_table(board["rows"]))
-        print(f"leaderboard: {args.out}/leaderboard.md, leaderboard.json (+ figures)")
+        figs = "" if args.no_figures else " (+ figures)"
+        print(f"leaderboard: {args.out}/leaderboard.md, leaderboard.json{figs}")
     PROGRESS.info("wall time %.1f s", time.monotonic() - t0)
     return 0

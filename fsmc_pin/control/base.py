@@ -38,8 +38,9 @@ import math
 import numpy as np
 
 from ..errors import ControllerError, GainError, InputError
+from .kernel import controller_name
 
-__all__ = ["Controller", "as_gain", "state_vector"]
+__all__ = ["Controller", "as_gain", "state_vector", "controller_name"]
 
 
 def as_gain(value, n: int, name: str, *, allow_zero: bool = False) -> np.ndarray:
@@ -90,7 +91,12 @@ class Controller:
     constructor's arguments as attributes of the same names, and give their
     law: ``law = <a @control_law function>`` (compiled, both engines) or an
     override of :meth:`_compute` (Python only). :meth:`params` is derived from
-    the constructor; :meth:`reset` clears the state and the signals.
+    the constructor. :meth:`reset` here clears the signals and
+    :attr:`tau_applied`; a subclass with state overrides it, calls
+    ``super().reset()`` and sets its own state back (``__init__`` usually ends
+    with ``self.reset()``). A model-based subclass keeps the robot it is given
+    as ``self.robot``: its nominal model, where the engines compute the law's
+    M, N, G and H. ``fsmc_pin.testing.check_controller`` checks all of this.
 
     Parameters
     ----------
@@ -107,9 +113,12 @@ class Controller:
     signal_names: tuple[str, ...] = ()
     #: Unit of each signal, e.g. ``{"s": "rad/s"}``: axis labels of ``plot``, results, docs.
     signal_units: dict[str, str] = {}
-    #: True if the controller uses a dynamic model (its own nominal Robot, ``self.robot``).
+    #: True if the controller uses a dynamic model (its own nominal Robot, ``self.robot``):
+    #: for listings, and the check that ``self.robot`` is kept. The engines compute M, N,
+    #: G, H for any law that names them, whatever this flag says.
     model_based: bool = False
-    #: Names of the public state attributes (arrays or numbers) that :meth:`reset` clears.
+    #: Names of the public state attributes (arrays or numbers): the subclass's
+    #: :meth:`reset` sets them back; :meth:`get_state` / :meth:`set_state` read and write them.
     state_names: tuple[str, ...] = ()
     #: Units of the constructor's parameters, for listings (``fsmc-pin controllers``);
     #: parameters missing here take the bracketed unit of their numpydoc entry.
@@ -133,7 +142,7 @@ class Controller:
         self._binding = None
 
     def reset(self) -> None:
-        """Clear the internal state (filters, memories), the signals and ``tau_applied``."""
+        """Zero the signals and ``tau_applied``; a subclass's override also resets its state."""
         for v in self.signals.values():
             v[:] = 0.0
         self.tau_applied[:] = 0.0
@@ -209,7 +218,7 @@ class Controller:
         return tau
 
     def _checked_torque(self, tau) -> np.ndarray:
-        name = getattr(self, "name", type(self).__name__)
+        name = controller_name(self)
         try:
             arr = np.asarray(tau, dtype=float)
         except (TypeError, ValueError):
@@ -253,7 +262,7 @@ class Controller:
         ControllerError
             If a constructor argument has no attribute of its name.
         """
-        name = getattr(self, "name", type(self).__name__)
+        name = controller_name(self)
         out = {}
         sig = inspect.signature(type(self).__init__)
         for arg, p in list(sig.parameters.items())[2:]:

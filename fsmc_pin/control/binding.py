@@ -10,11 +10,20 @@ signature ``status = step(t, q, v, qd, vd, ad, M, N, G, H, tau_prev, mem)``
 that slices the law's named arguments out of ``mem`` and calls the law.
 Three forms of the same adapter exist:
 
-* ``"compiled"``: numba, inside the compiled closed loop;
+* ``"compiled"``: numba, inside the compiled closed loop, bounds-checked
+  too (:data:`LOOP_BOUNDS_CHECK`): an index outside an array, at any sample,
+  makes the adapter return :data:`LAW_RAISED`, and the run is redone in the
+  Python engine, where the same sample raises the one-line error below
+  (measured cost: none above the noise, ``benchmarks/bench_guard.py``);
 * ``"checked"``: numba with bounds checking, called from Python (the
   Python engine, and the first sample of every compiled run, as a probe):
   an index outside an array is an ``IndexError``, reported in one line;
 * ``"python"``: the plain Python law (``engine="debug"``).
+
+The guard cells catch what bounds checks cannot: a write into a constant,
+and a write past an array by a jitted helper the law calls (helpers are
+compiled with their own options; compile yours with ``boundscheck=True``
+to have their indices checked too).
 
 The adapters are written to files in :func:`law_cache_dir`, named by a hash
 of the law's source files and of the adapter itself, so numba's disk cache
@@ -24,6 +33,7 @@ reuses them in every later process and an edited law is never stale.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import re
 import sys
@@ -35,12 +45,24 @@ import numpy as np
 
 from ..errors import ControllerError, InputError, KernelError
 from ..jit import source_hash
-from .kernel import INPUTS, ControlLaw
+from .kernel import INPUTS, ControlLaw, controller_name, kernel_status
 
-__all__ = ["LawBinding", "law_cache_dir", "SENTINEL", "adapter_signature"]
+__all__ = [
+    "LawBinding",
+    "law_cache_dir",
+    "SENTINEL",
+    "adapter_signature",
+    "compile_record",
+    "record_compile",
+]
 
 #: The value every guard cell holds (no law writes exactly this by accident).
 SENTINEL = -1.2345678912345678e300
+#: Whether the compiled loop's law is bounds-checked (every index, every sample). Its
+#: cost is measured by benchmarks/bench_guard.py, which turns it off for its baseline.
+LOOP_BOUNDS_CHECK = True
+#: The status the loop's adapter returns when the law raised (an index out of bounds).
+LAW_RAISED = -(2**40)
 _GUARD = 16  # cells between two entries
 _EDGE = 64  # cells before the first and after the last entry
 
@@ -78,8 +100,58 @@ def law_cache_dir() -> Path:
     raise KernelError(f"no writable folder for compiled laws (tried {base / 'laws'})")
 
 
+def _record_path(law: ControlLaw) -> Path:
+    name = f"{law.__module__}.{law.__qualname__}".replace("<", "").replace(">", "")
+    return law_cache_dir() / "status" / f"{name}-{source_hash([law.py_func, *law.sources])}.json"
+
+
+def compile_record(law: ControlLaw) -> dict | None:
+    """What the last compilation of this exact law did, or None if it was never compiled.
+
+    ``{"compiled": True}`` or ``{"compiled": False, "error": "<one line>"}``;
+    written by :meth:`LawBinding.adapter`, keyed by the law's source files
+    (an edited law has no record until it compiles again).
+    """
+    try:
+        data = json.loads(_record_path(law).read_text())
+    except (OSError, ValueError, KernelError):
+        return None
+    return data if isinstance(data, dict) and isinstance(data.get("compiled"), bool) else None
+
+
+def law_status(cls: type) -> tuple[bool | None, str | None]:
+    """(compiled, why not) of ``cls``'s law, from its compile record (see describe())."""
+    compiled, why = kernel_status(cls)
+    if not compiled:
+        return False, why
+    try:
+        record = compile_record(cls.law)
+    except Exception as exc:  # a lazy law that cannot be imported
+        return False, f"its law cannot be imported: {type(exc).__name__}: {exc}"
+    if record is None:
+        return None, (
+            "it has a law that has not been compiled yet (fsmc-pin controllers --compile, "
+            "or fsmc-pin check-controller SPEC, compiles it)"
+        )
+    if not record["compiled"]:
+        return False, f"its law does not compile: {record.get('error', '')}"
+    return True, None
+
+
+def record_compile(law: ControlLaw, compiled: bool, error: str = "") -> None:
+    """Write :func:`compile_record`'s record of ``law``: it compiled, or why not."""
+    try:
+        path = _record_path(law)
+        path.parent.mkdir(exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps({"compiled": compiled, **({"error": error} if error else {})}))
+        os.replace(tmp, path)
+    except (OSError, KernelError):  # a record is a convenience: never fail a run for it
+        pass
+
+
 def _controller_name(controller) -> str:
-    return getattr(controller, "name", type(controller).__name__)
+    return controller_name(controller)
 
 
 def _constant(controller, arg: str, law: ControlLaw):
@@ -245,9 +317,18 @@ class LawBinding:
         else:
             body = "    {law}(" + args + ")\n    return 0\n"
         text = f"# fsmc_pin: the adapter of law {self.law.__qualname__} (protocol 2)\n"
-        for fn, law in (("step", "_law"), ("step_checked", "_law_checked")):
-            text += "\n\n" + (head + body).format(fn=fn, law=law)
-        return text
+        text += "\n\n" + (head + body).format(fn="step_checked", law="_law_checked")
+        loop = (head + body).format(fn="step", law="_law")
+        if LOOP_BOUNDS_CHECK:
+            # The loop's law is bounds-checked too: an index outside an array raises
+            # IndexError, which cannot leave the loop's function pointer; it becomes a
+            # status, and the run is redone in Python, where it is reported. (The try
+            # wraps a call of 12 names: numba cannot compile a long call inside a try.)
+            loop = (head + body).format(fn="step_inner", law="_law")
+            loop += "\n\n" + head.format(fn="step") + "    try:\n        return _step_inner("
+            loop += "t, q, v, qd, vd, ad, M, N, G, H, tau_prev, mem)\n"
+            loop += f"    except Exception:\n        return {LAW_RAISED}\n"
+        return text + "\n\n" + loop
 
     def _module(self) -> types.ModuleType:
         mod = _MODULES.get(self.key)
@@ -280,7 +361,7 @@ class LawBinding:
             if self._python is None:
                 ns = {"_law": self.law.py_func, "_law_checked": self.law.py_func}
                 exec(compile(self.source, f"<adapter of {self.law.__qualname__}>", "exec"), ns)
-                self._python = ns["step"]
+                self._python = ns["step_checked"]  # no try: pdb sees the law's own error
             return self._python
         cached = _DISPATCHERS.get((self.key, mode))
         if cached is not None:
@@ -299,15 +380,23 @@ class LawBinding:
                     adapter_signature(), cache=True, boundscheck=True, error_model="numpy"
                 )(mod.step_checked)
             else:
-                mod._law = numba.njit(nogil=True, error_model="numpy")(self.law.py_func)
+                mod._law = numba.njit(
+                    nogil=True, error_model="numpy", boundscheck=LOOP_BOUNDS_CHECK
+                )(self.law.py_func)
+                if hasattr(mod, "step_inner"):
+                    mod._step_inner = numba.njit(nogil=True, error_model="numpy")(mod.step_inner)
                 fn = numba.njit(adapter_signature(), cache=True, nogil=True, error_model="numpy")(
                     mod.step
                 )
         except Exception as exc:  # numba's TypingError and friends
+            reason = _numba_reason(exc, self.law)
+            record_compile(self.law, False, reason)
             raise KernelError(
                 f"controller '{self.name}': law '{self.law.__name__}' ({Path(self.law.file).name})"
-                f" does not compile: {_numba_reason(exc, self.law)}"
+                f" does not compile: {reason}"
             ) from exc
+        if not checked:
+            record_compile(self.law, True)
         _DISPATCHERS[(self.key, mode)] = fn
         return fn
 

@@ -82,7 +82,6 @@ class _FuzzySliding(Controller):
         "ds": "rad/s^2 or m/s^2",
         "u_eq": "N m or N",
         "u_f": "-",
-        "kf": "-",
         "kr": "N m or N",
         "u_r": "N m or N",
     }
@@ -209,6 +208,7 @@ class AdaptiveFSMC(_FuzzySliding):
 
     name = "fsmc"
     signal_names = ("s", "ds", "u_eq", "u_f", "kf", "kr", "u_r")
+    signal_units = {**_FuzzySliding.signal_units, "kf": "-"}
     law = lazy_law("fsmc_pin.control.fsmc_kernel:adaptive_fsmc_law")
 
     def __init__(

@@ -143,10 +143,8 @@ class IntegralFSMC(AdaptiveFSMC):
         self.integral = np.zeros(self.n)
 
     def params(self) -> dict:
-        p = {**super().params(), "ki": self.ki.tolist()}
-        if self.integral_limit is not None:
-            p["integral_limit"] = self.integral_limit.tolist()
-        return p
+        limit = None if self.integral_limit is None else self.integral_limit.tolist()
+        return {**super().params(), "ki": self.ki.tolist(), "integral_limit": limit}
 
     @classmethod
     def suggest_params(cls, scales) -> dict:

@@ -67,6 +67,7 @@ __all__ = [
     "control_law",
     "lazy_law",
     "kernel_status",
+    "controller_name",
 ]
 
 #: The version of the law protocol this fsmc_pin runs.
@@ -213,6 +214,15 @@ class lazy_law:  # noqa: N801 - used like a decorator-made attribute
             module, _, name = self.path.partition(":")
             self._law = getattr(importlib.import_module(module), name)
         return self._law
+
+
+def controller_name(controller) -> str:
+    """The name messages use: the class's ``name``, else (not set) the class's own name."""
+    cls = type(controller)
+    name = getattr(cls, "name", None)
+    if not isinstance(name, str) or not name or name == "controller":  # Controller's default
+        return cls.__name__
+    return name
 
 
 _BASE = __name__.rsplit(".", 1)[0] + ".base"  # the Controller base class's module

@@ -52,11 +52,18 @@ from ..errors import (
 )
 from ..io import check_regular_file
 from .base import Controller, as_gain
+from .binding import law_status
 from .classic import PD, ComputedTorque, PDGravity
 from .fsmc import AdaptiveFSMC, FuzzySMC
 from .fsmc_i import IntegralFSMC
 from .ismc import IntegralSMC
-from .kernel import PROTOCOL_VERSION, ControlLaw, control_law, kernel_status, lazy_law
+from .kernel import (
+    PROTOCOL_VERSION,
+    ControlLaw,
+    control_law,
+    controller_name,
+    lazy_law,
+)
 from .slotine_li import SlotineLi
 from .smc import BoundaryLayerSMC, SlidingModeController
 from .sta import SuperTwistingController
@@ -88,6 +95,7 @@ __all__ = [
     "resolve_controller",
     "available_controllers",
     "controller_parameters",
+    "law_status",
     "make_controller",
 ]
 
@@ -138,8 +146,14 @@ class ControllerInfo:
     source: str
 
     def describe(self) -> dict:
-        """JSON-ready: name, origin, source, model_based, compiled, doc, parameters."""
-        compiled, why = kernel_status(self.cls)
+        """JSON-ready: name, origin, source, model_based, compiled, doc, parameters.
+
+        ``compiled`` is True only if this exact law (its source files as they
+        are now) has compiled on this machine, False if it cannot run compiled
+        (no law, or it failed to compile: ``compiled_why_not`` says which), and
+        None if it has a law that has not been compiled yet.
+        """
+        compiled, why = law_status(self.cls)
         doc = inspect.getdoc(self.cls) or ""
         return {
             "name": self.name,
@@ -254,7 +268,7 @@ def check_constructed(controller, label: str | None = None) -> None:
     ]
     if missing:
         cls = type(controller)
-        label = label or getattr(cls, "name", None) or cls.__name__
+        label = label or controller_name(controller)
         where = _defined_at(cls.__init__)
         at = f" ({where})" if where else ""
         raise PluginError(
@@ -299,7 +313,7 @@ def checked_params(controller, label: str | None = None) -> dict:
         and type at fault; or where ``params()`` raised (or called ``sys.exit``).
     """
     cls = type(controller)
-    label = label or getattr(cls, "name", None) or cls.__name__
+    label = label or controller_name(controller)
     where = _defined_at(getattr(cls, "params", None))
     at = f" ({where})" if where else ""
     try:

@@ -102,12 +102,6 @@ class SlidingModeController(Controller):
     def scratch_shape(self) -> tuple[int, ...]:
         return (2, self.n)  # qr' and qr''
 
-    def params(self) -> dict:
-        p = {"dt": self.dt, "kp": self.kp.tolist(), "kd": self.kd.tolist(), "k": self.k.tolist()}
-        if self.phi is not None:
-            p["phi"] = self.phi.tolist()
-        return p
-
     @classmethod
     def suggest_params(cls, scales) -> dict:
         """The blind gain rule (docs/tuning.md): torque gains, k = the model-based bound."""

@@ -133,15 +133,6 @@ class SuperTwistingController(Controller):
         super().reset()
         self.z_next = np.zeros(self.n)
 
-    def params(self) -> dict:
-        return {
-            "dt": self.dt,
-            "kp": self.kp.tolist(),
-            "kd": self.kd.tolist(),
-            "k1": self.k1.tolist(),
-            "k2": self.k2.tolist(),
-        }
-
     @classmethod
     def suggest_params(cls, scales) -> dict:
         """Parameters from the arm's scales (:class:`~fsmc_pin.control.gain_rule.GainScales`).

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..errors import ControllerError, FsmcError, user_code_location
+from ..errors import ControllerError, FsmcError, exit_call, plugin_label, user_code_location
 
 __all__ = ["LoopInputs", "run_python_loop"]
 
@@ -102,14 +102,31 @@ def _rk4(plant, li: LoopInputs, q, theta, v, tau, j):
     return q, theta, v, j
 
 
-def _where(exc: BaseException) -> str:
-    """`` (file.py:N)``: where in the user's code ``exc`` was raised, if it was."""
+def _failure(controller, label: str | None, t: float, exc: BaseException) -> ControllerError:
+    """The one-line error of the controller's own code raising ``exc`` at time ``t``.
+
+    It names the controller by ``label`` (a scenario's ``[controllers.LABEL]``),
+    else by the label its plugin was last built under, else by its ``name``;
+    and where in the user's code it happened (``file.py:N``), if it did. A
+    ``sys.exit`` is worded as the command line words it: ``controller 'mine'
+    (mine.py:7) called sys.exit(0) at t=0.006 s``.
+    """
+    name = label or plugin_label(exc) or getattr(controller, "name", type(controller).__name__)
     loc = user_code_location(exc)
-    return f" ({loc})" if loc else ""
+    where = f" ({loc})" if loc else ""
+    if isinstance(exc, SystemExit):
+        return ControllerError(f"controller '{name}'{where} called {exit_call(exc)} at t={t:.6g} s")
+    return ControllerError(
+        f"controller '{name}' failed at t={t:.6g} s: {type(exc).__name__}: {exc}{where}"
+    )
 
 
-def run_python_loop(plant, controller, li: LoopInputs, q, theta, v, Q, V, TAU, TAU_CMD):
+def run_python_loop(
+    plant, controller, li: LoopInputs, q, theta, v, Q, V, TAU, TAU_CMD, *, label=None
+):
     """Run one chunk from the state (q, theta, v), filling Q, V, TAU, TAU_CMD in place.
+
+    ``label``: the name the controller's errors give it (default: see :func:`_failure`).
 
     Returns
     -------
@@ -135,11 +152,7 @@ def run_python_loop(plant, controller, li: LoopInputs, q, theta, v, Q, V, TAU, T
         except FsmcError:
             raise
         except (Exception, SystemExit) as exc:  # the controller's own bug: name it, with the time
-            name = getattr(controller, "name", type(controller).__name__)
-            raise ControllerError(
-                f"controller '{name}' failed at t={li.T[k]:.6g} s: {type(exc).__name__}: {exc}"
-                + _where(exc)
-            ) from exc
+            raise _failure(controller, label, li.T[k], exc) from exc
         if li.sat_on:
             tau = np.minimum(np.maximum(TAU_CMD[k], neg_limit), li.limit)
         else:

@@ -118,7 +118,10 @@ def simulate(
     scenario : str, optional
         Scenario name recorded in the metadata.
     metadata : dict, optional
-        Extra JSON-ready entries merged into the result's metadata.
+        Extra JSON-ready entries merged into the result's metadata. Its
+        ``"controller_label"`` (a scenario's ``[controllers.LABEL]``, which
+        :meth:`Scenario.run <fsmc_pin.studies.scenarios.Scenario.run>` gives)
+        is the name errors of the controller's own code give it.
     engine : {"auto", "python", "compiled", "debug"}
         "python": :mod:`~fsmc_pin.sim.python_loop`, the reference (a
         controller's law runs compiled and bounds-checked there). "debug":
@@ -152,6 +155,11 @@ def simulate(
         When the state blows up (naming time, joint and controller).
     KernelError
         When the controller's compiled kernel is malformed or does not compile.
+    ControllerError
+        When the controller's own code raises or calls ``sys.exit`` during the
+        run (naming the time, and its file and line); a
+        :class:`~fsmc_pin.errors.PluginError` when its ``params()`` fails or
+        is not a JSON-ready dict (:func:`~fsmc_pin.control.registry.checked_params`).
     """
     dt, substeps, duration, n_steps = _check_timing(dt, substeps, duration)
     record_every = check_record_every(record_every, n_steps)
@@ -175,6 +183,7 @@ def simulate(
 
         compiled.warm_up()  # compile (or load) once per process, outside the timing
     run = _Run(plant, controller, ref, dist, levels, seed, dt, substeps, n_steps, bounds)
+    run.label = _label(metadata)  # the name the controller's own errors give it
     wall0 = _time.perf_counter()
     if engine == "debug":
         controller._law_mode = "python"  # the instance's own, removed below
@@ -199,7 +208,7 @@ def simulate(
         "engine": engine if engine == "debug" else ("python" if plan is None else "compiled"),
         "engine_fallback": fallback,
     }  # fmt: skip
-    meta = _metadata(plant, controller, scenario, options, sat.report(), wall)
+    meta = _metadata(plant, controller, scenario, options, sat.report(), wall, run.label)
     if acc is not None:
         meta["metrics"] = acc.summary()
     if metadata:
@@ -222,6 +231,7 @@ class _Run:
         self.plant, self.controller, self.ref, self.dist = plant, controller, ref, dist
         self.levels, self.seed, self.bounds = levels, seed, bounds
         self.dt, self.substeps, self.n_steps = dt, substeps, n_steps
+        self.label = None  # the controller's label (None: its plugin's, else its name)
 
     def execute(self, plan, record_every, theta, v):
         """(Recording, SaturationCount, SummaryAccumulator or None) of the whole run."""
@@ -242,7 +252,7 @@ class _Run:
                 theta, v, sigs = self._compiled_chunk(plan, li, chunk, theta, v, Q, V, TAU, TAU_CMD)
             else:
                 k, q, theta, v, sigs = run_python_loop(
-                    plant, controller, li, q, theta, v, Q, V, TAU, TAU_CMD
+                    plant, controller, li, q, theta, v, Q, V, TAU, TAU_CMD, label=self.label
                 )
                 if k is not None:
                     raise self._diverged(chunk.k0 + k + 1, theta, v, li)
@@ -329,6 +339,12 @@ def _check_timing(dt, substeps, duration):
 
 def _controller_name(controller) -> str:
     return getattr(controller, "name", type(controller).__name__)
+
+
+def _label(metadata) -> str | None:
+    """The controller's label given in ``metadata`` (``"controller_label"``), or None."""
+    label = metadata.get("controller_label") if isinstance(metadata, dict) else None
+    return label if isinstance(label, str) and label else None
 
 
 def _check_controller(controller, dt, nv, plant=None):
@@ -488,11 +504,13 @@ def _check_torque(T, TAU_CMD, plant, controller):
         )
 
 
-def _metadata(plant, controller, scenario, options, saturation, wall) -> dict:
-    try:
-        ctrl_params = controller.params()
-    except Exception:  # a params() that fails must not lose the run
-        ctrl_params = {}
+def _metadata(plant, controller, scenario, options, saturation, wall, label=None) -> dict:
+    # Deferred: the registry imports every controller, which `import fsmc_pin` does not.
+    from ..control.registry import checked_params
+
+    # A params() that fails or is not JSON is the controller's error (PluginError,
+    # naming its file and line), never gains silently lost from the result.
+    ctrl_params = checked_params(controller, label) if hasattr(controller, "params") else {}
     return {
         "scenario": scenario,
         "joint_names": plant.joint_names,

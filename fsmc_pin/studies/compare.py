@@ -243,7 +243,7 @@ def compare(
     progress : bool, optional
         Progress of each sweep (default: on a terminal only).
     figures : bool
-        Write the PNG figures.
+        Write the PNG figures (the leaderboard's and each sweep folder's).
     doc : path, optional
         Also write the leaderboard as this Markdown report, its figures
         copied beside it as ``img/<doc stem>_*.png``.
@@ -295,6 +295,7 @@ def compare(
                 workers=workers,
                 scheduler=scheduler,
                 progress=progress,
+                figures=figures,
             )
         meta = {
             "samples": int(samples),

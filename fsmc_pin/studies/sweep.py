@@ -120,6 +120,7 @@ def run_sweep(
     runner: Callable[[Mapping, int], dict] | None = None,
     progress: bool | None = None,
     stream=None,
+    figures: bool = True,
 ) -> dict:
     """Run the samples missing from ``out``, then write the reports.
 
@@ -143,6 +144,8 @@ def run_sweep(
         (:mod:`fsmc_pin.log`). Default: only on a terminal.
     stream : file, optional
         The terminal of the bar (default ``sys.stderr``).
+    figures : bool
+        Also draw ``boxplots.png`` and ``histograms.png`` (default True).
 
     Returns
     -------
@@ -171,7 +174,7 @@ def run_sweep(
         if own:
             client.close()
     summary = summarize(records, params)
-    write_reports(out, summary, records)
+    write_reports(out, summary, records, figures=figures)
     return summary
 
 
