@@ -140,12 +140,13 @@ def test_a_law_writing_outside_its_arrays_is_one_error_in_both_engines(two_link,
     for engine in ("python", "compiled"):
         with pytest.raises(KernelError, match="law '_writes_past_tau' indexes outside its arrays"):
             simulate(two_link, cls(two_link), lambda t: (np.zeros(2),) * 3, 0.01, engine=engine)
-    # The loop's adapter is bounds-checked: it writes nothing and returns the status
+    # The loop's adapter is bounds-checked: it writes nothing and raises the IndexError
     # that makes the run be redone in Python (which reports it, above).
     args = (0.0, *(np.ones(2),) * 5, *(np.zeros((2, 2)),) * 2, *(np.zeros(2),) * 3)
     b = cls(two_link).law_binding()
     mem = b.new_mem()
-    assert b.adapter("compiled")(*args, mem) == binding.LAW_RAISED
+    with pytest.raises(IndexError):
+        b.adapter("compiled")(*args, mem)
     b.check_memory(mem)  # untouched
     # The guard cells catch it where no bounds check runs (here: the loop's law compiled
     # without them, as a jitted helper of the law would be).

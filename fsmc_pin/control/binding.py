@@ -10,11 +10,11 @@ signature ``status = step(t, q, v, qd, vd, ad, M, N, G, H, tau_prev, mem)``
 that slices the law's named arguments out of ``mem`` and calls the law.
 Three forms of the same adapter exist:
 
-* ``"compiled"``: numba, inside the compiled closed loop, bounds-checked
-  too (:data:`LOOP_BOUNDS_CHECK`): an index outside an array, at any sample,
-  makes the adapter return :data:`LAW_RAISED`, and the run is redone in the
-  Python engine, where the same sample raises the one-line error below
-  (measured cost: none above the noise, ``benchmarks/bench_guard.py``);
+* ``"compiled"``: numba, inside the compiled closed loop (the law inlined
+  into the adapter), bounds-checked too (:data:`LOOP_BOUNDS_CHECK`): an index
+  outside an array, at any sample, raises ``IndexError`` out of the loop,
+  and the run is redone in the Python engine, where the same sample raises
+  the one-line error below (``benchmarks/bench_guard.py`` measures the cost);
 * ``"checked"``: numba with bounds checking, called from Python (the
   Python engine, and the first sample of every compiled run, as a probe):
   an index outside an array is an ``IndexError``, reported in one line;
@@ -61,8 +61,6 @@ SENTINEL = -1.2345678912345678e300
 #: Whether the compiled loop's law is bounds-checked (every index, every sample). Its
 #: cost is measured by benchmarks/bench_guard.py, which turns it off for its baseline.
 LOOP_BOUNDS_CHECK = True
-#: The status the loop's adapter returns when the law raised (an index out of bounds).
-LAW_RAISED = -(2**40)
 _GUARD = 16  # cells between two entries
 _EDGE = 64  # cells before the first and after the last entry
 
@@ -300,6 +298,13 @@ class LawBinding:
         for e in self.consts:
             self.mem[e.start : e.start + e.size] = const_values[e.name]
         self._const_copy = {e.name: const_values[e.name].copy() for e in self.consts}
+        # One index array each, so that a sample checks and restores in one numpy call.
+        ranges = [np.arange(a, b) for a, b in self._guards]
+        self._guard_idx = np.concatenate(ranges)
+        self._const_idx = np.concatenate(
+            [np.arange(e.start, e.start + e.size) for e in self.consts] or [np.zeros(0, int)]
+        )
+        self._const_vals = self.mem[self._const_idx].copy()
         self.source = self._adapter_source()
         self.key = hashlib.sha256(
             # The module's name too: numba's cache imports it by name when it loads.
@@ -319,16 +324,10 @@ class LawBinding:
         text = f"# fsmc_pin: the adapter of law {self.law.__qualname__} (protocol 2)\n"
         text += "\n\n" + (head + body).format(fn="step_checked", law="_law_checked")
         loop = (head + body).format(fn="step", law="_law")
-        if LOOP_BOUNDS_CHECK:
-            # The loop's law is bounds-checked too: an index outside an array raises
-            # IndexError, which cannot leave the loop's function pointer; it becomes a
-            # status, and the run is redone in Python, where it is reported. (The try
-            # wraps a call of 12 names: numba cannot compile a long call inside a try.)
-            loop = (head + body).format(fn="step_inner", law="_law")
-            loop += "\n\n" + head.format(fn="step") + "    try:\n        return _step_inner("
-            loop += "t, q, v, qd, vd, ad, M, N, G, H, tau_prev, mem)\n"
-            loop += f"    except Exception:\n        return {LAW_RAISED}\n"
-        return text + "\n\n" + loop
+        # The options the loop's form is compiled with: part of the key (numba's disk
+        # cache keys a function by its own source only).
+        options = f"# loop form: boundscheck={LOOP_BOUNDS_CHECK}, law inlined\n"
+        return text + "\n\n" + options + loop
 
     def _module(self) -> types.ModuleType:
         mod = _MODULES.get(self.key)
@@ -380,14 +379,17 @@ class LawBinding:
                     adapter_signature(), cache=True, boundscheck=True, error_model="numpy"
                 )(mod.step_checked)
             else:
-                mod._law = numba.njit(
-                    nogil=True, error_model="numpy", boundscheck=LOOP_BOUNDS_CHECK
-                )(self.law.py_func)
-                if hasattr(mod, "step_inner"):
-                    mod._step_inner = numba.njit(nogil=True, error_model="numpy")(mod.step_inner)
-                fn = numba.njit(adapter_signature(), cache=True, nogil=True, error_model="numpy")(
-                    mod.step
-                )
+                # Inlined into the adapter, the law's arrays are views the compiler sees
+                # through: as fast as protocol 1's offsets (measured, bench_simulate.py).
+                # Bounds-checked: an index outside an array raises IndexError out of the
+                # loop, and the run is redone in Python, which names the sample.
+                options = dict(nogil=True, error_model="numpy", boundscheck=LOOP_BOUNDS_CHECK)
+                try:
+                    mod._law = numba.njit(inline="always", **options)(self.law.py_func)
+                    fn = numba.njit(adapter_signature(), cache=True, **options)(mod.step)
+                except Exception:  # numba cannot inline every law (fsmc_i's): then called
+                    mod._law = numba.njit(**options)(self.law.py_func)
+                    fn = numba.njit(adapter_signature(), cache=True, **options)(mod.step)
         except Exception as exc:  # numba's TypingError and friends
             reason = _numba_reason(exc, self.law)
             record_compile(self.law, False, reason)
@@ -428,6 +430,10 @@ class LawBinding:
 
     def check_memory(self, mem: np.ndarray, when: str = "") -> None:
         """Raise KernelError if the law wrote outside its arrays or into a constant."""
+        if (mem[self._guard_idx] == SENTINEL).all() and (
+            mem[self._const_idx] == self._const_vals
+        ).all():
+            return  # the common case, in two numpy calls; below, which entry it was
         for k, (a, b) in enumerate(self._guards):
             if not np.all(mem[a:b] == SENTINEL):
                 before = "the start" if k == 0 else f"'{self._entry_before(a).name}'"
@@ -436,7 +442,8 @@ class LawBinding:
                     f"arrays (past {before}){when}; nothing after that sample can be trusted"
                 )
         for e in self.consts:
-            if not np.array_equal(mem[e.start : e.start + e.size], self._const_copy[e.name]):
+            part = mem[e.start : e.start + e.size]
+            if not np.array_equal(part, self._const_copy[e.name], equal_nan=True):
                 raise KernelError(
                     f"controller '{self.name}': law '{self.law.__name__}' wrote into its "
                     f"constant '{e.name}'{when}; constants are read only"
@@ -471,14 +478,15 @@ class LawBinding:
         """One sample in Python (the Python engine): the torque, with state and signals updated."""
         c = self.controller
         t = float(t)
-        for what, x in (("q", q), ("q'", v), ("qd", qd), ("qd'", vd), ("qd''", ad)):
-            if np.isnan(x).any():
-                j = int(np.flatnonzero(np.isnan(x))[0])
-                raise InputError(f"{what}: joint '{c.joint_names[j]}' is NaN")
+        total = q.sum() + v.sum() + qd.sum() + vd.sum() + ad.sum()
+        if total != total:  # a NaN somewhere (or inf - inf): find it, naming the joint
+            for what, x in (("q", q), ("q'", v), ("qd", qd), ("qd'", vd), ("qd''", ad)):
+                if np.isnan(x).any():
+                    j = int(np.flatnonzero(np.isnan(x))[0])
+                    raise InputError(f"{what}: joint '{c.joint_names[j]}' is NaN")
         M, N, G, H = self.nominal_terms(q, v)
         mem = self.mem
-        for e in self.consts:  # read when the binding was made (construction or reset())
-            mem[e.start : e.start + e.size] = self._const_copy[e.name]
+        mem[self._const_idx] = self._const_vals  # as read at construction or reset()
         self.pack_state(mem)
         fn = self.adapter(mode)
         try:

@@ -108,18 +108,22 @@ class Plan:
         SIG = np.zeros((T.size, len(self.signal_names), n))
         dummy = np.zeros((1, n))
         p = plant
-        status, k = _loop()(
-            self.step, mem, self.tau_off, self.sig_off, tau_last, self.needs,
-            self.nominal.dyn_args, self.nfv, self.nfc, self.ncscale,
-            self.arrays.args, _vec(p["fv"]), _vec(p["fc"]), float(p["cscale"]),
-            bool(p["has_coulomb"]), _vec(p["limit"]), bool(p["sat_on"]), _vec(p["center"]),
-            _vec(p["inv_halfwidth"]), _vec(p["inv_vbound"]), bool(p["euclidean"]),
-            int(p["n_steps"]), bool(p["final"]), int(p["substeps"]), float(p["h"]),
-            _vec(T), _vec(QD), _vec(VD), _vec(AD),
-            D is not None, dummy if D is None else _vec(D),
-            NQ is not None, dummy if NQ is None else _vec(NQ), dummy if NV is None else _vec(NV),
-            theta, v, Q, V, TAU, TAU_CMD, SIG,
-        )  # fmt: skip
+        try:
+            status, k = _loop()(
+                self.step, mem, self.tau_off, self.sig_off, tau_last, self.needs,
+                self.nominal.dyn_args, self.nfv, self.nfc, self.ncscale,
+                self.arrays.args, _vec(p["fv"]), _vec(p["fc"]), float(p["cscale"]),
+                bool(p["has_coulomb"]), _vec(p["limit"]), bool(p["sat_on"]), _vec(p["center"]),
+                _vec(p["inv_halfwidth"]), _vec(p["inv_vbound"]), bool(p["euclidean"]),
+                int(p["n_steps"]), bool(p["final"]), int(p["substeps"]), float(p["h"]),
+                _vec(T), _vec(QD), _vec(VD), _vec(AD),
+                D is not None, dummy if D is None else _vec(D),
+                NQ is not None, dummy if NQ is None else _vec(NQ),
+                dummy if NV is None else _vec(NV),
+                theta, v, Q, V, TAU, TAU_CMD, SIG,
+            )  # fmt: skip
+        except IndexError:  # the bounds-checked law: redone in Python, which names the sample
+            return 2, 0, theta, v, []
         status, k = int(status), int(k)
         self.binding.check_memory(mem, " in the compiled run")
         signals = [(name, SIG[:, r, :]) for r, name in enumerate(self.signal_names)]
