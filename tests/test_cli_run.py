@@ -1,6 +1,7 @@
 """``fsmc-pin run``: tables, JSON summary, result files."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -70,3 +71,37 @@ def test_paper_controllers_run(tmp_path, capsys, scenario):
     assert set(summary["controllers"]) == {"fsmc", "smc"}
     for entry in summary["controllers"].values():
         assert all(np.isfinite(entry["iae"]))
+
+
+def test_a_diverging_controller_is_recorded_and_the_others_still_run(tmp_path, capsys):
+    # The paper's two-link arm, unsaturated, with one PD whose gains the 1 kHz loop
+    # cannot hold (kd dt / inertia >> 2: the sampled loop is unstable).
+    scenario = tmp_path / "s.toml"
+    text = main(["scenarios", "paper_two_link"]) == 0 and capsys.readouterr().out
+    text = text.replace("saturate = true", "saturate = false")
+    controllers = text.index("[controllers.")
+    scenario.write_text(
+        text[:controllers]
+        + '[controllers.pd]\ncontroller = "pd"\nkp = 55.0\nkd = 22.0\n\n'
+        + '[controllers.stiff]\ncontroller = "pd"\nkp = 1e4\nkd = 1e5\n\n'
+        + '[controllers.ctc]\ncontroller = "ctc"\nkp = 100.0\nkd = 20.0\n'
+    )
+    out = tmp_path / "out"
+    argv = ["run", str(scenario), "--duration", "0.5", "--out", str(out)]
+    assert main([*argv, "--json"]) == 0
+    captured = capsys.readouterr()
+    summary = json.loads(captured.out)["controllers"]
+    assert list(summary) == ["pd", "stiff", "ctc"]
+    stiff = summary["stiff"]
+    assert stiff["diverged"] is True and stiff["result_file"] is None
+    assert 0 < stiff["diverged_at_s"] < 0.5 and stiff["joint"] in ("joint1", "joint2")
+    assert summary["pd"]["diverged"] is False and summary["ctc"]["diverged"] is False
+    files = sorted(p.name for p in out.glob("*.npz"))
+    assert files == sorted(Path(summary[k]["result_file"]).name for k in ("pd", "ctc"))
+    warning = [line for line in captured.err.splitlines() if "diverged" in line]
+    assert len(warning) == 1 and "controller 'stiff' diverged" in warning[0]
+    assert "controller 'pd'" not in warning[0]  # named by its label, not its class's name
+    # The table says it in the controller's row.
+    assert main(argv) == 0
+    rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines() if line}
+    assert "diverged at t=" in rows["stiff"] and "diverged" not in rows["pd"]

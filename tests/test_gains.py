@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import inspect
+import json
 import math
 import re
 import sys
@@ -232,3 +233,24 @@ def test_tdc_inertia_estimate_minimises_the_worst_contraction(one_joint):
     c_rule = float(mbar[0] / s.inertia_min[0])
     np.testing.assert_allclose(mbar, c_rule * s.inertia_min, rtol=1e-12)
     assert abs(c_rule - best) < 0.02 and worst(c_rule) < 1.0
+
+
+def test_gains_velocity_limit_sets_the_sampled_speeds(capsys):
+    # |N(q, v) v| is quadratic in v and the draws are the same (same seed, scaled box):
+    # halving the velocity box quarters the Coriolis bound exactly; the FSMC's k is
+    # gravity + friction + Coriolis (gain_rule.model_free_bound).
+    def scales_and_k(*extra):
+        argv = ["gains", "two_link_payload", "-c", "fsmc", "--json", *extra]
+        assert main(argv) == 0
+        doc = json.loads(capsys.readouterr().out)
+        return doc["scales"], np.asarray(doc["controllers"]["fsmc"]["k"], dtype=float)
+
+    full, _ = scales_and_k("--velocity-limit", "1.0")
+    half, k = scales_and_k("--velocity-limit", "0.5")
+    np.testing.assert_allclose(half["coriolis_max"], 0.25 * np.asarray(full["coriolis_max"]))
+    np.testing.assert_allclose(half["velocity_limit"], [0.5, 0.5])
+    expect = np.add(half["gravity_max"], half["friction_max"]) + half["coriolis_max"]
+    np.testing.assert_allclose(k, expect, rtol=1e-12)
+    assert main(["gains", "two_link_payload", "--velocity-limit", "1,2,3"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--velocity-limit 1,2,3" in err and "2 values" in err

@@ -459,3 +459,35 @@ def test_notebook_example_runs_and_shows_the_scene_inline(tmp_path, monkeypatch)
     assert "<iframe srcdoc=" in cell.data and "MeshCat.Viewer" in cell.data
     exec(code[2], namespace)
     assert (tmp_path / "two_link.html").is_file()
+
+
+def test_a_mesh_in_millimetres_is_drawn_at_its_scale_once(tmp_path):
+    # A 100 x 20 x 20 mm box (trimesh's own extents), scaled by 0.001 in the URDF, as
+    # arms whose STL files are in millimetres ship. It must be drawn 0.1 m long, not
+    # 0.1 mm: the vertices in the file's units, the scale applied once, by the track.
+    import trimesh
+
+    trimesh.creation.box(extents=(100.0, 20.0, 20.0)).export(tmp_path / "link.stl")
+    (tmp_path / "mm.urdf").write_text(
+        '<robot name="mm"><link name="base"/><link name="l1"><inertial><mass value="1"/>'
+        '<origin xyz="0.05 0 0"/><inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" '
+        'iyz="0"/></inertial><visual><geometry><mesh filename="link.stl" '
+        'scale="0.001 0.001 0.001"/></geometry></visual></link><joint name="j1" '
+        'type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 1 0"/>'
+        '<limit lower="-3" upper="3" effort="10" velocity="3"/></joint></robot>'
+    )
+    robot = load_robot(tmp_path / "mm.urdf")
+    t, q, qd = synthetic(robot, duration=0.2)
+    viewer = Viewer()
+    viewer.add(robot, t, q, qd, label="a")
+    cmds = commands(viewer.static_html())
+    (mesh,) = [
+        c for c in cmds if c["type"] == "set_object" and c["path"].endswith("arm/visuals/l1_0")
+    ]
+    data = mesh["object"]["geometries"][0]["data"]["attributes"]["position"]["array"].data
+    vertices = np.frombuffer(data, dtype=np.float32).reshape(-1, 3)
+    _, tracks = clips(cmds)["/meshcat/a/arm/visuals/l1_0"]
+    scale = tracks[".scale"][1]
+    np.testing.assert_allclose(scale, 0.001, rtol=1e-6)  # every key frame
+    drawn = (vertices.max(axis=0) - vertices.min(axis=0)) * scale[0]
+    np.testing.assert_allclose(drawn, [0.1, 0.02, 0.02], rtol=1e-6)

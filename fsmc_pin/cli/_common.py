@@ -225,3 +225,24 @@ def configure_logging(command: str, *, verbose: int = 0, quiet: bool = False, pr
         PROGRESS.setLevel(saved[2])
 
     return undo
+
+
+def parse_number_list(text, option):
+    """One number or a comma-separated list of them, each finite and ``|x| <= MAX_FLOAT_OPTION``.
+
+    A velocity box of 1e100 rad/s overflows the dynamics (numpy warnings, a
+    singular SVD): it is refused here with the option and the bound.
+    """
+    if text is None:
+        return None
+    try:
+        vals = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise InputError(
+            f"{option} {limits.quote(text)}: not a number or a comma-separated list"
+        ) from None
+    for x in vals:
+        if not math.isfinite(x):
+            raise InputError(f"{option} {limits.quote(text)}: {x} is not a finite number")
+    limits.check_at_most(vals, limits.MAX_FLOAT_OPTION, option, magnitude=True)
+    return vals[0] if len(vals) == 1 else vals

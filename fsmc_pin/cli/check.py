@@ -20,9 +20,14 @@ import numpy as np
 from ..analysis.properties import check_properties, format_report
 from ..errors import InputError
 from ..io import check_output_file
-from ..limits import MAX_FLOAT_OPTION, check_at_most, quote
 from ..studies.scenarios import load_scenario
-from ._common import add_robot_arguments, json_ready, robot_from_args, write_json
+from ._common import (
+    add_robot_arguments,
+    json_ready,
+    parse_number_list,
+    robot_from_args,
+    write_json,
+)
 
 __all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run"]
 
@@ -94,27 +99,6 @@ def add_arguments(parser) -> None:
     )
 
 
-def _parse_list(text, option):
-    """One number or a comma-separated list of them, each finite and ``|x| <= MAX_FLOAT_OPTION``.
-
-    A velocity box of 1e100 rad/s overflows the dynamics (numpy warnings, a
-    singular SVD): it is refused here with the option and the bound.
-    """
-    if text is None:
-        return None
-    try:
-        vals = [float(x) for x in text.split(",")]
-    except ValueError:
-        raise InputError(
-            f"{option} {quote(text)}: not a number or a comma-separated list"
-        ) from None
-    for x in vals:
-        if not math.isfinite(x):
-            raise InputError(f"{option} {quote(text)}: {x} is not a finite number")
-    check_at_most(vals, MAX_FLOAT_OPTION, option, magnitude=True)
-    return vals[0] if len(vals) == 1 else vals
-
-
 def _from_scenario(spec, nv):
     """(D+, k or None) of a scenario: the peak norm of its disturbance, its FSMC gain."""
     scenario = load_scenario(spec)
@@ -139,8 +123,8 @@ def run(args) -> int:
         check_output_file(args.json, "--json")
     if args.slotine_li_samples < 1:
         raise InputError(f"--slotine-li-samples {args.slotine_li_samples}: must be >= 1")
-    gain = _parse_list(args.reaching_gain, "--reaching-gain")
-    vlim = _parse_list(args.velocity_limit, "--velocity-limit")
+    gain = parse_number_list(args.reaching_gain, "--reaching-gain")
+    vlim = parse_number_list(args.velocity_limit, "--velocity-limit")
     robot = robot_from_args(args)
     bound = args.disturbance_bound
     if args.scenario is not None:

@@ -20,7 +20,13 @@ from ..control.registry import available_controllers, controller_parameters, res
 from ..errors import InputError
 from ..io import escape_undecodable, toml_key, toml_string
 from ..studies.scenarios import controller_label
-from ._common import add_robot_arguments, format_table, json_ready, robot_from_args
+from ._common import (
+    add_robot_arguments,
+    format_table,
+    json_ready,
+    parse_number_list,
+    robot_from_args,
+)
 
 __all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run", "table_label", "toml_tables"]
 
@@ -48,6 +54,12 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument(
         "--dt", type=float, default=1e-3, metavar="S", help="sample time [s] (default 0.001)"
+    )
+    parser.add_argument(
+        "--velocity-limit",
+        metavar="V",
+        help="sample velocities in +-V [rad/s or m/s] instead of the URDF limits, for the "
+        "Coriolis and friction bounds (one value or one per joint, comma separated)",
     )
     out = parser.add_mutually_exclusive_group()
     out.add_argument(
@@ -172,12 +184,19 @@ def run(args) -> int:
     if args.toml:
         _table_labels(specs)  # a clash is refused before the arm is sampled
     robot = robot_from_args(args)
-    scales = gain_scales(robot, bandwidth=args.bandwidth, dt=args.dt)
+    vlim = parse_number_list(args.velocity_limit, "--velocity-limit")
+    try:
+        scales = gain_scales(robot, bandwidth=args.bandwidth, dt=args.dt, velocity_limits=vlim)
+    except InputError as exc:
+        if vlim is None or not str(exc).startswith("velocity limit"):
+            raise
+        raise InputError(f"--velocity-limit {args.velocity_limit}: {exc}") from None
     gains = {spec: suggest_gains(robot, spec, scales=scales) for spec in specs}
     header = (
         f"fsmc-pin gains {args.robot}: blind gain rule (docs/tuning.md), "
         f"bandwidth {args.bandwidth:g} Hz (omega = {scales.bandwidth_rad_s:.4g} rad/s), "
         f"dt {args.dt:g} s"
+        + ("" if vlim is None else f", velocity limit {args.velocity_limit} rad/s or m/s")
     )
     if args.toml:
         print(toml_tables(gains, header), end="")

@@ -1,4 +1,11 @@
-"""``fsmc-pin run SCENARIO``: simulate a scenario's controllers, print metrics, save results."""
+"""``fsmc-pin run SCENARIO``: simulate a scenario's controllers, print metrics, save results.
+
+A controller whose run diverges (:class:`~fsmc_pin.errors.SimulationDiverged`)
+is recorded, not fatal: its row of the table and its summary entry say when
+and at which joint (``"diverged": true``, ``diverged_at_s``, ``joint``; no
+``.npz``), one warning line goes to stderr, the other controllers still run,
+and the exit status stays 0, as ``sweep`` and ``compare`` record divergence.
+"""
 
 from __future__ import annotations
 
@@ -8,7 +15,7 @@ import math
 import time
 from pathlib import Path
 
-from ..errors import InputError
+from ..errors import InputError, SimulationDiverged
 from ..io import check_output_dir, safe_name
 from ..sim.plotting import joint_unit
 from ..sim.recording import check_record_every, check_run_memory
@@ -163,10 +170,16 @@ def run(args) -> int:
         "duration": scenario.duration if args.duration is None else args.duration,
         "controllers": {},
     }
+    result = m = None
     for label in labels:
         t0 = time.perf_counter()
-        result = scenario.run(label, duration=args.duration, **_record_option(args))
-        wall = time.perf_counter() - t0
+        try:
+            done = scenario.run(label, duration=args.duration, **_record_option(args))
+        except SimulationDiverged as exc:  # recorded; the other controllers still run
+            summary["controllers"][label] = _diverged_entry(scenario, label, exc)
+            _log.warning("controller '%s' diverged: %s; the others ran", label, exc)
+            continue
+        result, wall = done, time.perf_counter() - t0
         m = result.metrics()
         path = result.save(out / files[label])
         sat = result.metadata["saturation"]
@@ -175,6 +188,7 @@ def run(args) -> int:
             "model_based": result.metadata["controller"]["model_based"],
             "engine": result.metadata["simulate"]["engine"],
             "engine_fallback": result.metadata["simulate"]["engine_fallback"],
+            "diverged": False,
             **m,
             "saturated": sat["hit"],
             "saturation_fraction": sat["fraction"],
@@ -186,10 +200,26 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(json_ready(summary), indent=2, allow_nan=False))
         return 0
+    if result is None:  # every controller diverged: no metrics to tabulate
+        for label, s in summary["controllers"].items():
+            print(f"{label}: diverged at t={s['diverged_at_s']:.4g} s (joint {s['joint']})")
+        return 0
     _print_table(scenario, summary, result, m["cutoff_hz"])
     print()
     print(f"results written to {out}/")
     return 0
+
+
+def _diverged_entry(scenario, label: str, exc: SimulationDiverged) -> dict:
+    """The summary entry of a run that diverged: when, where, why; no metrics, no file."""
+    return {
+        "controller": scenario.controllers[label]["controller"],
+        "diverged": True,
+        "diverged_at_s": exc.time,
+        "joint": exc.joint,
+        "message": str(exc),
+        "result_file": None,
+    }
 
 
 def _unit(quantity: str, types) -> str:
@@ -206,6 +236,10 @@ def _print_table(scenario, summary: dict, result, cutoff_hz: float) -> None:
     print()
     rows = []
     for label, s in summary["controllers"].items():
+        if s["diverged"]:
+            where = f"diverged at t={s['diverged_at_s']:.4g} s (joint {s['joint']})"
+            rows.append([label, where, "", "", "", "", "", "", ""])
+            continue
         rows.append(
             [
                 label,

@@ -298,7 +298,8 @@ class _Run:
         )  # fmt: skip
 
     def _diverged(self, k_next, theta, v, li):
-        return _diverged(k_next * self.dt, theta, v, li, self.plant, self.controller)
+        label = getattr(self, "label", None)
+        return _diverged(k_next * self.dt, theta, v, li, self.plant, self.controller, label)
 
 
 #: Substeps up to which a chunk has the full :data:`~.recording.CHUNK_SAMPLES` samples.
@@ -548,11 +549,11 @@ def _state_vector(x, n, what, robot):
     return arr.copy()
 
 
-def _diverged(t, theta, v, li: LoopInputs, plant, controller):
+def _diverged(t, theta, v, li: LoopInputs, plant, controller, label=None):
     """Build the SimulationDiverged error for the first offending joint."""
     center, inv_halfwidth, vbound = li.center, li.inv_halfwidth, li.vbound
     names, kinds = plant.joint_names, plant.joint_types
-    who = f"controller '{_controller_name(controller)}': "
+    who = f"controller '{label or _controller_name(controller)}': "
     for j, name in enumerate(names):
         unit = "m" if kinds[j] == "prismatic" else "rad"
         if not math.isfinite(theta[j]) or not math.isfinite(v[j]):

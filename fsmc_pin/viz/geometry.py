@@ -265,9 +265,14 @@ def _indexed_mesh(geometry_object):
     if not isinstance(geom, coal.BVHModelBase) or geom.num_tris == 0:
         return None
     vertices = np.asarray(geom.vertices(), dtype=float)
+    # coal scaled the vertices by meshScale when it loaded the file, and Pinocchio's
+    # visualizer scales every placement by meshScale again: undo the first, or a mesh
+    # in millimetres (scale 0.001) is drawn 1000 times too small.
+    scale = np.asarray(geometry_object.meshScale, dtype=float)
+    if np.all(scale != 0):
+        vertices = vertices / scale
     tris = (geom.tri_indices(k) for k in range(geom.num_tris))
     faces = np.array([(t[0], t[1], t[2]) for t in tris], dtype=np.uint32)
-    # meshScale is not applied here: Pinocchio puts it in each placement.
     return _mesh_classes()(vertices, faces, _vertex_normals(vertices, faces))
 
 
