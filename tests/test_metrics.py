@@ -61,3 +61,35 @@ def test_bad_inputs():
         M.iae(np.array([0.0, 1.0, 1.0]), np.zeros(3))
     with pytest.raises(InputError, match="not finite"):
         M.iae(np.arange(3.0), np.array([0.0, np.nan, 1.0]))
+
+
+def test_limit_excursion_is_how_far_beyond_each_limit():
+    q = np.array([[0.0, 0.5, 9.0], [1.3, -0.7, -9.0], [0.2, 0.1, 0.0]])
+    lower = np.array([-1.0, -0.5, -np.inf])  # the third joint has no limit
+    upper = np.array([1.0, 0.5, np.inf])
+    np.testing.assert_allclose(M.limit_excursion(q, lower, upper), [0.3, 0.2, 0.0])
+
+
+def test_a_run_beyond_a_joint_limit_reports_it_in_every_summary():
+    from fsmc_pin import load_robot, simulate
+    from fsmc_pin.control import make_controller
+    from fsmc_pin.sim.trajectories import MultiSine
+
+    plant = load_robot("two_link_payload")
+    lo, hi = plant.position_limits
+    # A reference past joint 1's upper limit (not checked): the PD follows it there.
+    ref = MultiSine([hi[0] + 0.2, 0.0], [(0, 0.05, 3.0, 0.0)])
+    runs = {}
+    for every in (1, 10):
+        ctrl = make_controller("pd", plant.perturbed(), kp=2000.0, kd=200.0)
+        runs[every] = simulate(
+            plant, ctrl, ref, 1.0, q0=[hi[0] - 0.1, 0.0], check_reference=False,
+            record_every=every,
+        )  # fmt: skip
+    full = runs[1]
+    by_hand = [max(0.0, full.q[:, 0].max() - hi[0]), max(0.0, lo[1] - full.q[:, 1].min())]
+    assert by_hand[0] > 0.1
+    np.testing.assert_allclose(full.metrics()["limit_excursion"], by_hand, rtol=1e-12)
+    # Recorded every 10th sample, the run's metrics still see every sample.
+    np.testing.assert_allclose(runs[10].metrics()["limit_excursion"], by_hand, rtol=1e-12)
+    assert full.metadata["position_limits"]["upper"][0] == pytest.approx(hi[0])

@@ -222,6 +222,15 @@ def _diverged_entry(scenario, label: str, exc: SimulationDiverged) -> dict:
     }
 
 
+def _excursion(values) -> str:
+    """The limit-excursion cell: ``ok`` when no joint left its limits, else the values, flagged."""
+    if values is None:
+        return "?"
+    if not any(values):
+        return "ok"
+    return " ".join(f"{x:.3g}" for x in values) + " (!)"
+
+
 def _unit(quantity: str, types) -> str:
     """`` [unit]`` of ``quantity`` for the joints ``types``, one unit per joint if they differ."""
     units = [joint_unit(quantity, t) for t in types]
@@ -238,7 +247,7 @@ def _print_table(scenario, summary: dict, result, cutoff_hz: float) -> None:
     for label, s in summary["controllers"].items():
         if s["diverged"]:
             where = f"diverged at t={s['diverged_at_s']:.4g} s (joint {s['joint']})"
-            rows.append([label, where, "", "", "", "", "", "", ""])
+            rows.append([label, where, "", "", "", "", "", "", "", ""])
             continue
         rows.append(
             [
@@ -248,6 +257,7 @@ def _print_table(scenario, summary: dict, result, cutoff_hz: float) -> None:
                 _fmt(s["effort"]),
                 _fmt(s["chattering_index"]),
                 _fmt(s["hf_power_share"]),
+                _excursion(s.get("limit_excursion")),
                 "yes" if s["saturated"] else "no",
                 s["engine"],
                 f"{s['wall_time_s']:.2f}",
@@ -260,6 +270,7 @@ def _print_table(scenario, summary: dict, result, cutoff_hz: float) -> None:
         "effort int tau^2" + _unit("effort", types),
         "TV(tau)/s" + _unit("chattering_index", types),
         f"share>{cutoff_hz:g}Hz",
+        "beyond limits" + _unit("limit_excursion", types),
         "saturated",
         "engine",
         "wall s",

@@ -41,6 +41,7 @@ __all__ = [
     "itae",
     "rms",
     "max_abs",
+    "limit_excursion",
     "effort",
     "total_variation_rate",
     "high_frequency_share",
@@ -108,6 +109,29 @@ def max_abs(e) -> np.ndarray:
     return np.max(np.abs(np.asarray(e, dtype=float)), axis=0)
 
 
+def limit_excursion(q, lower, upper) -> np.ndarray:
+    """How far each joint went beyond its position limits [rad or m], per joint (0: never).
+
+    ``max(0, max_t (q - upper), max_t (lower - q))``; an infinite bound (no
+    limit, a continuous joint) is never crossed.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    lo = np.asarray(lower, dtype=float)
+    hi = np.asarray(upper, dtype=float)
+    above = np.where(np.isfinite(hi), q - hi, -np.inf).max(axis=0)
+    below = np.where(np.isfinite(lo), lo - q, -np.inf).max(axis=0)
+    return np.maximum(0.0, np.maximum(above, below))
+
+
+def _limits_of(result):
+    """(lower, upper) of ``result``'s metadata (None: a result saved before they were kept)."""
+    lim = result.metadata.get("position_limits")
+    if not isinstance(lim, dict):
+        return None
+    as_bound = lambda xs, inf: np.array([inf if x is None else x for x in xs], dtype=float)  # noqa: E731
+    return as_bound(lim["lower"], -np.inf), as_bound(lim["upper"], np.inf)
+
+
 def effort(t, tau) -> np.ndarray:
     """Control effort: integral of tau^2 dt, per joint."""
     return integrate(t, np.square(tau))
@@ -164,6 +188,8 @@ def summary(result, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
     t = result.t
     e = result.qd - result.q
     tau = result.tau
+    limits = _limits_of(result)
+    excursion = None if limits is None else limit_excursion(result.q, *limits).tolist()
     return {
         "iae": iae(t, e).tolist(),
         "ise": ise(t, e).tolist(),
@@ -174,6 +200,7 @@ def summary(result, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
         "chattering_index": chattering_index(t, tau).tolist(),
         "hf_power_share": high_frequency_share(t, tau, cutoff_hz).tolist(),
         "hf_power_share_after_start": after_start_share(t, tau, cutoff_hz).tolist(),
+        "limit_excursion": excursion,
         "cutoff_hz": float(cutoff_hz),
     }
 
@@ -225,8 +252,10 @@ class SummaryAccumulator:
         Cut-off of the high-frequency share [Hz].
     """
 
-    def __init__(self, n_samples: int, nv: int, cutoff_hz: float = DEFAULT_CUTOFF_HZ):
+    def __init__(self, n_samples: int, nv: int, cutoff_hz: float = DEFAULT_CUTOFF_HZ, limits=None):
         self.cutoff_hz = float(cutoff_hz)
+        self.limits = limits  # (lower, upper) [rad or m], or None: no excursion kept
+        self.excursion = np.zeros(nv)
         # The torque of every sample, one column per joint, in unnamed temporary
         # files (deleted on close): it is read back one joint at a time for the FFT,
         # so the run's memory holds one column, not all of them.
@@ -237,8 +266,10 @@ class SummaryAccumulator:
         self.max_abs = np.zeros(nv)
         self.last = None  # (t, |e|, e^2, tau) of the previous chunk's last sample
 
-    def add(self, t, e, tau) -> None:
-        """The next chunk: times [s] (k,), errors (k, nv), applied torques (k, nv)."""
+    def add(self, t, e, tau, q=None) -> None:
+        """The next chunk: times [s] (k,), errors (k, nv), applied torques (k, nv), q (k, nv)."""
+        if q is not None and self.limits is not None:
+            self.excursion = np.maximum(self.excursion, limit_excursion(q, *self.limits))
         t, e, tau = (np.asarray(x, dtype=float) for x in (t, e, tau))
         n = t.size
         if self.t0 is None:
@@ -287,5 +318,6 @@ class SummaryAccumulator:
             "chattering_index": (s["tv"] / span).tolist(),
             "hf_power_share": [float(x) for x in hf],
             "hf_power_share_after_start": [float(x) for x in hf_after],
+            "limit_excursion": None if self.limits is None else self.excursion.tolist(),
             "cutoff_hz": self.cutoff_hz,
         }

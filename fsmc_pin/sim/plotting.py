@@ -92,6 +92,7 @@ _UNITS = {
     "itae": ("rad s^2", "m s^2"),
     "rms": ("rad", "m"),
     "max_abs_error": ("rad", "m"),
+    "limit_excursion": ("rad", "m"),
     "effort": ("N^2 m^2 s", "N^2 s"),
     "chattering_index": ("N m/s", "N/s"),
     "hf_power_share": ("1", "1"),

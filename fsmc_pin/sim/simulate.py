@@ -239,7 +239,8 @@ class _Run:
         controller.reset()
         rec = Recording(n_steps, record_every, plant.nv)
         sat = SaturationCount(plant.nv, self.bounds["sat_on"], self.bounds["limit"])
-        acc = SummaryAccumulator(n_steps + 1, plant.nv) if record_every > 1 else None
+        limits = plant.position_limits
+        acc = SummaryAccumulator(n_steps + 1, plant.nv, limits=limits) if record_every > 1 else None
         noise = None
         if self.levels is not None:
             noise = NoiseStream(self.levels, self.seed, n_steps + 1, plant.nv)
@@ -261,7 +262,7 @@ class _Run:
             series = {"q": Q, "v": V, "qd": li.QD, "vd": li.VD, "ad": li.AD}
             rec.store(chunk, li.T, {**series, "tau": TAU, "tau_cmd": TAU_CMD}, sigs)
             if acc is not None:
-                acc.add(li.T, li.QD - Q, TAU)
+                acc.add(li.T, li.QD - Q, TAU, Q)
         return rec, sat, acc
 
     def _compiled_chunk(self, plan, li, chunk, theta, v, Q, V, TAU, TAU_CMD):
@@ -516,6 +517,11 @@ def _metadata(plant, controller, scenario, options, saturation, wall, label=None
         "scenario": scenario,
         "joint_names": plant.joint_names,
         "joint_types": plant.joint_types,
+        # [rad or m]; None: no limit (continuous joints). For the limit-excursion metric.
+        "position_limits": {
+            "lower": [None if not math.isfinite(x) else float(x) for x in plant.position_limits[0]],
+            "upper": [None if not math.isfinite(x) else float(x) for x in plant.position_limits[1]],
+        },
         "robot": {
             "spec": plant.name,
             "urdf": str(plant.urdf_path),
