@@ -811,7 +811,9 @@ KEY_DOCS = {
     ("robot", "locked_joints"): (
         "",
         "",
-        "joints removed from the model, held at 0 (e.g. panda's fingers); `[]` for none",
+        'joints removed from the model, held at 0, or at a position as `"name=0.02"` '
+        "[rad or m] (e.g. panda's fingers); a `<mimic>` joint follows its locked leader "
+        "(multiplier x leader + offset); `[]` for none; `run` and `view` add `--lock`",
     ),
     ("robot", "coulomb_velocity_scale"): (
         "rad/s or m/s",

@@ -105,3 +105,17 @@ def test_a_diverging_controller_is_recorded_and_the_others_still_run(tmp_path, c
     assert main(argv) == 0
     rows = {line.split()[0]: line for line in capsys.readouterr().out.splitlines() if line}
     assert "diverged at t=" in rows["stiff"] and "diverged" not in rows["pd"]
+
+
+def test_run_locks_a_joint_at_a_value_and_its_mimic_follows(tmp_path, capsys):
+    # The bundled panda scenario locks both fingers at 0; --lock moves the leader to
+    # 0.03 m and replaces the scenario's entry; the <mimic> finger follows it.
+    argv = ["panda", "--controller", "pd", "--duration", "0.05", "--out", str(tmp_path)]
+    run_json(capsys, *argv, "--lock", "panda_finger_joint1=0.03")
+    res = Result.load(tmp_path / "panda_pd.npz")
+    locked = res.metadata["robot"]["locked_joints"]
+    assert locked == {"panda_finger_joint1": 0.03, "panda_finger_joint2": 0.03}
+    assert main(["run", *argv, "--lock", "panda_finger_joint1=0.5"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "locked joint 'panda_finger_joint1' at 0.5 is outside its limits" in err

@@ -20,7 +20,13 @@ from fsmc_pin.analysis.report import PropertyResult
 from fsmc_pin.cli import main
 from fsmc_pin.cli._common import json_ready, parse_locks
 from fsmc_pin.errors import ScenarioError
-from fsmc_pin.model.urdf import build_model, lock_configuration, native_output_captured
+from fsmc_pin.model.urdf import (
+    build_model,
+    check_locks,
+    lock_configuration,
+    locked_joint_map,
+    native_output_captured,
+)
 from fsmc_pin.model.urdf_checks import validate_urdf
 from fsmc_pin.studies.scenarios import load_scenario
 
@@ -109,10 +115,32 @@ def test_an_inertia_on_the_triangle_boundary_is_accepted(tmp_path):
 def test_panda_mimic_fingers_must_be_locked_together():
     with pytest.raises(RobotModelError, match="'panda_finger_joint2' mimics"):
         load_robot("panda")
-    with pytest.raises(RobotModelError, match="lock both"):
+    with pytest.raises(RobotModelError, match="lock 'panda_finger_joint1'.* follows it"):
         load_robot("panda", locked_joints=["panda_finger_joint2"])
     robot = load_robot("panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"])
     assert robot.nv == 7
+    # The leader alone, at a position: the follower takes it (multiplier 1, offset 0).
+    robot = load_robot("panda", locked_joints=["panda_finger_joint1=0.03"])
+    assert robot.nv == 7
+    assert robot.locked_joints == {"panda_finger_joint1": 0.03, "panda_finger_joint2": 0.03}
+
+
+def test_a_mimic_follower_is_locked_at_multiplier_times_its_leader_plus_offset(tmp_path):
+    # (The two-joint test arm has nothing left to move once both are locked: the locks
+    # are checked on the validated file, as load_robot checks them before building.)
+    mimic = '<mimic joint="joint1" multiplier="-2" offset="0.1"/></joint>'
+    info = validate_urdf(_file(tmp_path, _arm(J2, "</joint>", mimic)))
+    with pytest.raises(RobotModelError, match=r"lock 'joint1'"):
+        check_locks(info, {})  # both free: the coupling cannot be simulated
+    # joint1 locked at 0.05 puts joint2 at -2 * 0.05 + 0.1 = 0.
+    locked = check_locks(info, locked_joint_map({"joint1": 0.05}))
+    assert locked == {"joint1": 0.05, "joint2": pytest.approx(0.0, abs=1e-15)}
+    assert check_locks(info, locked_joint_map(["joint1=-0.2"]))["joint2"] == pytest.approx(0.5)
+    # A follower locked elsewhere contradicts the <mimic> relation: refused, naming both.
+    with pytest.raises(RobotModelError, match=r"'joint2' mimics 'joint1'.*locked at 0.3.*at 0.5"):
+        check_locks(info, {"joint1": -0.2, "joint2": 0.3})
+    with pytest.raises(RobotModelError, match=r"'joint1=x': position 'x' is not a number"):
+        locked_joint_map(["joint1=x"])
 
 
 # -- locks -------------------------------------------------------------------------

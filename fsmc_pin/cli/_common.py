@@ -158,6 +158,11 @@ def parse_locks(items) -> dict:
     return out
 
 
+def lock_items(items) -> list[str]:
+    """``--lock`` items, checked by :func:`parse_locks`, as ``"name"`` / ``"name=value"``."""
+    return [k if v is None else f"{k}={v!r}" for k, v in parse_locks(items).items()]
+
+
 def robot_from_args(args):
     """The Robot of the ROBOT, --lock and --package-dir options."""
     return load_robot(

@@ -20,7 +20,7 @@ from ..sim.result import Result
 from ..studies.scenarios import load_scenario
 from ..viz import Viewer, check_animation_size, robot_for_result
 from ..viz.server import check_host, is_loopback
-from ._common import Terminated
+from ._common import Terminated, lock_items
 
 __all__ = ["NAME", "HELP", "ORDER", "add_arguments", "run"]
 
@@ -48,6 +48,14 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument(
         "--duration", type=float, default=None, metavar="T", help="simulated time [s] (override)"
+    )
+    parser.add_argument(
+        "--lock",
+        action="append",
+        default=[],
+        metavar="JOINT[=VALUE]",
+        help="also lock this joint (at 0, or at VALUE rad/m; repeatable): added to the "
+        "scenario's robot.locked_joints, replacing its entry for the same joint",
     )
     parser.add_argument(
         "--html", metavar="FILE", default=None, help="write a self-contained HTML file instead"
@@ -122,6 +130,7 @@ def _results(args):
     if len(sources) > 1:
         raise InputError("give either result .npz files or one scenario, got: " + " ".join(sources))
     scenario = load_scenario(sources[0])
+    scenario.lock(lock_items(args.lock))
     labels = _scenario_labels(scenario, args)
     duration = scenario.duration if args.duration is None else args.duration
     check_animation_size(duration, args.fps, args.speed, len(labels))

@@ -561,8 +561,8 @@ def load_robot(
     locked_joints : sequence of str or mapping str -> float
         Joints to remove from the model, held at 0 (sequence) or at the given
         position [rad or m] (mapping); e.g. panda's fingers. A position must
-        be finite and inside the joint's ``<limit>``; a ``<mimic>`` joint
-        must be locked together with the joint it mimics.
+        be finite and inside the joint's ``<limit>`` (``"joint=0.02"`` in a sequence); a
+        ``<mimic>`` joint follows its locked leader (``multiplier * leader + offset``).
     package_dirs : sequence of str, optional
         Extra folders in which ``package://`` mesh URIs are looked up.
     coulomb_velocity_scale : float
@@ -581,7 +581,7 @@ def load_robot(
         locked = locked_joint_map(locked_joints)
     except RobotModelError as exc:
         raise RobotModelError(f"{path}: {exc}") from None
-    check_locks(info, locked)
+    locked = check_locks(info, locked)  # with <mimic> followers at their leader's value
     full = build_model(path)
     model = reduced_model(full, locked, path)
     check_urdf_friction(dynamics, path)

@@ -40,6 +40,7 @@ __all__ = [
     "joint_friction",
     "lock_configuration",
     "locked_joint_map",
+    "mimic_locks",
     "native_output_captured",
     "reduced_model",
     "urdf_joint_dynamics",
@@ -190,10 +191,58 @@ def build_model(path: Path) -> pin.Model:
     return model
 
 
+def _lock_item(text: str) -> tuple[str, float | None]:
+    """``(name, position or None)`` of ``"name"`` or ``"name=position"`` [rad or m]."""
+    name, sep, value = text.partition("=")
+    name = name.strip()
+    if not name:
+        raise RobotModelError(f"locked joint {text!r}: no joint name (NAME or NAME=POSITION)")
+    if not sep:
+        return name, None
+    try:
+        return name, float(value)
+    except ValueError:
+        raise RobotModelError(
+            f"locked joint {text!r}: position '{value.strip()}' is not a number [rad or m]"
+        ) from None
+
+
+def mimic_locks(info: UrdfInfo, locked: Mapping[str, float | None]) -> dict[str, float | None]:
+    """``locked`` with every ``<mimic>`` follower of a locked joint at its leader's value.
+
+    A follower's position is ``multiplier * leader + offset``: it is locked
+    there when its leader is (a leader locked without a position is at 0).
+
+    Raises
+    ------
+    RobotModelError
+        If a follower is locked at another position than the one its leader
+        gives it, naming both joints and both positions.
+    """
+    out = dict(locked)
+    for name, j in info.joints.items():
+        if j.mimic is None or j.type == "fixed" or j.mimic not in locked:
+            continue
+        lead = locked[j.mimic] or 0.0
+        value = j.mimic_multiplier * lead + j.mimic_offset
+        given = locked.get(name)
+        if given is not None and abs(given - value) > 1e-9 * max(1.0, abs(value)):
+            raise RobotModelError(
+                f"{info.path}: joint '{name}' mimics '{j.mimic}' ({name} = "
+                f"{j.mimic_multiplier:g} {j.mimic} + {j.mimic_offset:g}, <mimic>): locked at "
+                f"{given:g}, but '{j.mimic}' at {lead:g} puts it at {value:g}; lock only "
+                f"'{j.mimic}' and it follows"
+            )
+        out[name] = value
+    return out
+
+
 def locked_joint_map(
     locked_joints: str | Sequence[str] | Mapping[str, float | None],
 ) -> dict[str, float | None]:
     """``{joint: position [rad or m] or None (neutral)}`` from a name, names or a mapping.
+
+    A name may carry its position: ``"panda_finger_joint1=0.02"``.
 
     Raises
     ------
@@ -205,7 +254,7 @@ def locked_joint_map(
     else:
         if isinstance(locked_joints, str):
             locked_joints = [locked_joints]
-        items = [(name, None) for name in locked_joints]
+        items = [_lock_item(str(item)) for item in locked_joints]
     out: dict[str, float | None] = {}
     for name, value in items:
         name = str(name)
@@ -225,8 +274,10 @@ def locked_joint_map(
     return out
 
 
-def check_locks(info: UrdfInfo, locked: Mapping[str, float | None]) -> None:
-    """Refuse locks the model cannot honour, and ``<mimic>`` joints left free.
+def check_locks(info: UrdfInfo, locked: Mapping[str, float | None]) -> dict:
+    """The locks with the ``<mimic>`` followers added (:func:`mimic_locks`), checked.
+
+    Refuses locks the model cannot honour, and ``<mimic>`` joints left free.
 
     Parameters
     ----------
@@ -244,7 +295,14 @@ def check_locks(info: UrdfInfo, locked: Mapping[str, float | None]) -> None:
     """
     path, joints = info.path, info.joints
     moving = [n for n, j in joints.items() if j.type != "fixed"]
-    for name, value in locked.items():
+    given = dict(locked)
+    locked = mimic_locks(info, locked)
+
+    def follows(name):  # checked last: a leader out of its limits is named as given
+        return name in joints and joints[name].mimic in given
+
+    for name in sorted(locked, key=follows):
+        value = locked[name]
         j = joints.get(name)
         if j is None:
             raise RobotModelError(
@@ -259,8 +317,9 @@ def check_locks(info: UrdfInfo, locked: Mapping[str, float | None]) -> None:
             )
         pos = 0.0 if value is None else value
         if j.lower is not None and not (j.lower <= pos <= j.upper):
+            led = f" (it mimics '{j.mimic}')" if j.mimic in given else ""
             raise RobotModelError(
-                f"{path}: locked joint '{name}' at {pos:g} is outside its limits "
+                f"{path}: locked joint '{name}' at {pos:g}{led} is outside its limits "
                 f"[{j.lower:g}, {j.upper:g}] (<limit lower upper>)"
             )
     for name, j in joints.items():
@@ -269,8 +328,10 @@ def check_locks(info: UrdfInfo, locked: Mapping[str, float | None]) -> None:
         if name not in locked or j.mimic not in locked:
             raise RobotModelError(
                 f"{path}: joint '{name}' mimics joint '{j.mimic}' (<mimic>), a coupling "
-                f"fsmc_pin cannot simulate: lock both (--lock {j.mimic} --lock {name})"
+                f"fsmc_pin cannot simulate: lock '{j.mimic}' (--lock {j.mimic}[=POSITION]); "
+                f"'{name}' follows it"
             )
+    return locked
 
 
 def lock_configuration(full: pin.Model, locked: Mapping[str, float | None]) -> np.ndarray:

@@ -62,6 +62,9 @@ class JointInfo:
         ``<dynamics>`` coefficients [N m s/rad or N s/m; N m or N] (0 if absent).
     mimic : str or None
         The joint named by ``<mimic joint=...>``.
+    mimic_multiplier, mimic_offset : float
+        ``<mimic multiplier offset>``: this joint's position is ``multiplier *
+        leader + offset`` (1 and 0 if absent).
     """
 
     name: str
@@ -71,6 +74,8 @@ class JointInfo:
     damping: float = 0.0
     friction: float = 0.0
     mimic: str | None = None
+    mimic_multiplier: float = 1.0
+    mimic_offset: float = 0.0
 
 
 @dataclass
@@ -284,8 +289,8 @@ def _check_joint(path: Path, joint: ET.Element, links: list[str]) -> JointInfo:
     if mimic is not None:
         if not mimic.get("joint"):
             raise RobotModelError(f"{where}: <mimic> has no 'joint' attribute")
-        _floats(where, mimic, "multiplier", 1)
-        _floats(where, mimic, "offset", 1)
+        info.mimic_multiplier = _floats(where, mimic, "multiplier", 1, default=[1.0])[0]
+        info.mimic_offset = _floats(where, mimic, "offset", 1, default=[0.0])[0]
         info.mimic = mimic.get("joint")
     for tag, attrs in (
         ("calibration", ("rising", "falling", "reference_position")),

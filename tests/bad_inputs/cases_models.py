@@ -181,7 +181,7 @@ URDF_CASES = [
     _urdf(
         "urdf-mimic-joint",
         _arm(J2, "</joint>", '<mimic joint="joint1" multiplier="2"/></joint>'),
-        r"joint 'joint2' mimics joint 'joint1' \(<mimic>\).*lock both",
+        r"joint 'joint2' mimics joint 'joint1' \(<mimic>\).*lock 'joint1'.*'joint2' follows it",
     ),
     _urdf(
         "urdf-mimic-unknown-joint",
@@ -276,7 +276,7 @@ LOCK_CASES = [
     _lock("lock-no-name", "=1", match=r"--lock =1: no joint name"),
     _lock(
         "lock-mimic-left-free",
-        "panda_finger_joint1",
+        "panda_finger_joint2",  # the follower alone: its leader moves (the leader alone is fine)
         robot="panda",
         match=r"joint 'panda_finger_joint2' mimics joint 'panda_finger_joint1'",
     ),

@@ -314,6 +314,21 @@ class Scenario:
     def _err(self, exc: FsmcError) -> ScenarioError:
         return ScenarioError(f"{self.source}: {exc}")
 
+    def lock(self, items) -> None:
+        """Lock more joints: ``"name"`` or ``"name=position"`` items (``--lock``).
+
+        A joint the scenario already locks takes the new position; the
+        robot is checked (names, limits, mimic joints) when it is built.
+        """
+        items = [str(i) for i in items]
+        if not items:
+            return
+        new = {i.partition("=")[0].strip() for i in items}
+        kept = [
+            e for e in self.robot["locked_joints"] if str(e).partition("=")[0].strip() not in new
+        ]
+        self.robot["locked_joints"] = kept + items
+
     def nominal_robot(self):
         """The nominal model (what model-based controllers know), a new Robot each call."""
         spec = self.robot["spec"]
