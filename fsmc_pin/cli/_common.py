@@ -111,18 +111,16 @@ def bound_numeric_options(parser: argparse.ArgumentParser, command: str) -> None
         )
 
 
-def add_robot_arguments(parser) -> None:
-    """ROBOT positional plus --lock JOINT (repeatable) and --package-dir DIR."""
-    parser.add_argument(
-        "robot", metavar="ROBOT", help="bundled name, example-robot-data name, or .urdf path"
-    )
-    parser.add_argument(
-        "--lock",
-        action="append",
-        default=[],
-        metavar="JOINT[=VALUE]",
-        help="lock a joint (at 0, or at VALUE rad/m); repeatable, e.g. panda's fingers",
-    )
+def add_lock_option(
+    parser, help="lock a joint (at 0, or at VALUE rad/m); repeatable, e.g. panda's fingers"
+) -> None:
+    """--lock JOINT[=VALUE], repeatable (``args.lock``, a list; :func:`parse_locks`)."""
+    parser.add_argument("--lock", action="append", default=[], metavar="JOINT[=VALUE]", help=help)
+
+
+def add_robot_options(parser) -> None:
+    """--lock JOINT[=VALUE] and --package-dir DIR (repeatable), for :func:`robot_from_args`."""
+    add_lock_option(parser)
     parser.add_argument(
         "--package-dir",
         action="append",
@@ -130,6 +128,14 @@ def add_robot_arguments(parser) -> None:
         metavar="DIR",
         help="where package:// URIs resolve",
     )
+
+
+def add_robot_arguments(parser) -> None:
+    """ROBOT positional plus --lock JOINT (repeatable) and --package-dir DIR."""
+    parser.add_argument(
+        "robot", metavar="ROBOT", help="bundled name, example-robot-data name, or .urdf path"
+    )
+    add_robot_options(parser)
 
 
 def parse_locks(items) -> dict:

@@ -14,9 +14,8 @@ import json
 
 from ..control.registry import CONTROLLERS
 from ..errors import InputError
-from ..model.robot import load_robot
 from ..testing import RULES, check_controller
-from ._common import json_ready, parse_locks
+from ._common import add_robot_options, json_ready, robot_from_args
 
 __all__ = ["NAME", "HELP", "ORDER", "add_arguments", "run"]
 
@@ -39,12 +38,7 @@ def add_arguments(parser) -> None:
         help="arm to check on: bundled name, example-robot-data name or .urdf path "
         "(default: two_link_payload)",
     )
-    parser.add_argument(
-        "--lock", action="append", default=[], metavar="JOINT[=VALUE]", help="lock a joint"
-    )
-    parser.add_argument(
-        "--package-dir", action="append", default=[], metavar="DIR", help="package:// folder"
-    )
+    add_robot_options(parser)
     parser.add_argument(
         "--params",
         metavar="JSON",
@@ -78,9 +72,7 @@ def run(args) -> int:
     if not specs:
         raise InputError("give a controller SPEC (or --builtins)")
     params = _params(args.params)
-    robot = load_robot(
-        args.robot, locked_joints=parse_locks(args.lock), package_dirs=args.package_dir or None
-    )
+    robot = robot_from_args(args)
     reports = [
         check_controller(s, robot, params=params, rules=args.rule, raise_on_failure=False)
         for s in specs

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 
+from ..control.binding import law_status
 from ..control.registry import available_controllers, resolve_controller
 from ..model.robot import load_robot
 from ._common import format_table, json_ready
@@ -52,7 +53,7 @@ def _compile(infos, robot_spec) -> dict:
 
     robot, why = load_robot(robot_spec), {}
     for info in infos:
-        if info.describe()["compiled"] is None:
+        if law_status(info.cls)[0] is None:
             report = check_controller(
                 info.cls, robot, rules=["law-compiles"], raise_on_failure=False
             )

@@ -22,7 +22,7 @@ from ..sim.recording import check_record_every, check_run_memory
 from ..studies.inputs import read_scenario_inputs
 from ..studies.scenarios import bundled_scenarios, load_scenario
 from ..targets import Targets
-from ._common import format_table, json_ready, lock_items, write_json
+from ._common import add_lock_option, format_table, json_ready, lock_items, write_json
 
 _log = logging.getLogger(__name__)
 
@@ -63,11 +63,8 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--duration", type=float, default=None, metavar="T", help="simulated time [s] (override)"
     )
-    parser.add_argument(
-        "--lock",
-        action="append",
-        default=[],
-        metavar="JOINT[=VALUE]",
+    add_lock_option(
+        parser,
         help="also lock this joint (at 0, or at VALUE rad/m; repeatable): added to the "
         "scenario's robot.locked_joints, replacing its entry for the same joint",
     )

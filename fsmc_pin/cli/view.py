@@ -20,7 +20,7 @@ from ..sim.result import Result
 from ..studies.scenarios import load_scenario
 from ..viz import Viewer, check_animation_size, robot_for_result
 from ..viz.server import check_host, is_loopback
-from ._common import Terminated, lock_items
+from ._common import Terminated, add_lock_option, lock_items
 
 __all__ = ["NAME", "HELP", "ORDER", "add_arguments", "run"]
 
@@ -49,11 +49,8 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--duration", type=float, default=None, metavar="T", help="simulated time [s] (override)"
     )
-    parser.add_argument(
-        "--lock",
-        action="append",
-        default=[],
-        metavar="JOINT[=VALUE]",
+    add_lock_option(
+        parser,
         help="also lock this joint (at 0, or at VALUE rad/m; repeatable): added to the "
         "scenario's robot.locked_joints, replacing its entry for the same joint",
     )

@@ -148,13 +148,9 @@ def record_compile(law: ControlLaw, compiled: bool, error: str = "") -> None:
         pass
 
 
-def _controller_name(controller) -> str:
-    return controller_name(controller)
-
-
 def _constant(controller, arg: str, law: ControlLaw):
     """(kind, float64 values, shape) of the constant ``arg``; KernelError naming it otherwise."""
-    where = f"controller '{_controller_name(controller)}': law '{law.__name__}' argument '{arg}'"
+    where = f"controller '{controller_name(controller)}': law '{law.__name__}' argument '{arg}'"
     if not hasattr(controller, arg):
         raise KernelError(
             f"{where} is not a protocol name ({', '.join(INPUTS)}, tau, scratch), a signal, "
@@ -245,7 +241,7 @@ class LawBinding:
         law = type(controller).law
         self.controller = controller
         self.law = law
-        self.name = _controller_name(controller)
+        self.name = controller_name(controller)
         n = controller.n
         state_names = tuple(getattr(controller, "state_names", ()))
         signal_names = tuple(getattr(controller, "signal_names", ()))

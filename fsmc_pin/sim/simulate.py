@@ -299,8 +299,7 @@ class _Run:
         )  # fmt: skip
 
     def _diverged(self, k_next, theta, v, li):
-        label = getattr(self, "label", None)
-        return _diverged(k_next * self.dt, theta, v, li, self.plant, self.controller, label)
+        return _diverged(k_next * self.dt, theta, v, li, self.plant, self.controller, self.label)
 
 
 #: Substeps up to which a chunk has the full :data:`~.recording.CHUNK_SAMPLES` samples.

@@ -76,7 +76,7 @@ def params_complete(sub: Subject) -> str:
     missing = [a for a in args if a not in params]
     if missing:
         raise Broken(f"params() lacks the constructor argument(s) {', '.join(missing)}")
-    takes_any = any(p.kind is p.VAR_KEYWORD for p in _all_args(sub))
+    takes_any = any(p.kind is p.VAR_KEYWORD for p in sub.parameters())
     extra = [k for k in params if k not in args]
     if extra and not takes_any:
         raise Broken(f"params() gives {', '.join(extra)}, which the constructor does not take")
@@ -186,7 +186,7 @@ def signals_written(sub: Subject) -> str:
     unknown = [u for u in getattr(c, "signal_units", {}) if u not in names]
     if unknown:
         raise Broken(f"signal_units names {', '.join(unknown)}, not among signal_names")
-    binding = c.law_binding() if _runs_its_law(c) else None
+    binding = c.law_binding() if kernel_status(type(c))[0] else None
     for t, q, v, qd, vd, ad in sub.inputs():
         for name in names:  # a signal left unwritten stays NaN
             c.signals[name][:] = math.nan
@@ -203,13 +203,18 @@ def signals_written(sub: Subject) -> str:
     return f"the signals {', '.join(names) or '(none)'} are written at every sample"
 
 
-def law_compiles(sub: Subject) -> str:
-    """The law compiles, bounds-checked and for the compiled loop."""
+def _runs_a_law(sub: Subject) -> None:
+    """Nothing if the class runs a law; Skipped (no law, a Python ``_compute``) or Broken."""
     compiled, why = kernel_status(sub.cls)
     if not compiled:
         if "has no law" in why or "overrides _compute" in why:
             raise Skipped(why)
         raise Broken(why)
+
+
+def law_compiles(sub: Subject) -> str:
+    """The law compiles, bounds-checked and for the compiled loop."""
+    _runs_a_law(sub)
     c = sub.build()
     binding = _binding(c)
     for mode in ("checked", "compiled"):
@@ -223,7 +228,7 @@ def law_compiles(sub: Subject) -> str:
 
 def law_matches_python(sub: Subject) -> str:
     """The compiled law equals the plain Python law on the recorded inputs."""
-    law_compiles(sub)  # skipped without a law
+    _runs_a_law(sub)  # skipped without a law (it compiled: law-compiles is required)
     inputs = sub.inputs()
     runs = {}
     for mode in ("python", "checked"):
@@ -249,7 +254,7 @@ def law_matches_python(sub: Subject) -> str:
 
 def engines_agree(sub: Subject) -> str:
     """The compiled and the Python engine give the same short closed-loop run."""
-    law_compiles(sub)
+    _runs_a_law(sub)
     runs, states = {}, {}
     for engine in ("python", "compiled"):
         c = sub.build()
@@ -280,22 +285,12 @@ def engines_agree(sub: Subject) -> str:
     return f"the engines agree over a {p.t[-1]:.2g} s run (to {ENGINE_TOL:g} of the scale)"
 
 
-def _all_args(sub):
-    import inspect
-
-    return list(inspect.signature(sub.cls.__init__).parameters.values())[2:]
-
-
 def _params(sub: Subject, controller=None) -> dict:
     c = controller if controller is not None else sub.build()
     try:
         return checked_params(c, sub.label)
     except FsmcError as exc:
         raise Broken(str(exc)) from None
-
-
-def _runs_its_law(controller) -> bool:
-    return kernel_status(type(controller))[0]
 
 
 def _binding(controller):

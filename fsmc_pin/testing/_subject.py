@@ -73,14 +73,13 @@ class Subject:
         self.outcomes = {}  # rule -> CheckResult, once run
 
     # -- construction ----------------------------------------------------------
+    def parameters(self) -> list[inspect.Parameter]:
+        """The constructor's parameters after ``robot``."""
+        return list(inspect.signature(self.cls.__init__).parameters.values())[2:]
+
     def constructor_args(self) -> list[inspect.Parameter]:
         """The constructor's parameters after ``robot`` (no ``*args``/``**kwargs``)."""
-        sig = inspect.signature(self.cls.__init__)
-        return [
-            p
-            for p in list(sig.parameters.values())[2:]
-            if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)
-        ]
+        return [p for p in self.parameters() if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)]
 
     def params(self) -> dict:
         """The parameters the controller is built from (decided on first use)."""
