@@ -831,6 +831,20 @@ KEY_DOCS = {
         "the URDF's `<dynamics friction>`",
         "Coulomb friction F_c of the nominal model, one value or one per joint",
     ),
+    ("robot", "package_dirs"): (
+        "",
+        "the URDF's folder and its two parents, then example-robot-data's",
+        "folders in which `package://` mesh URIs resolve, searched first (relative to the "
+        "scenario file's folder); commands add `--package-dir`",
+    ),
+    ("robot", "repair"): (
+        "",
+        "`[]`: the file is used as shipped, or refused",
+        "opt-in repairs of a physically impossible or incomplete URDF, each reported on "
+        'stderr and in every result: `"balance_inertia"`, `"massless_links"`, '
+        '`"bound_mass=KG"`, `"bound_inertia=KG_M2"`, `"inertia_from_geometry"` '
+        '(`"=density:KG_M3"` or `"=mass:KG"`); commands add `--repair` (docs/arms.md)',
+    ),
     ("perturbation", "mass"): (
         "1 (relative)",
         "",

@@ -118,15 +118,29 @@ def add_lock_option(
     parser.add_argument("--lock", action="append", default=[], metavar="JOINT[=VALUE]", help=help)
 
 
-def add_robot_options(parser) -> None:
-    """--lock JOINT[=VALUE] and --package-dir DIR (repeatable), for :func:`robot_from_args`."""
-    add_lock_option(parser)
+def add_robot_options(parser, lock: bool = True) -> None:
+    """--lock JOINT[=VALUE], --package-dir DIR and --repair R (repeatable).
+
+    For :func:`robot_from_args`; ``lock=False`` leaves out --lock (a command
+    that adds its own).
+    """
+    if lock:
+        add_lock_option(parser)
     parser.add_argument(
         "--package-dir",
         action="append",
         default=[],
         metavar="DIR",
-        help="where package:// URIs resolve",
+        help="where package:// URIs resolve (searched first); repeatable",
+    )
+    parser.add_argument(
+        "--repair",
+        action="append",
+        default=[],
+        metavar="R[=VALUE]",
+        help="repair an impossible or incomplete URDF, reported: balance_inertia, "
+        "massless_links, bound_mass=KG, bound_inertia=KG_M2, inertia_from_geometry"
+        "[=density:KG_M3|mass:KG]; repeatable (docs/arms.md)",
     )
 
 
@@ -170,9 +184,12 @@ def lock_items(items) -> list[str]:
 
 
 def robot_from_args(args):
-    """The Robot of the ROBOT, --lock and --package-dir options."""
+    """The Robot of the ROBOT, --lock, --package-dir and --repair options."""
     return load_robot(
-        args.robot, locked_joints=parse_locks(args.lock), package_dirs=args.package_dir or None
+        args.robot,
+        locked_joints=parse_locks(args.lock),
+        package_dirs=args.package_dir or None,
+        repairs=args.repair,
     )
 
 

@@ -42,6 +42,8 @@ def run(args) -> int:
     print(f"nq = {desc['nq']}, nv = {desc['nv']}, total moving mass = {desc['total_mass']:.4g} kg")
     if desc["locked_joints"]:
         print("locked joints: " + ", ".join(desc["locked_joints"]))
+    if desc["repairs"]:  # what each changed is on stderr (one warning per repair)
+        print("repairs: " + ", ".join(desc["repairs"]))
     print(f"gravity = {desc['gravity']} m/s^2")
     print()
     rows = [

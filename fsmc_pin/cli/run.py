@@ -22,7 +22,14 @@ from ..sim.recording import check_record_every, check_run_memory
 from ..studies.inputs import read_scenario_inputs
 from ..studies.scenarios import bundled_scenarios, load_scenario
 from ..targets import Targets
-from ._common import add_lock_option, format_table, json_ready, lock_items, write_json
+from ._common import (
+    add_lock_option,
+    add_robot_options,
+    format_table,
+    json_ready,
+    lock_items,
+    write_json,
+)
 
 _log = logging.getLogger(__name__)
 
@@ -68,6 +75,7 @@ def add_arguments(parser) -> None:
         help="also lock this joint (at 0, or at VALUE rad/m; repeatable): added to the "
         "scenario's robot.locked_joints, replacing its entry for the same joint",
     )
+    add_robot_options(parser, lock=False)  # --package-dir, --repair: added to [robot]
     parser.add_argument(
         "--record-every",
         type=int,
@@ -128,6 +136,8 @@ def _prepare(args):
     out = check_output_dir(args.out, "--out")
     scenario = load_scenario(args.scenario)
     scenario.lock(lock_items(args.lock))
+    scenario.add_package_dirs(args.package_dir)
+    scenario.repair(args.repair)
     labels = [
         c if c in scenario.controllers else scenario.add_controller(c) for c in args.controller
     ] or list(scenario.controllers)

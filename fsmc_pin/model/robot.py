@@ -15,9 +15,8 @@ A robot is named by a *spec*: a bundled name (``"two_link_payload"``,
 ``"panda"``), or a path to a ``.urdf`` file.
 
 This module holds :class:`Robot` and :func:`load_robot`; the spec lookup is in
-:mod:`.sources` and :mod:`.example_robot_data`, the URDF checks and model
-building in :mod:`.urdf`, the perturbation arithmetic in :mod:`.perturbation`.
-The names they export publicly are re-exported here.
+:mod:`.sources`, the checks, repairs and model building in :mod:`.loading`
+(:mod:`.urdf_checks`, :mod:`.repairs`, :mod:`.urdf`), the geometry in :mod:`.geometry`.
 """
 
 from __future__ import annotations
@@ -30,28 +29,16 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InputError, RobotModelError
+from ..errors import InputError
 from .example_robot_data import example_robot_data_dir, example_robot_data_names
+from .loading import RobotModelWarning, plausibility_warnings, read_model
 from .perturbation import add_point_mass, joint_factors, link_to_joint, scaled_bodies
 from .sources import bundled_robot_names, known_robot_names, resolve_spec, search_dirs
-from .urdf import (
-    FRICTION_UNITS,
-    build_model,
-    check_friction,
-    check_locks,
-    check_mass_matrix,
-    check_urdf_friction,
-    joint_friction,
-    lock_configuration,
-    locked_joint_map,
-    native_output_captured,
-    reduced_model,
-    urdf_joint_dynamics,
-    validate_urdf,
-)
+from .urdf import FRICTION_UNITS, check_friction, check_mass_matrix
 
 __all__ = [
     "Robot",
+    "RobotModelWarning",
     "load_robot",
     "bundled_robot_names",
     "example_robot_data_names",
@@ -104,6 +91,14 @@ class Robot:
     perturbation : dict or None
         How this robot was derived from its nominal model by
         :meth:`perturbed` (factors per body and joint, seed), or None.
+    repairs : list of str
+        The repairs asked for at loading (``"bound_mass=0.01"``, see
+        :mod:`fsmc_pin.model.repairs`); empty for a file used as shipped.
+    repair_report : list of str
+        One line per repair that changed the file: what, on which links.
+    urdf_xml : str or None
+        The repaired URDF text the model was built from, or None when it is
+        the file at :attr:`urdf_path` as is.
     """
 
     def __init__(
@@ -118,6 +113,9 @@ class Robot:
         locked_joints: Mapping[str, float] | None = None,
         coulomb_velocity_scale: float = 0.0,
         perturbation: dict | None = None,
+        repairs: Sequence[str] = (),
+        repair_report: Sequence[str] = (),
+        urdf_xml: str | None = None,
     ):
         self.model = model
         self.data = model.createData()
@@ -132,6 +130,9 @@ class Robot:
             raise InputError(f"coulomb_velocity_scale={coulomb_velocity_scale}: must be >= 0")
         self.coulomb_velocity_scale = scale
         self.perturbation = perturbation
+        self.repairs = list(repairs)
+        self.repair_report = list(repair_report)
+        self.urdf_xml = urdf_xml
         self._neutral = pin.neutral(model)
         self._joints = []
         for jid in range(1, model.njoints):
@@ -335,6 +336,9 @@ class Robot:
             "locked_joints": self.locked_joints,
             "coulomb_velocity_scale": self.coulomb_velocity_scale,
             "perturbation": self.perturbation,
+            "repairs": self.repairs,
+            "repair_report": self.repair_report,
+            "urdf_xml": self.urdf_xml,
         }
         kwargs.update(changes)
         return Robot(model, **kwargs)
@@ -471,24 +475,11 @@ class Robot:
     def geometry_models(self):
         """(visual_model, collision_model) as Pinocchio GeometryModels.
 
-        Mesh URIs (``package://``) are resolved against the robot's package
-        folders. Locked joints are removed as in :attr:`model`.
+        See :func:`fsmc_pin.model.geometry.geometry_models`.
         """
-        full = build_model(self.urdf_path)
-        path = str(self.urdf_path)
-        # urdfdom and the mesh loader print on the C-level streams: keep them quiet.
-        with native_output_captured():
-            visual = pin.buildGeomFromUrdf(
-                full, path, pin.GeometryType.VISUAL, package_dirs=self.package_dirs
-            )
-            collision = pin.buildGeomFromUrdf(
-                full, path, pin.GeometryType.COLLISION, package_dirs=self.package_dirs
-            )
-        if self.locked_joints:
-            ids = [full.getJointId(n) for n in self.locked_joints]
-            q_ref = lock_configuration(full, self.locked_joints)
-            _, (visual, collision) = pin.buildReducedModel(full, [visual, collision], ids, q_ref)
-        return visual, collision
+        from .geometry import geometry_models
+
+        return geometry_models(self)
 
     def describe(self) -> dict:
         """A JSON-ready summary: joints, limits, friction, masses, M at neutral."""
@@ -514,6 +505,8 @@ class Robot:
             "nq": self.nq,
             "nv": self.nv,
             "locked_joints": self.locked_joints,
+            "repairs": self.repairs,
+            "repair_report": self.repair_report,
             "joints": joints,
             "total_mass": self.total_mass,
             "gravity": self.model.gravity.linear.tolist(),
@@ -548,6 +541,7 @@ def load_robot(
     locked_joints: Sequence[str] | Mapping[str, float] = (),
     package_dirs: Sequence[str] | None = None,
     coulomb_velocity_scale: float = 0.0,
+    repairs: Sequence[str] = (),
 ) -> Robot:
     """Load a fixed-base arm.
 
@@ -567,34 +561,40 @@ def load_robot(
         Extra folders in which ``package://`` mesh URIs are looked up.
     coulomb_velocity_scale : float
         See :attr:`Robot.coulomb_velocity_scale`; 0 keeps sgn(q').
+    repairs : sequence of str
+        Opt-in repairs of an impossible or incomplete file (``"balance_inertia"``,
+        ``"bound_mass=0.01"``, ...; see :mod:`fsmc_pin.model.repairs`). Each
+        one that changed something is a :class:`RobotModelWarning` and a line
+        of :attr:`Robot.repair_report`.
 
     Raises
     ------
     RobotModelError
-        With one line naming the file and the fault.
+        With one line naming the file and all its faults (each with the
+        repair that fixes it, where there is one).
+
+    Warns
+    -----
+    RobotModelWarning
+        For each repair made, each oddity tolerated (undeclared XML
+        prefixes), and numbers that look like unit slips.
     """
     name, path, dirs = resolve_spec(spec)
     dirs = search_dirs(dirs, package_dirs)
-    info = validate_urdf(path)
-    dynamics = urdf_joint_dynamics(info)
-    try:
-        locked = locked_joint_map(locked_joints)
-    except RobotModelError as exc:
-        raise RobotModelError(f"{path}: {exc}") from None
-    locked = check_locks(info, locked)  # with <mimic> followers at their leader's value
-    full = build_model(path)
-    model = reduced_model(full, locked, path)
-    check_urdf_friction(dynamics, path)
-    viscous, coulomb = joint_friction(model, dynamics)
+    parts = read_model(path, dirs, locked_joints, repairs)
     robot = Robot(
-        model,
+        parts.model,
         name=name,
         urdf_path=path,
         package_dirs=dirs,
-        viscous=viscous,
-        coulomb=coulomb,
-        locked_joints=locked,
+        viscous=parts.viscous,
+        coulomb=parts.coulomb,
+        locked_joints=parts.locked,
         coulomb_velocity_scale=coulomb_velocity_scale,
+        repairs=parts.repairs,
+        repair_report=parts.repair_report,
+        urdf_xml=parts.urdf_xml,
     )
     check_mass_matrix(robot, path)
+    plausibility_warnings(robot)
     return robot

@@ -164,8 +164,11 @@ def joint_friction(
 # ---------------------------------------------------------------------------
 
 
-def build_model(path: Path) -> pin.Model:
+def build_model(path: Path, xml: str | None = None) -> pin.Model:
     """The full Pinocchio model of a (validated) URDF; urdfdom's output is folded in.
+
+    ``xml``, when given, is the (repaired) text of the file at ``path``,
+    which then only names it in messages.
 
     Raises
     ------
@@ -173,12 +176,13 @@ def build_model(path: Path) -> pin.Model:
         If Pinocchio cannot build the model: one line with its message and
         urdfdom's, which are never printed.
     """
-    # The file may have been replaced since it was validated (a reload): never open a FIFO.
-    check_regular_file(path, "URDF file", error=RobotModelError)
+    if xml is None:
+        # The file may have been replaced since it was validated (a reload): never open a FIFO.
+        check_regular_file(path, "URDF file", error=RobotModelError)
     error = None
     with native_output_captured() as noise:
         try:
-            model = pin.buildModelFromUrdf(str(path))
+            model = pin.buildModelFromUrdf(str(path)) if xml is None else pin.buildModelFromXML(xml)
         except Exception as exc:  # Pinocchio raises ValueError/RuntimeError/std::exception
             error = " ".join(str(exc).split())
     if error is not None:
@@ -391,11 +395,13 @@ def check_mass_matrix(robot, path: Path) -> None:
         if diag[k] <= 1e-12 * scale:
             raise RobotModelError(
                 f"{path}: joint '{robot.joint_names[k]}' moves nothing massive "
-                f"(M[{k},{k}] = {diag[k]:.3g}): M(q) is singular"
+                f"(M[{k},{k}] = {diag[k]:.3g}): M(q) is singular; give its links a mass, "
+                "or repair inertia_from_geometry (from their meshes) or bound_mass=KG"
             )
         eig = np.linalg.eigvalsh(M)
         if eig[0] <= 1e-12 * scale:
             raise RobotModelError(
                 f"{path}: M(q) is singular (smallest eigenvalue {eig[0]:.3g}); "
-                f"joint '{robot.joint_names[k]}' has the smallest inertia"
+                f"joint '{robot.joint_names[k]}' has the smallest inertia; repair "
+                "bound_inertia=KG_M2 or inertia_from_geometry may make it regular"
             )

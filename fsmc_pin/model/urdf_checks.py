@@ -32,6 +32,7 @@ locked (with its master), see :func:`fsmc_pin.model.urdf.check_locks`.
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,7 +41,15 @@ import numpy as np
 
 from ..errors import RobotModelError
 
-__all__ = ["JointInfo", "UrdfInfo", "validate_urdf"]
+__all__ = [
+    "JointInfo",
+    "UrdfInfo",
+    "inertia_faults",
+    "inertia_matrix",
+    "read_urdf",
+    "validate_urdf",
+    "welded_links",
+]
 
 _MOVING = ("revolute", "continuous", "prismatic")
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
@@ -87,13 +96,63 @@ class UrdfInfo:
     joints: dict[str, JointInfo] = field(default_factory=dict)
 
 
-def validate_urdf(path: Path) -> UrdfInfo:
+def read_urdf(path: Path) -> tuple[ET.Element, list[str]]:
+    """The root element of the URDF at ``path``, and notes on what was tolerated.
+
+    An XML prefix the file uses but never declares (``drake:``, ``sensor:``;
+    urdfdom ignores them) is declared here under a placeholder namespace,
+    with a note, instead of refusing the file as malformed XML.
+
+    Raises
+    ------
+    RobotModelError
+        Malformed XML or an unreadable file, naming it.
+    """
+    try:
+        text = Path(path).read_bytes().decode("utf-8", "replace")
+    except OSError as exc:
+        raise RobotModelError(f"{path}: cannot be read ({exc.strerror})") from None
+    notes: list[str] = []
+    try:
+        return ET.fromstring(text), notes
+    except ET.ParseError as exc:
+        error = exc
+    prefixes = _undeclared_prefixes(text)
+    if "unbound prefix" in str(error) and prefixes:
+        declared = " ".join(f'xmlns:{p}="urn:fsmc-pin:undeclared:{p}"' for p in prefixes)
+        patched = re.sub(r"<robot\b", "<robot " + declared, text, count=1)
+        try:
+            root = ET.fromstring(patched)
+        except ET.ParseError:
+            root = None
+        if root is not None:
+            names = ", ".join(f"{p}:" for p in prefixes)
+            notes.append(
+                f"{path}: undeclared XML prefixes {names} tolerated (their elements and "
+                "attributes are ignored, as urdfdom ignores them)"
+            )
+            return root, notes
+    raise RobotModelError(f"{path}: malformed XML ({error})") from None
+
+
+def _undeclared_prefixes(text: str) -> list[str]:
+    """Prefixes used as ``<p:tag`` or ``p:attr=`` in ``text`` and declared nowhere."""
+    used = set(re.findall(r"</?([A-Za-z_][\w.-]*):[A-Za-z_]", text))
+    used |= set(re.findall(r"\s([A-Za-z_][\w.-]*):[A-Za-z_][\w.-]*\s*=", text))
+    declared = set(re.findall(r"xmlns:([A-Za-z_][\w.-]*)\s*=", text))
+    return sorted(used - declared - {"xmlns", "xml"})
+
+
+def validate_urdf(path: Path, root: ET.Element | None = None) -> UrdfInfo:
     """Parse the URDF and refuse what fsmc_pin cannot model faithfully.
 
     Parameters
     ----------
     path : Path
         The URDF file.
+    root : Element, optional
+        Its parsed (possibly repaired, see :mod:`.repairs`) root element;
+        read from ``path`` when not given.
 
     Returns
     -------
@@ -103,34 +162,90 @@ def validate_urdf(path: Path) -> UrdfInfo:
     Raises
     ------
     RobotModelError
-        One line naming the file, the link or joint and the attribute at fault
+        One line naming the file and every fault found in it: the link or
+        joint, the attribute, and the repair that fixes it where there is one
         (see the module docstring for the list).
     """
-    try:
-        root = ET.parse(path).getroot()
-    except ET.ParseError as exc:
-        raise RobotModelError(f"{path}: malformed XML ({exc})") from None
-    except OSError as exc:
-        raise RobotModelError(f"{path}: cannot be read ({exc.strerror})") from None
+    if root is None:
+        root, _ = read_urdf(path)
     if root.tag != "robot":
         raise RobotModelError(f"{path}: the root element is <{root.tag}>, not <robot>")
     if not root.get("name"):
         raise RobotModelError(f"{path}: <robot> has no name attribute")
     links = _names(path, root, "link")
+    faults = _Faults(path)
+    welded = welded_links(root)
     for link in root.findall("link"):
-        _check_link(f"{path}: link '{link.get('name')}'", link)
+        where = f"{path}: link '{link.get('name')}'"
+        faults.attempt(_check_inertial, where, link, link.get("name") in welded)
+        for tag in ("visual", "collision"):
+            for el in link.findall(tag):
+                faults.attempt(_check_visual, f"{where} <{tag}>", el)
     info = UrdfInfo(path, root)
     for name in _names(path, root, "joint"):
         info.joints[name] = None  # reserve the order
     for joint in root.findall("joint"):
-        info.joints[joint.get("name")] = _check_joint(path, joint, links)
+        info.joints[joint.get("name")] = faults.attempt(_check_joint, path, joint, links)
     for j in info.joints.values():
-        if j.mimic is not None and (j.mimic not in info.joints or j.mimic == j.name):
-            raise RobotModelError(
-                f"{path}: joint '{j.name}': <mimic joint=\"{j.mimic}\">: no such other joint"
-            )
-    _check_tree(path, root, links)
+        if j is not None and j.mimic is not None:
+            if j.mimic not in info.joints or j.mimic == j.name:
+                faults.add(f"joint '{j.name}': <mimic joint=\"{j.mimic}\">: no such other joint")
+    if None not in info.joints.values():
+        faults.attempt(_check_tree, path, root, links)
+    faults.raise_if_any()
     return info
+
+
+class _Faults:
+    """The faults of one file, gathered so that all are named in one message."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.items: list[str] = []
+
+    def add(self, text: str) -> None:
+        prefix = f"{self.path}: "
+        self.items.append(text[len(prefix) :] if text.startswith(prefix) else text)
+
+    def attempt(self, check, *args):
+        """``check(*args)``, or None with its fault recorded."""
+        try:
+            return check(*args)
+        except RobotModelError as exc:
+            self.add(str(exc))
+            return None
+
+    def raise_if_any(self) -> None:
+        if len(self.items) == 1:
+            raise RobotModelError(f"{self.path}: {self.items[0]}")
+        if self.items:
+            raise RobotModelError(
+                f"{self.path}: {len(self.items)} faults: " + "; ".join(self.items)
+            )
+
+
+def welded_links(root: ET.Element) -> set[str]:
+    """The root link and the links fixed to it through ``fixed`` joints only.
+
+    Their mass and inertia never enter the dynamics of a fixed-base arm.
+    """
+    parent_of, fixed = {}, {}
+    for joint in root.findall("joint"):
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is None or child is None:
+            continue
+        parent_of[child.get("link")] = parent.get("link")
+        fixed[child.get("link")] = joint.get("type") == "fixed"
+    names = [link.get("name") for link in root.findall("link")]
+    out = set()
+    for name in names:
+        seen, link = set(), name
+        while link in parent_of and fixed[link] and link not in seen:
+            seen.add(link)
+            link = parent_of[link]
+        if link not in parent_of:
+            out.add(name)
+    return out
 
 
 def _names(path: Path, root: ET.Element, tag: str) -> list[str]:
@@ -194,7 +309,7 @@ def _check_origin(where: str, parent: ET.Element) -> None:
         _floats(where, origin, "rpy", 3)
 
 
-def _check_link(where: str, link: ET.Element) -> None:
+def _check_inertial(where: str, link: ET.Element, welded: bool) -> None:
     inertial = link.find("inertial")
     if inertial is not None:
         _check_origin(f"{where} <inertial>", inertial)
@@ -205,39 +320,56 @@ def _check_link(where: str, link: ET.Element) -> None:
         inertia_el = inertial.find("inertia")
         if inertia_el is None:
             raise RobotModelError(f"{where}: <inertial> has no <inertia>")
-        _check_inertia(where, inertia_el, mass)
-    for tag in ("visual", "collision"):
-        for el in link.findall(tag):
-            _check_origin(f"{where} <{tag}>", el)
-            _check_geometry(f"{where} <{tag}>", el.find("geometry"))
+        _check_inertia(where, inertia_el, mass, welded)
 
 
-def _check_inertia(where: str, el: ET.Element, mass: float) -> None:
+def _check_visual(where: str, el: ET.Element) -> None:
+    _check_origin(where, el)
+    _check_geometry(where, el.find("geometry"))
+
+
+def inertia_matrix(where: str, el: ET.Element) -> np.ndarray:
+    """The 3x3 matrix [kg m^2] of an ``<inertia ixx .. izz>`` element."""
     v = {k: _floats(where, el, k, 1, required=True)[0] for k in _INERTIA_KEYS}
-    mat = np.array(
+    return np.array(
         [
             [v["ixx"], v["ixy"], v["ixz"]],
             [v["ixy"], v["iyy"], v["iyz"]],
             [v["ixz"], v["iyz"], v["izz"]],
         ]
     )
+
+
+def inertia_faults(mat: np.ndarray) -> tuple[bool, bool]:
+    """(not positive semi-definite, violates the triangle inequality), with the checks' slack."""
     eig = np.linalg.eigvalsh(mat)
     slack = _INERTIA_RTOL * max(abs(eig[-1]), 1e-12)
+    return bool(eig[0] < -slack), bool(eig[0] + eig[1] < eig[2] - slack)
+
+
+def _check_inertia(where: str, el: ET.Element, mass: float, welded: bool = False) -> None:
+    mat = inertia_matrix(where, el)
     if mass == 0 and np.any(mat != 0):
+        if welded:  # a static base's inertia never enters a fixed-base model's dynamics
+            return
         raise RobotModelError(
             f'{where}: <mass value="0"> with a non-zero <inertia>: a massless link '
-            "must have a zero inertia (or give its mass > 0 [kg])"
+            "must have a zero inertia (or give its mass > 0 [kg]; repair "
+            "massless_links zeroes it, bound_mass=KG gives it a mass)"
         )
-    if eig[0] < -slack:
+    not_psd, not_triangle = inertia_faults(mat)
+    eig = np.linalg.eigvalsh(mat)
+    if not_psd:
         raise RobotModelError(
             f"{where}: <inertia> is not positive semi-definite "
-            f"(smallest principal moment {eig[0]:.3g} kg m^2)"
+            f"(smallest principal moment {eig[0]:.3g} kg m^2; repair balance_inertia)"
         )
-    if eig[0] + eig[1] < eig[2] - slack:
+    if not_triangle:
+        excess = (eig[2] - eig[0] - eig[1]) / max(eig[0] + eig[1], 1e-300)
         raise RobotModelError(
             f"{where}: <inertia> is not physically possible: its principal moments "
             f"{eig[0]:.4g}, {eig[1]:.4g}, {eig[2]:.4g} kg m^2 violate the triangle "
-            "inequality I1 + I2 >= I3"
+            f"inequality I1 + I2 >= I3 (by {100 * excess:.3g} %; repair balance_inertia)"
         )
 
 

@@ -525,6 +525,9 @@ def _metadata(plant, controller, scenario, options, saturation, wall, label=None
             "spec": plant.name,
             "urdf": str(plant.urdf_path),
             "locked_joints": plant.locked_joints,
+            # Opt-in URDF repairs (fsmc_pin.model.repairs) and what each one changed.
+            "repairs": list(getattr(plant, "repairs", [])),
+            "repair_report": list(getattr(plant, "repair_report", [])),
             "coulomb_velocity_scale": plant.coulomb_velocity_scale,
             "perturbation": plant.perturbation,
             "viscous": plant.viscous.tolist(),

@@ -10,7 +10,8 @@ Layout (every key of the bundled files carries a comment; keys whose value
 the paper does not print are marked ASSUMED there)::
 
     name, description, duration
-    [robot]        spec, locked_joints, coulomb_velocity_scale, viscous?, coulomb?
+    [robot]        spec, locked_joints, coulomb_velocity_scale, viscous?, coulomb?,
+                   package_dirs?, repair?
     [perturbation] mass, inertia, friction, seed ("none" or an integer)
     [disturbance]  kind = "none" | "sine" (amplitude, omega, phase, joints)
     [reference]    kind = "paper_two_link" | "paper_scara" | "multisine"
@@ -44,6 +45,14 @@ from ...sim.disturbances import SineDisturbance
 from ...sim.simulate import simulate
 from .checks import check_bound, check_rule, check_type, is_number
 
+# The schema (keys, types, rules, bounds) is in .schema; docs/make_reference.py reads
+# it through these names.
+from .schema import BOUNDS as _BOUNDS
+from .schema import DISTURBANCE as _DISTURBANCE
+from .schema import REFERENCE as _REFERENCE
+from .schema import TABLES as _TABLES
+from .schema import TOP as _TOP
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - exercised on Python 3.10 only
@@ -56,83 +65,6 @@ __all__ = [
     "bundled_scenario_text",
     "controller_label",
 ]
-
-# -- the schema -------------------------------------------------------------
-# Each entry: key -> (type, required[, rule]). Types: "float" (int accepted,
-# finite, never a boolean), "int", "bool", "str", "floats" (a finite number or
-# a non-empty list of them), "seed" ("none" or an int from 0 to
-# limits.MAX_SEED), "joints" ("all" or a list of joint indices >= 0), "terms"
-# (list of [joint, amplitude, omega, phase] lists). Rules: ">0", ">=0", ">=1"
-# (for every number of the value). Upper bounds: _BOUNDS.
-
-_TOP = {
-    "name": ("str", True),
-    "description": ("str", True),
-    "duration": ("float", True, ">0"),
-}
-_TABLES = {
-    "robot": {
-        "spec": ("str", True),
-        "locked_joints": ("strs", True),
-        "coulomb_velocity_scale": ("float", True, ">=0"),
-        "viscous": ("floats", False, ">=0"),
-        "coulomb": ("floats", False, ">=0"),
-    },
-    "perturbation": {
-        "mass": ("floats", True),
-        "inertia": ("floats", True),
-        "friction": ("floats", True),
-        "seed": ("seed", True),
-    },
-    "initial": {"q0": ("floats", True), "v0": ("floats", True)},
-    "simulation": {
-        "dt": ("float", True, ">0"),
-        "substeps": ("int", True, ">=1"),
-        "saturate": ("bool", True),
-        "noise_q": ("floats", True, ">=0"),
-        "noise_v": ("floats", True, ">=0"),
-        "noise_seed": ("seed", True),
-        # keep every N-th sample (the metrics use all)
-        "record_every": ("int", False, ">=1"),
-    },
-}
-# Full key -> (name of an upper bound of fsmc_pin.limits, "magnitude" to bound
-# |x| or "" for x, unit): an absurd number is refused at loading with the key
-# and the bound, never deep in a run as a MemoryError or an overflow. Every
-# number of a [controllers.<label>] table is bounded by MAX_CONTROLLER_PARAMETER.
-_BOUNDS = {
-    "duration": ("MAX_DURATION_S", "", "s"),
-    "robot.viscous": ("MAX_FRICTION", "", "N m s/rad"),
-    "robot.coulomb": ("MAX_FRICTION", "", "N m"),
-    "perturbation.mass": ("MAX_PERTURBATION", "magnitude", "fraction"),
-    "perturbation.inertia": ("MAX_PERTURBATION", "magnitude", "fraction"),
-    "perturbation.friction": ("MAX_PERTURBATION", "magnitude", "fraction"),
-    "simulation.dt": ("MAX_DT_S", "", "s"),
-    "simulation.substeps": ("MAX_SUBSTEPS", "", ""),
-    "simulation.noise_q": ("MAX_NOISE", "", "rad or m"),
-    "simulation.noise_v": ("MAX_NOISE", "", "rad/s or m/s"),
-    "simulation.record_every": ("MAX_SAMPLES", "", ""),
-}
-_DISTURBANCE = {
-    "none": {},
-    "sine": {
-        "amplitude": ("floats", True),
-        "omega": ("float", True),
-        "phase": ("float", True),
-        "joints": ("joints", True),
-    },
-}
-_REFERENCE = {
-    "paper_two_link": {},
-    "paper_scara": {},
-    "multisine": {"offset": ("floats", True), "terms": ("terms", True)},
-    "quintic": {
-        "q_start": ("floats", True),
-        "q_end": ("floats", True),
-        "move_time": ("float", True, ">0"),
-        "t_start": ("float", True, ">=0"),
-    },
-}
 
 
 def _check_table(table, schema: dict, prefix: str, where: str, skip=()) -> dict:
@@ -329,6 +261,23 @@ class Scenario:
         ]
         self.robot["locked_joints"] = kept + items
 
+    def _relative(self, path: str) -> Path:
+        """``path`` (``~`` expanded) taken relative to the scenario file's folder."""
+        p = Path(path).expanduser()
+        return p if p.is_absolute() or self.base_dir is None else self.base_dir / p
+
+    def repair(self, items) -> None:
+        """Add repairs (``--repair``) to ``[robot] repair``; one already listed is replaced."""
+        items = [str(i) for i in items]
+        new = {i.partition("=")[0].strip() for i in items}
+        kept = [e for e in self.robot.get("repair", []) if e.partition("=")[0].strip() not in new]
+        self.robot["repair"] = kept + items
+
+    def add_package_dirs(self, dirs) -> None:
+        """Folders (``--package-dir``, taken as given) searched first for ``package://`` URIs."""
+        dirs = [str(Path(d).expanduser().resolve()) for d in dirs]
+        self.robot["package_dirs"] = dirs + list(self.robot.get("package_dirs", []))
+
     def nominal_robot(self):
         """The nominal model (what model-based controllers know), a new Robot each call."""
         spec = self.robot["spec"]
@@ -336,11 +285,14 @@ class Scenario:
             path = Path(spec)
             if not path.is_absolute():
                 spec = str(self.base_dir / path)
+        dirs = [str(self._relative(d)) for d in self.robot.get("package_dirs", [])]
         try:
             robot = load_robot(
                 spec,
                 locked_joints=self.robot["locked_joints"],
                 coulomb_velocity_scale=self.robot["coulomb_velocity_scale"],
+                package_dirs=dirs or None,
+                repairs=self.robot.get("repair", []),
             )
         except FsmcError as exc:
             raise self._err(exc) from None
