@@ -249,13 +249,12 @@ def test_a_millimetre_mesh_gives_the_closed_form_of_its_box(tmp_path):
 def test_inertia_from_geometry_names_a_missing_mesh(tmp_path):
     link = '<collision><geometry><mesh filename="package://nowhere/x.stl"/></geometry></collision>'
     path = _arm(tmp_path, {"l1": link})
-    with pytest.raises(RobotModelError, match="moves nothing massive"):
+    with pytest.raises(RobotModelError) as info:
         _load(path, ["inertia_from_geometry"])
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        with pytest.raises(RobotModelError):
-            load_robot(path, repairs=["inertia_from_geometry"])
-    assert any("not found (add --package-dir)" in str(w.message) for w in caught)
+    text = str(info.value)
+    assert "joint 'j1' moves nothing massive" in text and "\n" not in text
+    assert "repair inertia_from_geometry: could not use link 'l1': mesh" in text
+    assert "not found (add --package-dir)" in text
 
 
 # -- tolerated files and plausibility ---------------------------------------------------------
@@ -339,3 +338,20 @@ def test_repairs_list_is_documented():
 
     for name in REPAIRS:
         assert f"``{name}" in mod.__doc__
+
+
+def test_a_joint_that_moves_no_mass_joins_the_other_faults_in_one_message(tmp_path):
+    links = {"l1": _inertial(2.0, (0.01, 0.01, 0.0207)), "l2": "", "l3": ""}
+    path = _arm(tmp_path, links)
+    with pytest.raises(RobotModelError) as info:
+        load_robot(path)
+    text = str(info.value)
+    assert text.startswith(f"{path}: 3 faults: ") and "\n" not in text
+    assert "joint 'j2' moves nothing massive" in text and "joint 'j3' moves nothing" in text
+    # locked, the massless end is no fault; the named repairs fix the rest
+    with pytest.raises(RobotModelError, match="joint 'j3'.*point mass on the axis"):
+        _load(path, ["balance_inertia", "bound_mass=0.1"])  # l3's point mass is on j3's axis
+    robot, _ = _load(path, ["balance_inertia", "bound_mass=0.1", "bound_inertia=1e-4"])
+    assert robot.nv == 3
+    robot, _ = _load(path, ["balance_inertia"], locked_joints=["j2", "j3"])
+    assert robot.nv == 1

@@ -67,21 +67,28 @@ def read_model(
         that fixes it where there is one.
     """
     chosen = parse_repairs(repairs)
+    try:
+        locked = locked_joint_map(locked_joints)
+    except RobotModelError as exc:
+        raise RobotModelError(f"{path}: {exc}") from None
     root, notes = read_urdf(path)
     report = apply_repairs(root, chosen, path, package_dirs)
-    info = validate_urdf(path, root)
     for line in notes + report:
         warnings.warn(line, RobotModelWarning, stacklevel=3)
+    try:
+        info = validate_urdf(path, root, locked=locked)
+    except RobotModelError as exc:
+        # A repair that could not do its work says why in the refusal (its one line).
+        trouble = [ln.partition(": repair ")[2] for ln in report if "could not use" in ln]
+        if not trouble:
+            raise
+        raise RobotModelError(f"{exc}; repair {'; '.join(trouble)}") from None
     xml = None
     if report:
         for prefix in _placeholder_prefixes(root):
             ET.register_namespace(prefix, f"urn:fsmc-pin:undeclared:{prefix}")
         xml = ET.tostring(root, encoding="unicode")
     dynamics = urdf_joint_dynamics(info)
-    try:
-        locked = locked_joint_map(locked_joints)
-    except RobotModelError as exc:
-        raise RobotModelError(f"{path}: {exc}") from None
     locked = check_locks(info, locked)  # with <mimic> followers at their leader's value
     model = reduced_model(build_model(path, xml=xml), locked, path)
     check_urdf_friction(dynamics, path)

@@ -396,7 +396,8 @@ def check_mass_matrix(robot, path: Path) -> None:
             raise RobotModelError(
                 f"{path}: joint '{robot.joint_names[k]}' moves nothing massive "
                 f"(M[{k},{k}] = {diag[k]:.3g}): M(q) is singular; give its links a mass, "
-                "or repair inertia_from_geometry (from their meshes) or bound_mass=KG"
+                "or repair inertia_from_geometry (from their meshes) or bound_mass=KG with "
+                "bound_inertia=KG_M2 (a point mass on the axis moves nothing)"
             )
         eig = np.linalg.eigvalsh(M)
         if eig[0] <= 1e-12 * scale:

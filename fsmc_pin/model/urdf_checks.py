@@ -143,7 +143,7 @@ def _undeclared_prefixes(text: str) -> list[str]:
     return sorted(used - declared - {"xmlns", "xml"})
 
 
-def validate_urdf(path: Path, root: ET.Element | None = None) -> UrdfInfo:
+def validate_urdf(path: Path, root: ET.Element | None = None, locked=()) -> UrdfInfo:
     """Parse the URDF and refuse what fsmc_pin cannot model faithfully.
 
     Parameters
@@ -153,6 +153,9 @@ def validate_urdf(path: Path, root: ET.Element | None = None) -> UrdfInfo:
     root : Element, optional
         Its parsed (possibly repaired, see :mod:`.repairs`) root element;
         read from ``path`` when not given.
+    locked : collection of str
+        Joints that will be locked: a joint that moves no mass is a fault
+        only if it is not among them.
 
     Returns
     -------
@@ -190,8 +193,12 @@ def validate_urdf(path: Path, root: ET.Element | None = None) -> UrdfInfo:
         if j is not None and j.mimic is not None:
             if j.mimic not in info.joints or j.mimic == j.name:
                 faults.add(f"joint '{j.name}': <mimic joint=\"{j.mimic}\">: no such other joint")
-    if None not in info.joints.values():
-        faults.attempt(_check_tree, path, root, links)
+    if None not in info.joints.values() and faults.attempt(_check_tree, path, root, links) == 0:
+        for name in _massless_joints(root, info, set(locked)):
+            faults.add(
+                f"joint '{name}' moves nothing massive (no link it carries has a mass): give "
+                "them one, or repair inertia_from_geometry (from their meshes) or bound_mass=KG"
+            )
     faults.raise_if_any()
     return info
 
@@ -458,8 +465,45 @@ def _check_limit(where: str, joint: ET.Element, info: JointInfo) -> None:
     info.lower, info.upper = lower, upper
 
 
-def _check_tree(path: Path, root: ET.Element, links: list[str]) -> None:
-    """One root link, every link the child of at most one joint, no loop."""
+def _link_mass(link: ET.Element) -> float:
+    """The ``<mass value>`` [kg] of a link, 0 without ``<inertial>``, NaN if unreadable.
+
+    (An unreadable mass is a fault of its own; NaN keeps it from also being called 0.)
+    """
+    inertial = link.find("inertial")
+    if inertial is None:
+        return 0.0
+    try:
+        return float(inertial.find("mass").get("value"))
+    except (AttributeError, TypeError, ValueError):
+        return math.nan
+
+
+def _massless_joints(root: ET.Element, info: UrdfInfo, locked: set) -> list[str]:
+    """Moving joints, neither locked nor ``<mimic>``, whose child subtree has no mass at all."""
+    mass = {link.get("name"): _link_mass(link) for link in root.findall("link")}
+    below: dict[str, list[str]] = {}
+    child_of = {}
+    for joint in root.findall("joint"):
+        parent, child = joint.find("parent").get("link"), joint.find("child").get("link")
+        below.setdefault(parent, []).append(child)
+        child_of[joint.get("name")] = child
+    out = []
+    for name, j in info.joints.items():
+        if j.type == "fixed" or j.mimic is not None or name in locked:
+            continue
+        todo, total = [child_of[name]], 0.0
+        while todo:
+            link = todo.pop()
+            total += mass[link]
+            todo += below.get(link, [])
+        if total == 0:
+            out.append(name)
+    return out
+
+
+def _check_tree(path: Path, root: ET.Element, links: list[str]) -> int:
+    """One root link, every link the child of at most one joint, no loop; returns 0."""
     children: dict[str, list[str]] = {}
     parent_of: dict[str, str] = {}
     for joint in root.findall("joint"):
@@ -485,3 +529,4 @@ def _check_tree(path: Path, root: ET.Element, links: list[str]) -> None:
     if len(seen) != len(links):
         lost = sorted(set(links) - seen)
         raise RobotModelError(f"{path}: links {', '.join(lost)} are in a loop of joints")
+    return 0
