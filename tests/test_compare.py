@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import pytest
+from one_joint_scenario import one_joint_scenario
 from two_link_scenario import two_link_scenario
 
 from fsmc_pin.cli import main
@@ -67,6 +68,7 @@ def test_compare_writes_the_leaderboard_and_figures(tmp_path, scenario):
         assert 0 < r["iae_mean"] and r["iae_p95"] > 0
         assert 0.0 <= r["hf_power_share_max"] <= 1.0
         assert r["chattering_index"] > 0 and r["effort"] > 0
+        assert r["limit_excursion_max"] == 0.0 and r["beyond_limits"] == 0  # well inside +-pi
     by = {r["controller"]: r for r in rows}
     assert by["ctc"]["model_based"] and not by["pd"]["model_based"]
     # ctc has no table in the scenario: the rule's gains, recorded.
@@ -215,3 +217,46 @@ def test_versus_smc_follows_from_the_samples(tmp_path, scenario):
     assert entries["smc_bl"]["model_based"] and not entries["smc_bl"]["passes"]
     assert versus["everywhere"] == [n for n in ("pd",) if entries[n]["passes"]]
     assert "## Against the model-based SMC" in (out / "leaderboard.md").read_text()
+
+
+def test_compare_lock_applies_to_every_scenario_and_flags_runs_beyond_the_limits(tmp_path, capsys):
+    one = tmp_path / "one.toml"
+    one.write_text(one_joint_scenario())
+    out, doc = tmp_path / "cmp", tmp_path / "docs" / "lock.md"
+    argv = ["compare", str(one), "-c", "stiff", "-c", "soft", "-n", "2", "--workers", "1"]
+    argv += ["--no-figures", "--no-progress", "--out", str(out)]
+    assert main([*argv, "--lock", "joint2", "--doc", str(doc)]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert "beyond limits" in printed[0]
+    table = {line.split()[2]: line for line in printed[2:4]}
+    assert table["soft"].rstrip().endswith("in 2/2 (!)  0/2") and " ok " in table["stiff"]
+    # The rows follow from the stored samples: the largest excursion, how many runs.
+    samples = [
+        json.loads(x) for x in (out / "one_joint" / "samples.jsonl").read_text().splitlines()
+    ]
+    rows = {r["controller"]: r for r in json.loads((out / "leaderboard.json").read_text())}
+    for label in ("stiff", "soft"):
+        exc = [s["runs"][label]["metrics"]["limit_excursion.max"] for s in samples]
+        assert rows[label]["limit_excursion_max"] == max(exc)
+        assert rows[label]["beyond_limits"] == sum(x > 0 for x in exc)
+    assert rows["soft"]["limit_excursion_max"] > 1.0 and rows["soft"]["beyond_limits"] == 2
+    assert rows["stiff"]["limit_excursion_max"] == 0.0 and rows["stiff"]["beyond_limits"] == 0
+    md = (out / "leaderboard.md").read_text()
+    assert "| beyond limits [rad or m] |" in md and "joints locked on every arm: joint2" in md
+    soft_md = next(x for x in md.splitlines() if "| soft |" in x)
+    assert f"| {rows['soft']['limit_excursion_max']:.3g} in 2/2 (!) |" in soft_md
+    assert "--lock joint2 --out DIR" in doc.read_text()
+    # The lock travels in each scenario's sweep parameters and in compare.json.
+    manifest = json.loads((out / "one_joint" / "manifest.json").read_text())
+    assert manifest["params"]["lock"] == ["joint2"]
+    assert json.loads((out / "compare.json").read_text())["lock"] == ["joint2"]
+    # Every scenario takes the lock: the one whose robot lacks the joint is named (ur5's
+    # joints have other names), nothing is written.
+    own = tmp_path / "own.toml"
+    own.write_text(one_joint_scenario(locked_joints='["joint2"]'))
+    argv[1:2] = [str(own), "ur5"]
+    assert main([*argv, "--lock", "joint2=0.2", "--out", str(tmp_path / "c2")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "ur5" in err[0] and "own.toml" not in err[0], err
+    assert "locked joint 'joint2' does not exist" in err[0], err
+    assert not (tmp_path / "c2").exists()

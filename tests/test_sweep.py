@@ -11,17 +11,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from one_joint_scenario import one_joint_scenario
 from two_link_scenario import two_link_scenario
 
 from fsmc_pin import InputError, ScenarioError, load_robot
+from fsmc_pin.cli import main
 from fsmc_pin.studies.sweep import (
     SAMPLES,
     load_records,
     open_store,
+    params_hash,
     resolve_params,
     run_sample,
     run_sweep,
     sample_seed,
+    sweep_params,
 )
 
 # A two-link scenario with the full schema: a sane PD and a PD whose damping is
@@ -404,3 +408,130 @@ def test_pool_from_a_threaded_caller_uses_the_forkserver_and_gives_the_same_reco
     assert _metrics_only(load_records(tmp_path / "pooled")[1]) == _metrics_only(
         load_records(tmp_path / "alone")[1]
     )
+
+
+# -- --lock, and the excursion beyond the joint limits -----------------------
+
+
+def _one_joint(tmp_path, name="one.toml", **kw):
+    path = tmp_path / name
+    path.write_text(one_joint_scenario(**kw))
+    return str(path)
+
+
+def _error_line(capsys) -> str:
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert len(err) == 1, err
+    return err[0]
+
+
+def test_sweep_lock_reduces_the_joints_and_is_part_of_the_fingerprint(tmp_path, capsys):
+    from fsmc_pin.studies.sweep_inputs import robot_fingerprint
+
+    scen = _one_joint(tmp_path)
+    out = tmp_path / "locked"
+    argv = ["sweep", scen, "-n", "2", "-c", "stiff", "--workers", "1", "--no-progress"]
+    # The scenario is sized for one joint: without the lock its robot has two.
+    assert main([*argv, "--out", str(out)]) == 2
+    assert "the robot has 2 joints" in _error_line(capsys) and not out.exists()
+    assert main([*argv, "--lock", "joint2", "--out", str(out)]) == 0
+    capsys.readouterr()
+    params, records = load_records(out)
+    assert params["lock"] == ["joint2"]
+    assert [r["index"] for r in records] == [0, 1]
+    for rec in records:
+        assert len(rec["plant"]["mass_factors"]) == 1  # one moving body left
+        keys = set(rec["runs"]["stiff"]["metrics"])
+        assert {k.rpartition(".")[2] for k in keys} == {"joint1", "total", "max"}, keys
+    # The fingerprint is the locked robot's, computed here independently.
+    locked = load_robot("two_link_payload", locked_joints={"joint2": None})
+    locked = locked.with_friction(viscous=0.1, coulomb=0.1)
+    whole = load_robot("two_link_payload").with_friction(viscous=0.1, coulomb=0.1)
+    assert params["inputs"]["robot"]["sha256"] == robot_fingerprint(locked)
+    assert robot_fingerprint(locked) != robot_fingerprint(whole)
+    # The Python API gives the same parameters; another lock is another sweep.
+    assert resolve_params(scen, samples=2, controllers=["stiff"], lock=["joint2"]) == params
+    other = resolve_params(scen, samples=2, controllers=["stiff"], lock={"joint2": 0.5})
+    assert other["lock"] == ["joint2=0.5"] and params_hash(other) != params_hash(params)
+    assert other["inputs"]["robot"] != params["inputs"]["robot"]
+    assert main([*argv, "--lock", "joint2=0.5", "--out", str(out)]) == 2
+    err = _error_line(capsys)
+    assert "different sweep" in err and "--lock: joint2 in DIR, joint2=0.5 now" in err
+    assert [r["index"] for r in load_records(out)[1]] == [0, 1]  # the folder is untouched
+    # A joint the robot lacks, or a bad value: one line naming it, no folder.
+    bad = tmp_path / "bad"
+    for lock, what in (("nope", "locked joint 'nope' does not exist"), ("joint2=x", "'x'")):
+        assert main([*argv, "--lock", lock, "--out", str(bad)]) == 2
+        err = _error_line(capsys)
+        assert what in err and err.startswith("fsmc-pin sweep: error:"), err
+        assert lock != "nope" or "one.toml" in err
+    assert not bad.exists()
+
+
+def test_a_lock_on_top_of_the_scenarios_own_is_another_sweep(tmp_path, capsys):
+    # The scenario locks joint2 itself (at 0): the sweep without --lock is unlocked by
+    # the command; --lock joint2=0.5 replaces the scenario's entry: other plants' runs.
+    scen = _one_joint(tmp_path, locked_joints='["joint2"]', duration=0.3)
+    plain = resolve_params(scen, samples=2, controllers=["stiff"])
+    moved = resolve_params(scen, samples=2, controllers=["stiff"], lock=["joint2=0.5"])
+    assert "lock" not in plain and moved["lock"] == ["joint2=0.5"]
+    assert params_hash(plain) != params_hash(moved)
+    a = run_sweep(plain, tmp_path / "a", workers=1, progress=False, figures=False)
+    b = run_sweep(moved, tmp_path / "b", workers=1, progress=False, figures=False)
+    iae = [s["controllers"]["stiff"]["metrics"]["iae.total"]["mean"] for s in (a, b)]
+    assert iae[0] != pytest.approx(iae[1], rel=1e-6)  # joint2 at 0.5 rad loads joint1 otherwise
+    with pytest.raises(InputError, match="--lock: none in DIR, joint2=0.5 now"):
+        open_store(tmp_path / "a", moved)
+    # No lock leaves the canonical parameters (and so older sweeps' hashes) as they were;
+    # the order of the locks given does not matter.
+    base = sweep_params("s", samples=1)
+    assert "lock" not in base and sweep_params("s", samples=1, lock=[]) == base
+    assert sweep_params("s", samples=1, lock=["b=1", "a"])["lock"] == ["a", "b=1.0"]
+    with pytest.raises(InputError, match="--lock: .*locked twice"):
+        sweep_params("s", samples=1, lock=["a", "a=1"])
+
+
+def test_sweep_records_the_excursion_beyond_the_joint_limits(tmp_path, capsys):
+    from fsmc_pin.sim.simulate import simulate
+    from fsmc_pin.studies.scenarios import load_scenario
+
+    scen = _one_joint(tmp_path)
+    out = tmp_path / "out"
+    argv = ["sweep", scen, "-n", "2", "--lock", "joint2", "--workers", "1", "--no-progress"]
+    assert main([*argv, "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    rows = {tuple(line.split()[:2]): line.split() for line in printed.splitlines() if line}
+    assert rows[("stiff", "limit_excursion.max")][7] == "0"  # worst: never beyond
+    assert float(rows[("soft", "limit_excursion.max")][7]) > 1.0
+    assert "(!) soft: a joint left its position limits in 2/2 runs" in printed
+    assert "(!) stiff" not in printed
+    params, records = load_records(out)
+    # Sample 1 of the soft PD rebuilt from its recorded plant; the excursion by hand.
+    sc = load_scenario(scen)
+    sc.lock(["joint2"])
+    nominal = sc.nominal_robot()
+    fm = np.array(records[1]["plant"]["mass_factors"])
+    ff = np.array(records[1]["plant"]["friction_factors"])
+    options = sc.simulate_options(1)
+    options.pop("noise_std"), options.pop("seed")
+    res = simulate(
+        nominal.perturbed(mass=fm - 1, friction=ff - 1),
+        sc.make_controller("soft", nominal),
+        sc.make_reference(),
+        1.0,
+        **options,
+    )
+    beyond = max(0.0, float(np.max(res.q[:, 0])) - np.pi, -np.pi - float(np.min(res.q[:, 0])))
+    assert beyond > 1.0
+    m = records[1]["runs"]["soft"]["metrics"]
+    assert m["limit_excursion.joint1"] == pytest.approx(beyond, rel=1e-9)
+    assert m["limit_excursion.max"] == m["limit_excursion.joint1"]
+    for rec in records:
+        assert rec["runs"]["stiff"]["metrics"]["limit_excursion.max"] == 0.0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["controllers"]["soft"]["beyond_limits"] == 2
+    assert summary["controllers"]["stiff"]["beyond_limits"] == 0
+    assert summary["units"]["limit_excursion.max"] == "rad"
+    md = (out / "summary.md").read_text()
+    assert "**2 left the joint limits** (largest excursion" in md
+    assert md.count("left the joint limits") == 1

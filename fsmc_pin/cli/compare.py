@@ -17,7 +17,7 @@ from ..log import PROGRESS
 from ..studies.compare import GAINS, compare
 from ..studies.compare_report import leaderboard_cells
 from ..studies.scenarios import bundled_scenarios
-from ._common import format_table, json_ready
+from ._common import add_lock_option, format_table, json_ready, lock_items
 from .sweep import parse_perturb
 
 NAME = "compare"
@@ -72,6 +72,12 @@ def add_arguments(parser) -> None:
         help=f"the gain rule's bandwidth [Hz] (default {DEFAULT_BANDWIDTH_HZ:g})",
     )
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="master seed (default 0)")
+    add_lock_option(
+        parser,
+        help="also lock this joint on every scenario's robot (at 0, or at VALUE rad/m; "
+        "repeatable): added to each scenario's robot.locked_joints, replacing its entry for "
+        "the same joint",
+    )
     parser.add_argument(
         "--out",
         "-o",
@@ -109,6 +115,7 @@ def _table(rows) -> str:
         "HF max",
         "chattering",
         "effort",
+        "beyond limits",
         "diverged",
     ]
     return format_table(head, body)
@@ -131,6 +138,7 @@ def run(args) -> int:
         progress=False if args.no_progress else getattr(args, "progress", None),
         figures=not args.no_figures,
         doc=args.doc,
+        lock=lock_items(args.lock),
     )
     if args.json:
         print(json.dumps(json_ready(board["rows"]), indent=2, allow_nan=False))

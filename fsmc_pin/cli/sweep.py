@@ -21,7 +21,7 @@ from ..log import PROGRESS
 from ..studies.inputs import sweep_targets
 from ..studies.scenarios import bundled_scenarios
 from ..studies.sweep import check_scheduler, params_hash, resolve_params, run_sweep
-from ._common import format_table, json_ready
+from ._common import add_lock_option, format_table, json_ready, lock_items
 
 NAME = "sweep"
 HELP = (
@@ -62,6 +62,12 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="master seed (default 0)")
     parser.add_argument(
         "--duration", type=float, default=None, metavar="T", help="simulated time per run [s]"
+    )
+    add_lock_option(
+        parser,
+        help="also lock this joint (at 0, or at VALUE rad/m; repeatable): added to the "
+        "scenario's robot.locked_joints, replacing its entry for the same joint; part of "
+        "the sweep's parameters (another --lock is another sweep)",
     )
     parser.add_argument(
         "--out",
@@ -124,7 +130,7 @@ def _table(summary) -> str:
     rows = []
     for name, c in summary["controllers"].items():
         for key, s in c["metrics"].items():
-            if "." in key and not key.endswith(".total"):
+            if "." in key and not key.endswith((".total", ".max")):
                 continue  # per-joint rows live in summary.md / summary.json
             rows.append(
                 [
@@ -142,6 +148,20 @@ def _table(summary) -> str:
     return format_table(headers, rows)
 
 
+def _beyond_limits(summary) -> list[str]:
+    """One line per controller whose runs left the joint limits (none: no line)."""
+    unit = (summary.get("units") or {}).get("limit_excursion.max") or ""
+    lines = []
+    for name, c in summary["controllers"].items():
+        if c.get("beyond_limits"):
+            worst = c["metrics"]["limit_excursion.max"]["worst"]
+            lines.append(
+                f"(!) {name}: a joint left its position limits in {c['beyond_limits']}/"
+                f"{c['samples']} runs (largest excursion {worst:.3g}{f' {unit}' if unit else ''})"
+            )
+    return lines
+
+
 def run(args) -> int:
     # Everything is checked before the folder is touched: the output folder, the
     # scheduler's address, the scenario and every controller (built once).
@@ -156,6 +176,7 @@ def run(args) -> int:
         controllers=args.controller,
         seed=args.seed,
         duration=args.duration,
+        lock=lock_items(args.lock),
     )
     out = (
         Path(args.out)
@@ -177,6 +198,8 @@ def run(args) -> int:
     else:
         print(f"sweep {params['scenario']}: {params['samples']} samples in {out}")
         print(_table(summary))
+        for line in _beyond_limits(summary):
+            print(line)
         print(f"reports: {out}/summary.md, summary.json, boxplots.png, histograms.png")
     PROGRESS.info("wall time %.1f s", wall)
     return 0

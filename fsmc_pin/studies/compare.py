@@ -31,6 +31,7 @@ from .compare_report import FIGURES, write_leaderboard
 from .inputs import scenario_inputs
 from .scenarios import load_scenario
 from .sweep import check_scheduler, resolve_params, run_sweep
+from .sweep_params import canonical_locks
 from .sweep_report import REPORT_FILES as SWEEP_REPORTS
 from .sweep_store import LOCK, MANIFEST, SAMPLES, FolderLock, check_store
 
@@ -109,8 +110,11 @@ def compare_plan(
     gains: str = "scenario",
     bandwidth: float = DEFAULT_BANDWIDTH_HZ,
     seed: int = 0,
+    lock=None,
 ) -> list[dict]:
     """Check everything and build each scenario's sweep; nothing is written.
+
+    The parameters are :func:`compare`'s.
 
     Returns
     -------
@@ -129,18 +133,21 @@ def compare_plan(
         gains=gains,
         bandwidth=bandwidth,
         seed=seed,
+        lock=lock,
     )[0]
 
 
-def _plan(scenarios, *, controllers, samples, perturb, duration, gains, bandwidth, seed):
+def _plan(scenarios, *, controllers, samples, perturb, duration, gains, bandwidth, seed, lock):
     """(:func:`compare_plan`'s plan, the files each scenario's sweep reads)."""
     if isinstance(scenarios, str) or not scenarios:
         raise InputError("compare: give at least one scenario")
     if gains not in GAINS:
         raise InputError(f"--gains {gains!r}: must be one of {', '.join(GAINS)}")
+    locks = canonical_locks(lock)
     plan, folders, inputs = [], {}, []
     for spec in scenarios:
         sc = load_scenario(spec)
+        sc.lock(locks)  # every scenario's robot: a joint it lacks is refused, named
         names = _controller_names(sc, controllers, gains)
         overrides, source, classes = _gains_for(sc, names, gains, bandwidth)
         params = resolve_params(
@@ -151,6 +158,7 @@ def _plan(scenarios, *, controllers, samples, perturb, duration, gains, bandwidt
             seed=seed,
             duration=duration,
             controller_params=overrides,
+            lock=locks,
         )
         folder = _folder_name(sc.name)
         if folder in folders:
@@ -213,6 +221,7 @@ def compare(
     progress: bool | None = None,
     figures: bool = True,
     doc=None,
+    lock=None,
 ) -> dict:
     """Run every controller on every scenario over ``samples`` perturbed plants.
 
@@ -247,6 +256,13 @@ def compare(
     doc : path, optional
         Also write the leaderboard as this Markdown report, its figures
         copied beside it as ``img/<doc stem>_*.png``.
+    lock : sequence of str or mapping, optional
+        Joints to lock on every scenario's robot, on top of its
+        ``robot.locked_joints`` (``"JOINT"`` or ``"JOINT=VALUE"`` items, or
+        joint -> position [rad or m] or None;
+        :func:`~fsmc_pin.studies.sweep_params.canonical_locks`). Part of each
+        scenario's sweep parameters; a joint a scenario's robot lacks is
+        refused, naming the scenario and the joint.
 
     Returns
     -------
@@ -276,13 +292,16 @@ def compare(
         gains=gains,
         bandwidth=bandwidth,
         seed=seed,
+        lock=lock,
     )
     # Every output against every input and every other output, then every
     # scenario's folder against its sweep: all refusals come before the first sample.
     _targets(out, plan, inputs, doc).check()
     for item in plan:
         check_store(out / item["folder"], item["params"])
-    lock = FolderLock(out, COMPARE_LOCK, f"--out {out}: another compare is writing to this folder")
+    folder_lock = FolderLock(
+        out, COMPARE_LOCK, f"--out {out}: another compare is writing to this folder"
+    )
     started = False
     try:
         for item in plan:  # again under the lock: a compare may have finished meanwhile
@@ -303,6 +322,9 @@ def compare(
             "gains": gains,
             "bandwidth_hz": bandwidth,
         }
+        locks = canonical_locks(lock)
+        if locks:  # only then: the files of a compare without --lock are unchanged
+            meta["lock"] = locks
         return write_leaderboard(out, plan, meta, figures=figures, doc=doc)
     finally:
-        lock.release(undo=not started)
+        folder_lock.release(undo=not started)

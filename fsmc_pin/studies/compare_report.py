@@ -30,6 +30,7 @@ __all__ = [
     "leaderboard_markdown",
     "scatter_figure",
     "leaderboard_cells",
+    "beyond_limits_cell",
     "versus_smc",
     "versus_smc_markdown",
     "figure_data",
@@ -51,6 +52,8 @@ LEADERBOARD_KEYS = (
     "hf_power_share_max",
     "chattering_index",
     "effort",
+    "limit_excursion_max",
+    "beyond_limits",
     "diverged",
 )
 #: The figures (file name -> what it shows).
@@ -59,6 +62,8 @@ FIGURES = {
     "iae_boxplots.png": "IAE over the samples per controller, one panel per scenario",
 }
 _HF_KEY = "hf_power_share_after_start."
+#: A run's largest excursion beyond the position limits over its joints [rad or m].
+_EXCURSION_KEY = "limit_excursion.max"
 
 
 def _series(records, label: str, key: str) -> list[float]:
@@ -89,6 +94,7 @@ def _mean(xs):
 def _row(item: Mapping, label: str, records) -> dict:
     params = item["params"]
     iae = _series(records, label, "iae.total")
+    excursion = _series(records, label, _EXCURSION_KEY)  # none: a sweep of an older fsmc-pin
     return {
         "scenario": item["scenario"],
         "controller": label,
@@ -101,6 +107,8 @@ def _row(item: Mapping, label: str, records) -> dict:
         "hf_power_share_max": _hf_max(records, label),
         "chattering_index": _mean(_series(records, label, "chattering_index.total")),
         "effort": _mean(_series(records, label, "effort.total")),
+        "limit_excursion_max": max(excursion) if excursion else None,
+        "beyond_limits": sum(1 for x in excursion if x > 0) if excursion else None,
         "diverged": sum(1 for r in records if r["runs"].get(label, {}).get("diverged")),
         "params": params.get("controller_params", {}).get(label),
     }
@@ -113,9 +121,13 @@ def leaderboard_rows(out, plan: Sequence[Mapping]) -> list[dict]:
     the IAE summed over joints [rad s]; ``hf_power_share_max``: the largest
     after-start share of torque power above 10 Hz over joints and samples;
     ``chattering_index`` [N m/s] and ``effort`` [N^2 m^2 s]: summed over
-    joints, mean over samples; ``diverged``: the count of diverged runs (the
-    statistics are over the others). A controller with every run diverged
-    ranks last.
+    joints, mean over samples; ``limit_excursion_max``: the largest
+    excursion beyond the position limits over joints and samples [rad or m]
+    (0: every run stayed inside them), ``beyond_limits``: the count of runs
+    that left them (both None for a sweep recorded without them);
+    ``diverged``: the count of diverged runs (the statistics are over the
+    others). A controller with every run diverged ranks last. The ranking
+    does not look at the limits: the table flags the runs that left them.
     """
     rows = []
     for item in plan:
@@ -229,6 +241,20 @@ def _g(x) -> str:
     return "-" if x is None else f"{x:.4g}"
 
 
+def beyond_limits_cell(r: Mapping) -> str:
+    """The limits cell of a row: ``ok``, or the largest excursion and how often, flagged.
+
+    ``0.012 in 3/20 (!)``: 3 of the 20 runs left the position limits, the
+    farthest by 0.012 rad (or m); ``-`` when the sweep did not record it.
+    """
+    worst = r.get("limit_excursion_max")
+    if worst is None:
+        return "-"
+    if not r.get("beyond_limits"):
+        return "ok"
+    return f"{worst:.3g} in {r['beyond_limits']}/{r['samples']} (!)"
+
+
 def leaderboard_cells(r: Mapping, *, hf_format: str = "{:.4g}") -> list:
     """The cells of one leaderboard row, in the column order of every leaderboard table."""
     hf = r["hf_power_share_max"]
@@ -243,6 +269,7 @@ def leaderboard_cells(r: Mapping, *, hf_format: str = "{:.4g}") -> list:
         "-" if hf is None else hf_format.format(hf),
         _g(r["chattering_index"]),
         _g(r["effort"]),
+        beyond_limits_cell(r),
         f"{r['diverged']}/{r['samples']}",
     ]
 
@@ -260,6 +287,7 @@ def leaderboard_markdown(rows: Sequence[Mapping], meta: Mapping) -> str:
         f"HF share max (> {DEFAULT_CUTOFF_HZ:g} Hz, t > {AFTER_START_S:g} s)",
         "chattering [N m/s]",
         "effort [N^2 m^2 s]",
+        "beyond limits [rad or m]",
         "diverged",
     ]
     body = [leaderboard_cells(r, hf_format="{:.2f}") for r in rows]
@@ -267,8 +295,15 @@ def leaderboard_markdown(rows: Sequence[Mapping], meta: Mapping) -> str:
     intro = (
         f"{meta['samples']} perturbed plants per scenario (seed {meta['seed']}); gains: {gains}"
         + (f", bandwidth {meta['bandwidth_hz']:g} Hz" if meta["gains"] == "auto" else "")
+        + (f"; joints locked on every arm: {', '.join(meta['lock'])}" if meta.get("lock") else "")
         + ". IAE and chattering index summed over joints, means over the samples that did "
         "not diverge; ranked per scenario by mean IAE."
+        + (
+            " (!): runs that left the joint position limits (the largest excursion, in how "
+            "many runs)."
+            if any(r.get("beyond_limits") for r in rows)
+            else ""
+        )
     )
     return intro + "\n\n" + md_table(head, body) + "\n"
 
@@ -376,7 +411,9 @@ def figure_data(out, plan=None, rows=None) -> dict:
     for item in plan:
         _, records = load_records(Path(out) / item["folder"])
         labels = item["params"]["controllers"]
-        types = load_scenario(item.get("spec", item["scenario"])).nominal_robot().joint_types
+        sc = load_scenario(item.get("spec", item["scenario"]))
+        sc.lock(item["params"].get("lock", []))
+        types = sc.nominal_robot().joint_types
         data[item["scenario"]] = {
             "controllers": {
                 label: (
@@ -401,6 +438,8 @@ def _command(plan: Sequence[Mapping], meta: Mapping, doc: Path) -> str:
     duration = plan[0]["params"].get("duration") if plan else None
     if duration is not None:
         words += ["--duration", f"{duration:g}"]
+    for item in meta.get("lock", ()):
+        words += ["--lock", item]
     try:
         where = Path(doc).resolve().relative_to(Path.cwd())
     except ValueError:

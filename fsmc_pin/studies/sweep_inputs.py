@@ -144,6 +144,8 @@ def robot_fingerprint(robot) -> str:
         "gravity": _round(model.gravity.linear),
         "locked": {k: None if v is None else float(v) for k, v in robot.locked_joints.items()},
     }
+    if getattr(robot, "repairs", None):  # only when asked, so older sweeps keep their hash
+        parts["repairs"] = list(robot.repairs)
     return _sha(repr(parts).encode())
 
 

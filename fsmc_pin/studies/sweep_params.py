@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import FsmcError, InputError
 from ..limits import is_whole
+from ..model.urdf import locked_joint_map
 from .scenarios import _bundled_dir, bundled_scenarios, load_scenario
 from .sweep_inputs import check_buildable, input_fingerprints
 
@@ -29,6 +30,7 @@ __all__ = [
     "sweep_params",
     "resolve_params",
     "sample_seed",
+    "canonical_locks",
     "MAX_SAMPLES",
 ]
 
@@ -75,6 +77,38 @@ def _check_perturb(perturb: Mapping) -> dict:
     return dict(sorted(out.items()))
 
 
+def canonical_locks(lock) -> list[str]:
+    """The canonical form of joint locks: ``"name"`` / ``"name=value"`` items, sorted by name.
+
+    Parameters
+    ----------
+    lock : sequence of str, mapping or None
+        ``"JOINT"`` or ``"JOINT=VALUE"`` items (``--lock``), or a mapping
+        joint -> position [rad or m] or None (at 0), as
+        :func:`~fsmc_pin.model.robot.load_robot`'s ``locked_joints`` takes.
+
+    Returns
+    -------
+    list of str
+        What :meth:`~fsmc_pin.studies.scenarios.Scenario.lock` takes; the
+        order of the locks given does not matter (sorted by joint name).
+
+    Raises
+    ------
+    InputError
+        On an empty joint name, a joint given twice or a position that is not
+        a finite number, naming ``--lock``. (Whether the joint exists is
+        checked when the scenario's robot is built.)
+    """
+    if not lock:
+        return []
+    try:
+        locks = locked_joint_map(lock)
+    except FsmcError as exc:
+        raise InputError(f"--lock: {exc}") from None
+    return [k if v is None else f"{k}={v!r}" for k, v in sorted(locks.items())]
+
+
 def sweep_params(
     scenario: str,
     *,
@@ -87,6 +121,7 @@ def sweep_params(
     extra_controllers: Mapping[str, str] | None = None,
     inputs: Mapping | None = None,
     controller_params: Mapping[str, Mapping] | None = None,
+    lock=None,
 ) -> dict:
     """The canonical, JSON-ready parameters of a sweep (what the manifest holds).
 
@@ -119,6 +154,11 @@ def sweep_params(
     controller_params : mapping, optional
         Label -> the constructor's parameters (JSON-ready), replacing the
         scenario's for that label (``fsmc-pin compare --gains auto``).
+    lock : sequence of str or mapping, optional
+        Joints locked on top of the scenario's ``robot.locked_joints``
+        (``--lock JOINT[=VALUE]``; :func:`canonical_locks`), replacing its entry
+        for the same joint. Kept as ``params["lock"]`` (sorted by joint),
+        so that a sweep with other locks is another sweep.
     """
     if isinstance(samples, bool) or not is_whole(samples) or samples <= 0:
         raise InputError(f"--samples {samples}: must be a positive integer")
@@ -150,6 +190,9 @@ def sweep_params(
         params["extra_controllers"] = dict(extra_controllers)
     if controller_params:  # likewise: absent unless given
         params["controller_params"] = {k: dict(v) for k, v in controller_params.items()}
+    locks = canonical_locks(lock)
+    if locks:  # likewise: absent unless given
+        params["lock"] = locks
     if inputs is not None:
         params["inputs"] = dict(inputs)
     return params
@@ -184,6 +227,7 @@ def resolve_params(
     seed: int = 0,
     duration: float | None = None,
     controller_params: Mapping[str, Mapping] | None = None,
+    lock=None,
 ) -> dict:
     """:func:`sweep_params` completed from the scenario file itself.
 
@@ -193,9 +237,15 @@ def resolve_params(
     the perturbation fractions (its ``[perturbation]`` table; an ``inertia``
     equal to ``mass`` is dropped so that each body is scaled as a whole, as
     the scenario's own unseeded 1 + p does). ``controller_params`` (keyed
-    like ``controllers``) replaces the parameters of those controllers.
+    like ``controllers``) replaces the parameters of those controllers;
+    ``lock`` (``"JOINT"`` / ``"JOINT=VALUE"`` items or a mapping, see
+    :func:`canonical_locks`) locks more joints of the scenario's robot, in this
+    process and in every worker: a joint the robot lacks is refused here,
+    naming the scenario and the joint.
     """
+    locks = canonical_locks(lock)
     sc = load_scenario(scenario)
+    sc.lock(locks)
     labels, extra, gains = [], {}, {}
     for name in controllers or list(sc.controllers):
         if name in sc.controllers:
@@ -225,6 +275,7 @@ def resolve_params(
         scenario_digest=digest,
         extra_controllers=extra,
         controller_params=gains,
+        lock=locks,
     )
     dt = sc.simulation["dt"]
     if duration is not None:  # finite and > 0: sweep_params checked it

@@ -29,6 +29,8 @@ __all__ = ["REPORT_FILES", "summarize", "summary_markdown", "write_reports", "me
 REPORT_FILES = ("summary.json", "summary.md", "boxplots.png", "histograms.png")
 
 _PERCENTILES = (5, 50, 95)
+#: The largest excursion beyond the position limits over a run's joints [rad or m].
+_EXCURSION = "limit_excursion.max"
 
 
 def _stats(values: list[float], indices: list[int]) -> dict:
@@ -53,22 +55,25 @@ def _stats(values: list[float], indices: list[int]) -> dict:
 def _joint_types(params: Mapping) -> dict | None:
     """joint name -> type of the sweep's robot (None if its scenario no longer loads)."""
     try:
-        robot = load_scenario(params["scenario"]).nominal_robot()
+        sc = load_scenario(params["scenario"])
+        sc.lock(params.get("lock", []))
+        robot = sc.nominal_robot()
     except (FsmcError, OSError, KeyError):
         return None
     return dict(zip(robot.joint_names, robot.joint_types))
 
 
 def metric_unit(key: str, joint_types: Mapping | None) -> str:
-    """Unit of a sweep metric ``<metric>.<joint>`` or ``<metric>.total``; "" if not known.
+    """Unit of a sweep metric ``<metric>.<joint>``, ``<metric>.total`` or ``.max``; "" if not known.
 
-    A total over joints of different types has both units (``rad s + m s``).
+    A total over joints of different types has both units (``rad s + m s``),
+    a largest value over them either (``rad or m``).
     """
     base, _, joint = key.partition(".")
     types = joint_types or {}
-    if joint == "total" and types:
+    if joint in ("total", "max") and types:
         units = list(dict.fromkeys(joint_unit(base, t) for t in types.values()))
-        return " + ".join(units)
+        return (" + " if joint == "total" else " or ").join(units)
     return joint_unit(base, types.get(joint))
 
 
@@ -76,7 +81,9 @@ def summarize(records: Sequence[Mapping], params: Mapping) -> dict:
     """Statistics per controller and metric over the finished samples.
 
     For each controller: ``samples`` (records seen), ``failures`` (count of
-    diverged runs), ``diverged`` (their indices and reasons), and per metric
+    diverged runs), ``diverged`` (their indices and reasons),
+    ``beyond_limits`` (count of the runs in which a joint went beyond its
+    position limits: ``limit_excursion.max`` > 0), and per metric
     ``n, mean, std (ddof=1), p5, p50, p95, worst (max), worst_index`` over
     the runs that did not diverge. Records are taken in index order, so the
     result does not depend on completion order.
@@ -105,6 +112,7 @@ def summarize(records: Sequence[Mapping], params: Mapping) -> dict:
             "samples": seen,
             "failures": len(failures),
             "diverged": failures,
+            "beyond_limits": sum(1 for v in values.get(_EXCURSION, ()) if v > 0),
             "metrics": {k: _stats(values[k], idx[k]) for k in sorted(values)},
         }
     types = _joint_types(params)
@@ -128,6 +136,16 @@ def _summary_row(key: str, s: Mapping, unit: str) -> list[str]:
     return [f"{key} [{unit}]" if unit else key, *stats, str(s["worst_index"])]
 
 
+def _beyond_note(c: Mapping, units: Mapping) -> str:
+    """`` N left the joint limits (largest excursion X unit).``, or "" if no run did."""
+    n = c.get("beyond_limits") or 0
+    if not n:
+        return ""
+    worst = c["metrics"][_EXCURSION]["worst"]
+    unit = f" {units[_EXCURSION]}" if units.get(_EXCURSION) else ""
+    return f" **{n} left the joint limits** (largest excursion {worst:.3g}{unit})."
+
+
 def summary_markdown(summary: Mapping) -> str:
     """The summary as Markdown: one table per controller."""
     p = summary["params"]
@@ -145,7 +163,7 @@ def summary_markdown(summary: Mapping) -> str:
         lines += [
             f"## {name}",
             "",
-            f"{c['samples']} runs, **{c['failures']} diverged**.",
+            f"{c['samples']} runs, **{c['failures']} diverged**." + _beyond_note(c, units),
             "",
             md_table(
                 _SUMMARY_HEAD,

@@ -104,6 +104,9 @@ def _diff(old: Mapping, new: Mapping) -> list[str]:
                 out.append("the scenario file's content changed")
             elif key == "inputs":
                 out += _diff_inputs(old.get(key), new.get(key))
+            elif key == "lock":
+                shown = [", ".join(x) if isinstance(x, list) and x else "none" for x in (a, b)]
+                out.append(f"--lock: {shown[0]} in DIR, {shown[1]} now")
             else:
                 out.append(f"{key}: {json.dumps(a)} in DIR, {json.dumps(b)} now")
     return out

@@ -58,6 +58,7 @@ class _Context:
 
     def __init__(self, params: Mapping):
         self.scenario = sc = load_scenario(params["scenario"])
+        sc.lock(params.get("lock", []))  # --lock: the same robot as the parent's checks
         for label, spec in params.get("extra_controllers", {}).items():
             sc.add_controller(spec, label=label)
         for label, gains in params.get("controller_params", {}).items():
@@ -91,7 +92,7 @@ class _Context:
         )
         m = summary(result)
         names = self.nominal.joint_names
-        return {
+        out = {
             "iae": _with_total(m["iae"], names),
             "chattering_index": _with_total(m["chattering_index"], names),
             "effort": _with_total(m["effort"], names),
@@ -99,12 +100,22 @@ class _Context:
             "hf_power_share": m["hf_power_share"],
             "hf_power_share_after_start": m["hf_power_share_after_start"],
         }
+        if m["limit_excursion"] is not None:
+            out["limit_excursion"] = _with_max(m["limit_excursion"], names)
+        return out
 
 
 def _with_total(per_joint, names) -> dict:
     """Per-joint values by joint name, plus their sum as ``total``."""
     out = {name: float(v) for name, v in zip(names, per_joint)}
     out["total"] = float(np.sum(per_joint))
+    return out
+
+
+def _with_max(per_joint, names) -> dict:
+    """Per-joint values by joint name, plus their largest as ``max``."""
+    out = {name: float(v) for name, v in zip(names, per_joint)}
+    out["max"] = float(np.max(per_joint)) if len(per_joint) else 0.0
     return out
 
 
@@ -166,7 +177,10 @@ def run_sample(params: Mapping, index: int) -> dict:
     dict
         JSON-ready record: ``index``, ``seed``, ``plant`` (the factors drawn),
         ``runs`` (per controller: ``diverged``, ``reason``, ``metrics``, a
-        flat dict of floats), ``wall_s`` and ``cpu_s`` (wall and CPU seconds
+        flat dict of floats: ``iae.<joint>``, ``iae.total``, ...,
+        ``limit_excursion.<joint>`` and ``limit_excursion.max``, how far
+        beyond its position limits each joint went [rad or m], 0 inside
+        them), ``wall_s`` and ``cpu_s`` (wall and CPU seconds
         spent on this sample by its worker).
     """
     t0, c0 = time.perf_counter(), time.process_time()
