@@ -253,3 +253,20 @@ def test_cli_bad_input_is_one_line_no_traceback(tmp_path):
         assert "Traceback" not in res.stderr
         assert len(res.stderr.strip().splitlines()) == 1
         assert "error:" in res.stderr
+
+
+def test_a_locked_joint_named_like_a_link_reduces_and_keeps_the_names():
+    # so100's joint 'gripper' moves its link 'gripper': Pinocchio alone refuses to
+    # reduce such a model ("Several frames match the filter", its issue #2313).
+    full = load_robot("so100")
+    robot = load_robot("so100", locked_joints=["gripper"])
+    assert robot.nv == full.nv - 1 and "gripper" not in robot.joint_names
+    kinds = {str(f.type) for f in robot.model.frames if f.name == "gripper"}
+    assert kinds == {"BODY", "FIXED_JOINT"}
+    # the dynamics are the full model's with the gripper held at 0
+    q = np.linspace(-0.3, 0.4, robot.nv)
+    q_full = np.append(q, 0.0) if full.joint_names[-1] == "gripper" else None
+    assert q_full is not None
+    np.testing.assert_allclose(
+        robot.mass_matrix(q), full.mass_matrix(q_full)[: robot.nv, : robot.nv], atol=1e-12
+    )

@@ -33,6 +33,7 @@ from .urdf_checks import UrdfInfo, validate_urdf
 __all__ = [
     "FRICTION_UNITS",
     "build_model",
+    "build_reduced",
     "check_friction",
     "check_urdf_friction",
     "check_locks",
@@ -355,6 +356,40 @@ def lock_configuration(full: pin.Model, locked: Mapping[str, float | None]) -> n
     return q
 
 
+def build_reduced(full: pin.Model, locked: Mapping[str, float | None], geometry_models=None):
+    """``pin.buildReducedModel`` of ``full`` without the ``locked`` joints (at their positions).
+
+    Pinocchio refuses to reduce a model in which a joint and a link share a
+    name ("Several frames match the filter", Pinocchio issue #2313), which
+    URDFs do (a joint ``gripper`` moving a link ``gripper``). Such links'
+    frames are renamed for the reduction and named back after it, so the
+    reduced model has the same names as the file. With ``geometry_models``
+    (a list), returns ``(model, geometry models)`` as Pinocchio does.
+    """
+    joints = set(full.names)
+    clashes = [
+        i for i, f in enumerate(full.frames) if f.type != pin.FrameType.JOINT and f.name in joints
+    ]
+    saved = {}
+    if clashes:
+        full = full.copy()
+        for i in clashes:
+            saved[f"{full.frames[i].name}\x00link"] = full.frames[i].name
+            full.frames[i].name = f"{full.frames[i].name}\x00link"
+    ids = [full.getJointId(n) for n in locked]
+    q = lock_configuration(full, locked)
+    if geometry_models is None:
+        out = pin.buildReducedModel(full, ids, q)
+        model = out
+    else:
+        out = pin.buildReducedModel(full, list(geometry_models), ids, q)
+        model = out[0]
+    for frame in model.frames:
+        if frame.name in saved:
+            frame.name = saved[frame.name]
+    return out
+
+
 def reduced_model(full: pin.Model, locked: Mapping[str, float | None], path: Path) -> pin.Model:
     """``full`` without the locked joints (``full`` itself when none is locked).
 
@@ -373,8 +408,7 @@ def reduced_model(full: pin.Model, locked: Mapping[str, float | None], path: Pat
             )
     model = full
     if locked:
-        ids = [full.getJointId(n) for n in locked]
-        model = pin.buildReducedModel(full, ids, lock_configuration(full, locked))
+        model = build_reduced(full, locked)
     if model.nv == 0:
         raise RobotModelError(f"{path}: no movable joint")
     return model
