@@ -93,3 +93,27 @@ def test_a_run_beyond_a_joint_limit_reports_it_in_every_summary():
     # Recorded every 10th sample, the run's metrics still see every sample.
     np.testing.assert_allclose(runs[10].metrics()["limit_excursion"], by_hand, rtol=1e-12)
     assert full.metadata["position_limits"]["upper"][0] == pytest.approx(hi[0])
+
+
+def test_a_joint_whose_urdf_gives_no_range_is_never_beyond_it(tmp_path):
+    # <limit lower="0" upper="0"> (or none) on a revolute joint: Pinocchio reads [0, 0],
+    # which the simulation treats as no limit; the metric must agree.
+    from fsmc_pin import load_robot, simulate
+    from fsmc_pin.control import make_controller
+    from fsmc_pin.sim.trajectories import MultiSine
+
+    path = tmp_path / "pendulum.urdf"
+    path.write_text(
+        '<robot name="p"><link name="base"/><link name="arm"><inertial>'
+        '<origin xyz="0 0 -0.5"/><mass value="1"/>'
+        '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>'
+        '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+        '<axis xyz="0 1 0"/><limit lower="0" upper="0" effort="100" velocity="10"/></joint>'
+        "</robot>"
+    )
+    plant = load_robot(path)
+    ctrl = make_controller("pd", plant, kp=400.0, kd=40.0)
+    result = simulate(plant, ctrl, MultiSine([0.3], [(0, 0.2, 2.0, 0.0)]), 0.5, q0=[0.3])
+    assert np.max(np.abs(result.q)) > 0.25  # far from the "limits" [0, 0]
+    assert list(result.metrics()["limit_excursion"]) == [0.0]
+    assert result.metadata["position_limits"] == {"lower": [None], "upper": [None]}

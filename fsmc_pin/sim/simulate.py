@@ -239,7 +239,7 @@ class _Run:
         controller.reset()
         rec = Recording(n_steps, record_every, plant.nv)
         sat = SaturationCount(plant.nv, self.bounds["sat_on"], self.bounds["limit"])
-        limits = plant.position_limits
+        limits = position_bounds(plant)
         acc = SummaryAccumulator(n_steps + 1, plant.nv, limits=limits) if record_every > 1 else None
         noise = None
         if self.levels is not None:
@@ -432,6 +432,17 @@ def _initial_state(plant, q0, v0):
     return theta, v
 
 
+def position_bounds(plant) -> tuple[np.ndarray, np.ndarray]:
+    """The plant's position limits [rad or m] as the metrics use them: +-inf where none.
+
+    A URDF without ``<limit lower upper>`` gives lower == upper (Pinocchio reads
+    0, 0): that joint has no limit, and is never "beyond" it.
+    """
+    lo, hi = plant.position_limits
+    limited = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+    return np.where(limited, lo, -np.inf), np.where(limited, hi, np.inf)
+
+
 def _check_start_in_limits(plant, theta, *, given: bool) -> None:
     """Refuse a start outside the joint limits (the run would be reported as divergence)."""
     lo, hi = plant.position_limits
@@ -518,12 +529,18 @@ def _metadata(plant, controller, scenario, options, saturation, wall, label=None
         "joint_types": plant.joint_types,
         # [rad or m]; None: no limit (continuous joints). For the limit-excursion metric.
         "position_limits": {
-            "lower": [None if not math.isfinite(x) else float(x) for x in plant.position_limits[0]],
-            "upper": [None if not math.isfinite(x) else float(x) for x in plant.position_limits[1]],
+            "lower": [
+                None if not math.isfinite(x) else float(x) for x in position_bounds(plant)[0]
+            ],
+            "upper": [
+                None if not math.isfinite(x) else float(x) for x in position_bounds(plant)[1]
+            ],
         },
         "robot": {
             "spec": plant.name,
             "urdf": str(plant.urdf_path),
+            # where its package:// URIs resolved, so that a viewer finds the meshes again
+            "package_dirs": list(getattr(plant, "package_dirs", [])),
             "locked_joints": plant.locked_joints,
             # Opt-in URDF repairs (fsmc_pin.model.repairs) and what each one changed.
             "repairs": list(getattr(plant, "repairs", [])),
