@@ -8,7 +8,6 @@ commands inlined in the exported page, not against the viewer's own code.
 
 from __future__ import annotations
 
-import base64
 import re
 import sys
 from pathlib import Path
@@ -16,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-import umsgpack
+from viz_page import clips, commands, mesh_vertices, node_command, raw_commands
 
 from fsmc_pin import load_robot
 from fsmc_pin.cli import main
@@ -45,31 +44,6 @@ def scara_tip(q):
     x = np.cos(q[:, 0]) + np.cos(q[:, 0] - q[:, 1])
     y = np.sin(q[:, 0]) + np.sin(q[:, 0] - q[:, 1])
     return np.column_stack([x, y, -q[:, 2]])
-
-
-def commands(html: str) -> list[dict]:
-    """The meshcat commands inlined in a static page, decoded."""
-    blobs = re.findall(r'fetch\("data:application/octet-binary;base64,([^"]+)"\)', html)
-    assert blobs, "no inlined meshcat commands"
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
-
-
-def clips(cmds) -> dict:
-    """path -> (fps, {track name: (times [frames], values)}) of the page's animation."""
-    anims = [c for c in cmds if c["type"] == "set_animation"]
-    assert len(anims) == 1
-    out = {}
-    for a in anims[0]["animations"]:
-        clip = a["clip"]
-        tracks = {
-            t["name"]: (
-                np.array([k["time"] for k in t["keys"]]),
-                np.array([k["value"] for k in t["keys"]]),
-            )
-            for t in clip["tracks"]
-        }
-        out[a["path"]] = (clip["fps"], tracks)
-    return out
 
 
 def synthetic(robot, duration=2.0, dt=1e-3):
@@ -242,7 +216,7 @@ def test_runs_side_by_side_do_not_overlap(two_link):
     np.testing.assert_allclose(np.diff(xs), np.diff(xs)[0])
 
 
-def test_ur5_meshes_and_size_for_20_s(tmp_path):
+def test_ur5_meshes_shared_and_size_for_20_s(tmp_path):
     ur5 = load_robot("ur5")
     t, q, qd = synthetic(ur5, duration=20.0, dt=2e-3)
     viewer = Viewer()
@@ -250,20 +224,31 @@ def test_ur5_meshes_and_size_for_20_s(tmp_path):
     viewer.add(ur5, t, q * 1.02, qd, label="smc")
     path = viewer.write_html(tmp_path / "ur5.html")
     size = path.stat().st_size
-    assert size < 20e6, f"{size / 1e6:.1f} MB"
-    cmds = commands(path.read_text())
+    assert size < 5e6, f"{size / 1e6:.1f} MB"  # 9.3 MB before meshes were shared and packed
+    html = path.read_text()
+    cmds = commands(html)
     visual, _ = ur5.geometry_models()
-    meshes = {
-        c["path"].rsplit("/", 1)[-1]: c
-        for c in cmds
-        if c["type"] == "set_object" and c["path"].startswith("/meshcat/fsmc/arm/visuals/")
-    }
-    assert set(meshes) == {g.name for g in visual.geometryObjects}
-    for g in visual.geometryObjects:
-        attrs = meshes[g.name]["object"]["geometries"][0]["data"]["attributes"]
-        n = len(attrs["position"]["array"].data) // 12
-        assert n == g.geometry.num_vertices > 500  # the full visual mesh
-        assert len(attrs["normal"]["array"].data) == 12 * n
+    for label in ("fsmc", "smc"):
+        meshes = {
+            c["path"].rsplit("/", 1)[-1]: c
+            for c in cmds
+            if c["type"] == "set_object" and c["path"].startswith(f"/meshcat/{label}/arm/visuals/")
+        }
+        assert set(meshes) == {g.name for g in visual.geometryObjects}
+        for g in visual.geometryObjects:
+            # the full visual mesh, where Pinocchio put it (its meshScale is in the tracks)
+            drawn = mesh_vertices(meshes[g.name])
+            loaded = np.asarray(g.geometry.vertices()) / np.asarray(g.meshScale)
+            assert drawn.shape == loaded.shape and loaded.shape[0] > 500
+            tol = 1.01 * (loaded.max(axis=0) - loaded.min(axis=0)) / 65534 + 1e-9
+            assert np.all(np.abs(drawn - loaded) <= tol)
+            attrs = meshes[g.name]["object"]["geometries"][0]["data"]["attributes"]
+            assert "normal" not in attrs  # the page computes them
+    # the second run's meshes refer to the first run's arrays: a few bytes each
+    sizes = {c["path"]: n for n, c in raw_commands(html) if c["type"] == "set_object"}
+    first = sum(n for p, n in sizes.items() if p.startswith("/meshcat/fsmc/arm/visuals/"))
+    second = sum(n for p, n in sizes.items() if p.startswith("/meshcat/smc/arm/visuals/"))
+    assert first > 1e6 and second < 0.01 * first
     fps, tracks = clips(cmds)["/meshcat/fsmc/arm/visuals/wrist_3_link_0"]
     assert tracks[".position"][0][-1] / fps == pytest.approx(20.0)
 
@@ -481,13 +466,39 @@ def test_a_mesh_in_millimetres_is_drawn_at_its_scale_once(tmp_path):
     viewer = Viewer()
     viewer.add(robot, t, q, qd, label="a")
     cmds = commands(viewer.static_html())
-    (mesh,) = [
-        c for c in cmds if c["type"] == "set_object" and c["path"].endswith("arm/visuals/l1_0")
-    ]
-    data = mesh["object"]["geometries"][0]["data"]["attributes"]["position"]["array"].data
-    vertices = np.frombuffer(data, dtype=np.float32).reshape(-1, 3)
+    vertices = mesh_vertices(node_command(cmds, "arm/visuals/l1_0"))
     _, tracks = clips(cmds)["/meshcat/a/arm/visuals/l1_0"]
     scale = tracks[".scale"][1]
     np.testing.assert_allclose(scale, 0.001, rtol=1e-6)  # every key frame
     drawn = (vertices.max(axis=0) - vertices.min(axis=0)) * scale[0]
-    np.testing.assert_allclose(drawn, [0.1, 0.02, 0.02], rtol=1e-6)
+    np.testing.assert_allclose(drawn, [0.1, 0.02, 0.02], rtol=1e-4)
+
+
+def test_key_frame_quaternions_and_constant_tracks(two_link):
+    from fsmc_pin.viz.animation import quaternions
+
+    rng = np.random.default_rng(3)
+    rotations = [pin.SE3.Random().rotation for _ in range(200)]
+    rotations += [
+        np.diag([1.0, -1.0, -1.0]),
+        np.diag([-1.0, 1.0, -1.0]),
+        np.diag([-1.0, -1.0, 1.0]),
+    ]
+    q = quaternions(np.array(rotations))
+    for qi, r in zip(q, rotations):  # Pinocchio's (x, y, z, w), up to the sign
+        ref = pin.Quaternion(r).coeffs()
+        assert min(np.abs(qi - ref).max(), np.abs(qi + ref).max()) < 1e-12
+    # a turn about z sampled densely: consecutive quaternions stay in one hemisphere
+    angles = np.linspace(0.0, 4 * np.pi, 400) + rng.normal(0, 1e-3, 400)
+    turn = quaternions(np.array([pin.exp3(np.array([0.0, 0.0, a])) for a in angles]))
+    assert np.min(np.sum(turn[1:] * turn[:-1], axis=1)) > 0.99
+    # the base plate never moves: two keys; the payload moves: every key frame
+    t, qa, qd = synthetic(two_link, duration=1.0)
+    viewer = Viewer()
+    viewer.add(two_link, t, qa, qd, label="a")
+    anim = clips(commands(viewer.static_html(fps=20)))
+    _, plate = anim["/meshcat/a/arm/visuals/base_plate"]
+    times, values = plate[".position"]
+    assert times.tolist() == [0.0, 20.0] and np.all(values == values[0])
+    _, payload = anim["/meshcat/a/arm/visuals/mass_payload_joint"]
+    assert payload[".position"][0].size == 21 and payload[".quaternion"][1].shape == (21, 4)

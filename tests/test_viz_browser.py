@@ -201,3 +201,75 @@ def test_live_server_renders(driver, results):
         _check_page(driver, results, labels)
     # the server is gone once the viewer is closed
     assert viewer.url is None
+
+
+_MESH_JS = """
+const [label, geom] = arguments;
+viewer.scene.updateMatrixWorld(true);
+const root = viewer.scene_tree.find(['meshcat', label]).object;
+const mesh = viewer.scene_tree.find(['meshcat', label, 'arm', 'visuals', geom, '<object>']).object;
+const inv = root.matrixWorld.clone();
+if (inv.invert) { inv.invert(); } else { inv.getInverse(root.matrixWorld); }
+const e = inv.multiply(mesh.matrixWorld).elements;
+const pos = mesh.geometry.attributes.position;
+const k = pos.normalized ? 1 / 32767 : 1;
+const sum = [0, 0, 0];
+for (let i = 0; i < pos.count; i++) {
+  const x = pos.array[3 * i] * k, y = pos.array[3 * i + 1] * k, z = pos.array[3 * i + 2] * k;
+  for (let r = 0; r < 3; r++) { sum[r] += e[r] * x + e[4 + r] * y + e[8 + r] * z + e[12 + r]; }
+}
+return {count: pos.count, normals: mesh.geometry.attributes.normal.count,
+        centre: sum.map(s => s / pos.count)};
+"""
+
+
+def _chain_origins_and_axes(q):
+    """Link origins and z axes of tests/data/make_chain_arm.py's chain at q (closed form)."""
+    rot, pos, out = np.eye(3), np.zeros(3), []
+    for i, qi in enumerate(q):
+        pos = pos + rot @ np.array([0.0, 0.0, 0.0 if i == 0 else 0.1])
+        c, s = np.cos(qi), np.sin(qi)
+        if i % 2 == 0:
+            step = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+        else:
+            step = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+        rot = rot @ step
+        out.append((pos, rot[:, 2]))
+    return out
+
+
+def test_shared_meshes_render_in_every_run(driver, tmp_path):
+    import importlib.util
+
+    from fsmc_pin import load_robot
+
+    spec = importlib.util.spec_from_file_location(
+        "make_chain_arm", Path(__file__).parent / "data" / "make_chain_arm.py"
+    )
+    chain = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(chain)
+    robot = load_robot(chain.write_chain_arm(tmp_path, joints=6, subdivisions=3))
+    t = np.arange(0.0, DURATION + 1e-9, 1e-3)
+    q = np.column_stack([0.4 * np.sin((1 + 0.3 * k) * t) for k in range(6)])
+    viewer = Viewer()
+    viewer.add(robot, t, q, q, label="a")
+    viewer.add(robot, t, -q, q, label="b")  # drawn from the arrays of run a
+    driver.get(viewer.write_html(tmp_path / "chain.html", fps=FPS).resolve().as_uri())
+    assert _wait_for_scene(driver) == pytest.approx(DURATION, abs=1e-6)
+    driver.execute_script("viewer.animator.pause(); viewer.animator.seek(arguments[0]);", SEEK)
+    for label, qq in (("a", q), ("b", -q)):
+        theta = [np.interp(SEEK, t, qq[:, j]) for j in range(6)]
+        for i, (origin, z_axis) in enumerate(_chain_origins_and_axes(theta)):
+            got = driver.execute_script(_MESH_JS, label, f"l{i}_0")
+            assert got["count"] == 642 and got["normals"] == 642  # computed by the page
+            # the ellipsoid's centre is 0.05 m along the link's z axis
+            np.testing.assert_allclose(got["centre"], origin + 0.05 * z_axis, atol=1e-4)
+    with_arms = _screenshot(driver)
+    for label in ("a", "b"):
+        driver.execute_script(_VISIBLE_JS, [label], False)
+        without = _screenshot(driver)
+        driver.execute_script(_VISIBLE_JS, [label], True)
+        changed = np.any(np.abs(with_arms - without) > 24, axis=2)
+        assert changed.mean() > 0.002, f"run {label}: {changed.mean():.2%} of the pixels"
+    severe = [e for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+    assert not [e for e in severe if "favicon" not in e["message"]], severe

@@ -6,6 +6,15 @@ disk, offline); without it a meshcat server is started on 127.0.0.1 (or
 is printed and the animation plays until Ctrl-C. Every option, every
 controller and the animation's memory are checked before anything is
 simulated or written.
+
+``--package-dir`` and ``--repair`` load the robot as the other robot
+commands do (for a scenario they are added to its ``[robot]`` table; for
+result files the package folders and repairs each result records are kept,
+``--package-dir`` searched first, ``--repair`` replacing a recorded repair
+of the same name). A mesh that cannot be found is drawn as a
+simple shape, with one warning naming it. ``--max-frames`` caps the key
+frames of each run (default 1800): a longer animation gets a lower
+key-frame rate, which bounds the size of an HTML file.
 """
 
 from __future__ import annotations
@@ -19,8 +28,9 @@ from ..io import check_output_file
 from ..sim.result import Result
 from ..studies.scenarios import load_scenario
 from ..viz import Viewer, check_animation_size, robot_for_result
+from ..viz.scene import DEFAULT_MAX_FRAMES
 from ..viz.server import check_host, is_loopback
-from ._common import Terminated, add_lock_option, lock_items
+from ._common import Terminated, add_lock_option, add_robot_options, lock_items
 
 __all__ = ["NAME", "HELP", "ORDER", "add_arguments", "run"]
 
@@ -54,6 +64,7 @@ def add_arguments(parser) -> None:
         help="also lock this joint (at 0, or at VALUE rad/m; repeatable): added to the "
         "scenario's robot.locked_joints, replacing its entry for the same joint",
     )
+    add_robot_options(parser, lock=False)
     parser.add_argument(
         "--html", metavar="FILE", default=None, help="write a self-contained HTML file instead"
     )
@@ -65,6 +76,14 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument(
         "--speed", type=float, default=1.0, help="playback speed, 1 = real time (default 1)"
+    )
+    parser.add_argument(
+        "--max-frames",
+        type=int,
+        default=DEFAULT_MAX_FRAMES,
+        metavar="N",
+        help=f"most key frames per run (default {DEFAULT_MAX_FRAMES}: a minute at 30 fps); a "
+        "longer animation gets a lower key-frame rate, which bounds the size of --html files",
     )
     parser.add_argument(
         "--host",
@@ -89,6 +108,8 @@ def _check_options(args) -> None:
     """Every option checked before any work (nothing is simulated or written yet)."""
     _positive_option(args.fps, "--fps")
     _positive_option(args.speed, "--speed")
+    if args.max_frames < 2:
+        raise InputError(f"--max-frames {args.max_frames}: must be a whole number >= 2")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise InputError(f"--duration {args.duration}: must be a finite number > 0 [s]")
     if args.html:
@@ -110,10 +131,12 @@ def _scenario_labels(scenario, args) -> list[str]:
 
 
 def _results(args):
-    """The results to show: loaded from .npz files, or simulated from a scenario.
+    """(results, robot): loaded from .npz files (robot None), or simulated from a scenario.
 
     A scenario's controllers are all built, and the animation's size
     checked against the memory available, before the first one is simulated.
+    Its robot is the scenario's nominal one (its package folders, repairs
+    and locks), shown for every run.
     """
     sources = args.source
     if all(s.endswith(".npz") for s in sources):
@@ -121,13 +144,17 @@ def _results(args):
             raise InputError("--controller applies to a scenario, not to result files")
         if args.duration is not None:
             raise InputError("--duration applies to a scenario, not to result files")
+        if args.lock:
+            raise InputError("--lock applies to a scenario, not to result files")
         results = [Result.load(s) for s in sources]
         check_animation_size(max(r.duration for r in results), args.fps, args.speed, len(results))
-        return results
+        return results, None
     if len(sources) > 1:
         raise InputError("give either result .npz files or one scenario, got: " + " ".join(sources))
     scenario = load_scenario(sources[0])
     scenario.lock(lock_items(args.lock))
+    scenario.add_package_dirs(args.package_dir)
+    scenario.repair(args.repair)
     labels = _scenario_labels(scenario, args)
     duration = scenario.duration if args.duration is None else args.duration
     check_animation_size(duration, args.fps, args.speed, len(labels))
@@ -138,27 +165,37 @@ def _results(args):
         t0 = time.perf_counter()
         results.append(scenario.run(label, duration=args.duration))
         print(f"simulated {scenario.name} / {label} in {time.perf_counter() - t0:.1f} s")
-    return results
+    return results, scenario.nominal_robot()
 
 
 def run(args) -> int:
     _check_options(args)
-    results = _results(args)
-    viewer = Viewer()
+    results, robot = _results(args)
+    viewer = Viewer(max_frames=args.max_frames)
     robots = {}
     for result in results:
         key = repr(result.metadata.get("robot"))
-        if key not in robots:
-            robots[key] = robot_for_result(result)
-        viewer.add_result(result, robot=robots[key], ghost=not args.no_ghost)
+        if robot is None and key not in robots:
+            robots[key] = robot_for_result(
+                result, package_dirs=args.package_dir, repairs=args.repair
+            )
+        viewer.add_result(result, robot=robot or robots[key], ghost=not args.no_ghost)
     if args.html:
         path = viewer.write_html(args.html, fps=args.fps, speed=args.speed)
         size = path.stat().st_size
-        print(f"wrote {path} ({size / 1e6:.1f} MB, {viewer.duration:g} s at {args.fps:g} fps)")
+        print(f"wrote {path} ({size / 1e6:.1f} MB, {viewer.duration:g} s at {_rate(viewer, args)})")
         if args.open:
             webbrowser.open(path.resolve().as_uri())
         return 0
     return _serve(viewer, args)
+
+
+def _rate(viewer, args) -> str:
+    """The key-frame rate shown: ``30 fps``, or ``15 fps, lowered from 30 by --max-frames 1800``."""
+    rate = viewer.key_frame_rate or args.fps
+    if rate < args.fps:
+        return f"{rate:.4g} fps, lowered from {args.fps:g} by --max-frames {args.max_frames}"
+    return f"{rate:g} fps"
 
 
 def _serve(viewer, args) -> int:
@@ -171,7 +208,10 @@ def _serve(viewer, args) -> int:
     with viewer:
         url = viewer.play(fps=args.fps, speed=args.speed, host=args.host, port=args.port)
         print(f"meshcat viewer: {url}", flush=True)
-        print("runs: " + ", ".join(viewer.labels) + " (ghost and dark line: desired)")
+        print(
+            "runs: " + ", ".join(viewer.labels) + " (ghost and dark line: desired); "
+            f"{viewer.duration:g} s at {_rate(viewer, args)}"
+        )
         if not is_loopback(args.host):
             print(f"note: the server listens on {args.host}, not only on this machine")
         if args.open:

@@ -31,14 +31,15 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError
-from .loading import _placeholder_prefixes
-from .urdf import build_model, lock_configuration, native_output_captured
+from .loading import placeholder_prefixes
+from .meshes import mesh_file, mesh_search_dirs
+from .urdf import build_model, build_reduced, native_output_captured
 from .urdf_checks import read_urdf
 
 __all__ = ["RobotGeometry", "geometry_models", "robot_geometry"]
 
 _KINDS = {"visual": pin.GeometryType.VISUAL, "collision": pin.GeometryType.COLLISION}
-# The placeholder's radius [m]: only its name matters, it is replaced before use.
+# What stands in for a missing mesh while Pinocchio builds the models (replaced after).
 _PLACEHOLDER = '<sphere radius="0.001"/>'
 
 
@@ -63,47 +64,6 @@ class RobotGeometry:
     collision: pin.GeometryModel
     missing: tuple[str, ...] = ()
     replaced: int = 0
-
-
-# ---------------------------------------------------------------------------
-# Where Pinocchio looks for a mesh
-# ---------------------------------------------------------------------------
-
-
-def _hint_dirs(package_dirs) -> list[str]:
-    """The folders Pinocchio searches: the package folders, then ROS' and ament's."""
-    dirs = [os.fspath(d) for d in package_dirs or ()]
-    for entry in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep):
-        if entry:
-            dirs += [entry, os.path.join(entry, "..")]
-    for entry in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        if entry:
-            dirs.append(os.path.join(entry, "share"))
-    return dirs
-
-
-def mesh_file(filename: str, dirs) -> str | None:
-    """The file Pinocchio would load for a URDF mesh ``filename``, or None if it cannot.
-
-    ``dirs`` are the folders searched (:func:`_hint_dirs`). As in
-    Pinocchio, the first folder where the path exists wins, even if it is
-    not a file (a folder there fails to load: None).
-    """
-    scheme, sep, rest = filename.partition("://")
-    if sep and scheme in ("package", "model"):
-        candidates = [os.path.join(d, rest) for d in dirs]
-    elif sep and scheme == "file":
-        candidates = [rest]
-    elif sep:
-        return None  # Pinocchio refuses any other scheme (http://, ...)
-    elif os.path.isabs(filename):
-        candidates = [filename]
-    else:
-        candidates = [os.path.join(d, filename) for d in dirs]
-    for path in candidates:
-        if os.path.exists(path):
-            return path if os.path.isfile(path) else None
-    return None
 
 
 @dataclass
@@ -168,9 +128,10 @@ def _failed_mesh(error: Exception, refs: list[_MeshRef], dirs, skip: set[str]) -
     found = re.search(r"Mesh (.+?) could not be found", text)
     if found and found.group(1) not in skip:
         return found.group(1)
+    named = {os.path.normpath(p) for p in re.findall(r"resource (\S+)", text)}
     for ref in refs:
         path = mesh_file(ref.filename, dirs)
-        if ref.filename not in skip and path and f"resource {path}" in text:
+        if ref.filename not in skip and path and os.path.normpath(path) in named:
             return ref.filename
     return None
 
@@ -184,7 +145,7 @@ def _with_placeholders(root: ET.Element, refs: list[_MeshRef], missing: set[str]
             ref.parent.remove(ref.element)
             ref.element = ET.Element(placeholder.tag, placeholder.attrib)
             ref.parent.insert(index, ref.element)
-    for prefix in _placeholder_prefixes(root):
+    for prefix in placeholder_prefixes(root):
         ET.register_namespace(prefix, f"urn:fsmc-pin:undeclared:{prefix}")
     return ET.tostring(root, encoding="unicode")
 
@@ -221,7 +182,7 @@ def robot_geometry(robot, *, missing: str = "shapes") -> RobotGeometry:
     full = build_model(robot.urdf_path, xml=robot.urdf_xml)
     root = _root(robot)
     refs = _mesh_refs(root)
-    dirs = _hint_dirs(robot.package_dirs)
+    dirs = mesh_search_dirs(robot.package_dirs)
     lost = {r.filename for r in refs if mesh_file(r.filename, dirs) is None}
     xml = robot.urdf_xml
     while True:
@@ -252,9 +213,7 @@ def robot_geometry(robot, *, missing: str = "shapes") -> RobotGeometry:
                 _stand_in(obj, link, children.get(link.name, []), radius)
                 replaced += 1
     if robot.locked_joints:
-        ids = [full.getJointId(n) for n in robot.locked_joints]
-        q_ref = lock_configuration(full, robot.locked_joints)
-        _, (visual, collision) = pin.buildReducedModel(full, [visual, collision], ids, q_ref)
+        _, (visual, collision) = build_reduced(full, robot.locked_joints, [visual, collision])
     order = [r.filename for r in refs if r.filename in lost]
     return RobotGeometry(visual, collision, tuple(dict.fromkeys(order)), replaced)
 
@@ -262,7 +221,7 @@ def robot_geometry(robot, *, missing: str = "shapes") -> RobotGeometry:
 def _refuse(robot, refs: list[_MeshRef], lost: set[str]) -> None:
     first = next(r.filename for r in refs if r.filename in lost)
     raise InputError(
-        f"robot '{robot.name}': {len(lost)} mesh file(s) not found, the first "
+        f"robot '{robot.name}': {len(lost)} mesh file(s) not found or unreadable, the first "
         f"'{first}' (searched {len(robot.package_dirs)} package folder(s)): give the "
         "folder the package:// URIs resolve against with --package-dir DIR"
     )

@@ -29,7 +29,13 @@ from .urdf import (
 )
 from .urdf_checks import read_urdf, validate_urdf
 
-__all__ = ["ModelParts", "RobotModelWarning", "plausibility_warnings", "read_model"]
+__all__ = [
+    "ModelParts",
+    "RobotModelWarning",
+    "placeholder_prefixes",
+    "plausibility_warnings",
+    "read_model",
+]
 
 
 class RobotModelWarning(UserWarning):
@@ -85,7 +91,7 @@ def read_model(
         raise RobotModelError(f"{exc}; repair {'; '.join(trouble)}") from None
     xml = None
     if report:
-        for prefix in _placeholder_prefixes(root):
+        for prefix in placeholder_prefixes(root):
             ET.register_namespace(prefix, f"urn:fsmc-pin:undeclared:{prefix}")
         xml = ET.tostring(root, encoding="unicode")
     dynamics = urdf_joint_dynamics(info)
@@ -96,7 +102,8 @@ def read_model(
     return ModelParts(model, viscous, coulomb, locked, [r.spec for r in chosen], report, xml)
 
 
-def _placeholder_prefixes(root: ET.Element) -> set[str]:
+def placeholder_prefixes(root: ET.Element) -> set[str]:
+    """The undeclared XML prefixes :func:`~.urdf_checks.read_urdf` declared in ``root``."""
     marker = "{urn:fsmc-pin:undeclared:"
     found = set()
     for el in root.iter():

@@ -12,12 +12,13 @@ density: multiply the volume [m^3], the first moment and the inertia
 from __future__ import annotations
 
 import math
-import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from .meshes import mesh_file, mesh_search_dirs
 
 __all__ = ["Solid", "combine", "geometry_solids", "primitive_solid", "resolve_mesh"]
 
@@ -83,25 +84,10 @@ def _capsule(r: float, h: float) -> tuple[np.ndarray, float]:
     return np.diag([side, side, axial]), vc + 2 * vh
 
 
-def resolve_mesh(uri: str, urdf_dir: Path, package_dirs) -> Path | None:
-    """The file of a mesh URI (``package://pkg/...``, ``file://...``, relative), or None.
-
-    A ``package://pkg/rest`` URI is looked up as ``DIR/pkg/rest`` in each
-    package folder (Pinocchio's rule), then as ``DIR/rest``.
-    """
-    if uri.startswith("package://"):
-        rest = uri[len("package://") :]
-        tail = rest.partition("/")[2]
-        for d in package_dirs:
-            for candidate in (Path(d) / rest, Path(d) / tail):
-                if candidate.is_file():
-                    return candidate
-        return None
-    if uri.startswith("file://"):
-        uri = uri[len("file://") :]
-    path = Path(os.path.expanduser(uri))
-    path = path if path.is_absolute() else urdf_dir / path
-    return path if path.is_file() else None
+def resolve_mesh(uri: str, package_dirs) -> Path | None:
+    """The file a mesh URI names, by Pinocchio's rules (:func:`.meshes.mesh_file`), or None."""
+    found = mesh_file(uri, mesh_search_dirs(package_dirs))
+    return None if found is None else Path(found)
 
 
 def _mesh_solid(path: Path, scale) -> Solid:
@@ -147,7 +133,7 @@ def _origin(el: ET.Element) -> tuple[np.ndarray, np.ndarray]:
     return np.array(xyz), _rotation(rpy)
 
 
-def geometry_solids(link: ET.Element, urdf_dir: Path, package_dirs) -> tuple[list, list]:
+def geometry_solids(link: ET.Element, package_dirs) -> tuple[list, list]:
     """(solids in the link frame, problems) of a link's collision geometry, else its visual.
 
     ``problems`` are one-clause strings (a mesh that cannot be found or read).
@@ -160,7 +146,7 @@ def geometry_solids(link: ET.Element, urdf_dir: Path, package_dirs) -> tuple[lis
             shape = None if geom is None or len(geom) == 0 else geom[0]
             if shape is None:
                 continue
-            solid = _shape_solid(shape, urdf_dir, package_dirs, problems)
+            solid = _shape_solid(shape, package_dirs, problems)
             if solid is None:
                 continue
             p, R = _origin(el)
@@ -172,11 +158,11 @@ def geometry_solids(link: ET.Element, urdf_dir: Path, package_dirs) -> tuple[lis
     return [], problems
 
 
-def _shape_solid(shape, urdf_dir, package_dirs, problems) -> Solid | None:
+def _shape_solid(shape, package_dirs, problems) -> Solid | None:
     if shape.tag != "mesh":
         return primitive_solid(shape)
     uri = shape.get("filename", "")
-    path = resolve_mesh(uri, urdf_dir, package_dirs)
+    path = resolve_mesh(uri, package_dirs)
     if path is None:
         problems.append(f"mesh {uri!r} not found (add --package-dir)")
         return None

@@ -252,7 +252,7 @@ def _inertia_from_geometry(links, repair, ctx) -> list[str]:
         got = _inertial(link)
         if link.find("inertial") is not None and (got is None or got[0] > 0):
             continue
-        solids, trouble = geometry_solids(link, ctx["urdf_dir"], ctx["package_dirs"])
+        solids, trouble = geometry_solids(link, ctx["package_dirs"])
         problems += [f"link '{link.get('name')}': {t}" for t in trouble]
         if not solids:
             continue
@@ -299,7 +299,7 @@ def apply_repairs(root: ET.Element, repairs, path: Path, package_dirs) -> list[s
     """
     welded = welded_links(root)
     moving = [link for link in root.findall("link") if link.get("name") not in welded]
-    ctx = {"urdf_dir": Path(path).parent, "package_dirs": list(package_dirs)}
+    ctx = {"package_dirs": list(package_dirs)}
     lines = []
     for repair in repairs:
         for text in _APPLY[repair.name](moving, repair, ctx):

@@ -9,12 +9,19 @@ Modules, in the manner of Pinocchio's ``pinocchio.visualize``:
 * :mod:`~fsmc_pin.viz.viewer`: :class:`Viewer`, live and exporting HTML;
 * :mod:`~fsmc_pin.viz.geometry`: what the arms look like (link geometry, meshes);
 * :mod:`~fsmc_pin.viz.scene`: layout, key frames and animation times;
+* :mod:`~fsmc_pin.viz.animation`: key frames recorded from Pinocchio, as compact tracks;
 * :mod:`~fsmc_pin.viz.server`: the meshcat server process.
 """
 
 from .base import robot_for_result
 from .geometry import end_effector_frame, link_geometry
-from .scene import DEFAULT_FPS, animation_times, check_animation_size
+from .scene import (
+    DEFAULT_FPS,
+    DEFAULT_MAX_FRAMES,
+    animation_times,
+    check_animation_size,
+    key_frame_rate,
+)
 from .server import DEFAULT_HOST, start_server
 from .static import write_html
 from .viewer import Viewer
@@ -27,7 +34,9 @@ __all__ = [
     "robot_for_result",
     "animation_times",
     "check_animation_size",
+    "key_frame_rate",
     "start_server",
     "DEFAULT_FPS",
+    "DEFAULT_MAX_FRAMES",
     "DEFAULT_HOST",
 ]

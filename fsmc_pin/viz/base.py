@@ -19,12 +19,21 @@ from __future__ import annotations
 
 import abc
 import re
+from pathlib import Path
 
 import numpy as np
 
 from ..errors import FsmcError, InputError
-from ..model.robot import known_robot_names, load_robot
-from .scene import _PALETTE, DEFAULT_FPS, _positive, _Run, build_scene
+from ..model.robot import load_robot
+from .scene import (
+    _PALETTE,
+    DEFAULT_FPS,
+    DEFAULT_MAX_FRAMES,
+    _positive,
+    _Run,
+    build_scene,
+    key_frame_rate,
+)
 
 __all__ = ["BaseViewer", "robot_for_result"]
 
@@ -37,11 +46,24 @@ class BaseViewer(abc.ABC):
     spacing : float, optional
         Distance [m] between neighbouring runs; by default the runs' extent
         along the horizontal axis where they are widest, plus a margin.
+    max_frames : int or None
+        Most key frames per run (default :data:`~fsmc_pin.viz.scene.DEFAULT_MAX_FRAMES`,
+        a minute at 30 fps): a longer animation gets a lower key-frame rate
+        (:func:`~fsmc_pin.viz.scene.key_frame_rate`); None for no cap.
+
+    Attributes
+    ----------
+    key_frame_rate : float or None
+        The key frames per second of the scene last shown (``fps``, or less
+        if ``max_frames`` capped it); None before.
     """
 
-    def __init__(self, *, spacing: float | None = None):
+    def __init__(self, *, spacing: float | None = None, max_frames=DEFAULT_MAX_FRAMES):
         self._runs: list[_Run] = []
         self._spacing = None if spacing is None else _positive(spacing, "spacing")
+        key_frame_rate(1.0, DEFAULT_FPS, 1.0, max_frames)  # refuses a bad max_frames now
+        self._max_frames = max_frames
+        self.key_frame_rate: float | None = None
 
     # -- content -------------------------------------------------------------
     def add(
@@ -139,7 +161,7 @@ class BaseViewer(abc.ABC):
 
     def _sharing_runs(self, backend: type[BaseViewer]) -> BaseViewer:
         """A viewer of another ``backend`` showing this viewer's runs (the same list)."""
-        other = backend(spacing=self._spacing)
+        other = backend(spacing=self._spacing, max_frames=self._max_frames)
         other._runs = self._runs
         return other
 
@@ -151,7 +173,9 @@ class BaseViewer(abc.ABC):
     def _show(self, fps: float, speed: float):
         """Send the scene and its animation to the backend; returns its meshcat Visualizer."""
         vis = self._scene()
-        build_scene(vis, self._runs, self._spacing, fps, speed)
+        self.key_frame_rate = build_scene(
+            vis, self._runs, self._spacing, fps, speed, self._max_frames
+        )
         return vis
 
     @abc.abstractmethod
@@ -159,21 +183,37 @@ class BaseViewer(abc.ABC):
         """Show the scene and play its animation; returns where to watch it (backend-specific)."""
 
 
-def robot_for_result(result):
+def robot_for_result(result, *, package_dirs=None, repairs=()):
     """Load the (nominal) robot a :class:`~fsmc_pin.sim.result.Result` was simulated on.
 
-    The result's metadata names the robot spec, its URDF and its locked
-    joints; the kinematics (all the viewer needs) do not depend on the
-    perturbation of masses and friction.
+    The result's metadata names the robot spec, its URDF, its locked joints,
+    the package folders searched and the URDF repairs it was loaded with;
+    the kinematics (all the viewer needs) do not depend on the perturbation
+    of masses and friction.
+
+    Parameters
+    ----------
+    package_dirs : sequence of str, optional
+        Folders searched first for ``package://`` mesh URIs (``--package-dir``),
+        before the recorded ones.
+    repairs : sequence of str
+        Repairs (``--repair``) added to the recorded ones; one of the same
+        name replaces the recorded one.
     """
     meta = result.metadata.get("robot") or {}
     if isinstance(meta, str):
         meta = {"spec": meta}
     locked = meta.get("locked_joints") or {}
+    asked = [str(r) for r in repairs]
+    names = {r.partition("=")[0].strip() for r in asked}
+    # Folders given first, then those the run searched (recorded since results have them).
+    dirs = [str(d) for d in package_dirs or []] + [str(d) for d in meta.get("package_dirs") or []]
+    recorded = [str(r) for r in meta.get("repairs") or [] if str(r).partition("=")[0] not in names]
+    # The recorded file first: a user's URDF whose stem is also a known robot's name
+    # ("ur5", "panda") is that file, not the known robot. The spec is for a result
+    # moved to another machine, where the file is elsewhere.
     candidates = []
-    if meta.get("spec") in known_robot_names():
-        candidates.append(meta["spec"])
-    if meta.get("urdf"):
+    if meta.get("urdf") and Path(meta["urdf"]).is_file():
         candidates.append(meta["urdf"])
     if meta.get("spec") and meta["spec"] not in candidates:
         candidates.append(meta["spec"])
@@ -182,7 +222,9 @@ def robot_for_result(result):
     last = None
     for spec in candidates:
         try:
-            robot = load_robot(spec, locked_joints=locked)
+            robot = load_robot(
+                spec, locked_joints=locked, package_dirs=dirs or None, repairs=recorded + asked
+            )
         except FsmcError as exc:
             last = exc
             continue

@@ -21,6 +21,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError
+from ..model.geometry import robot_geometry
+from ..model.loading import RobotModelWarning
 
 __all__ = ["end_effector_frame", "link_geometry"]
 
@@ -220,16 +222,24 @@ def link_geometry(robot, radius: float | None = None) -> pin.GeometryModel:
 # ---------------------------------------------------------------------------
 
 
-def _vertex_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
-    """Area-weighted vertex normals of a triangle mesh, shape (n, 3)."""
-    tri = vertices[faces]
-    fn = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    vn = np.zeros_like(vertices)
-    for k in range(3):
-        np.add.at(vn, faces[:, k], fn)
-    norm = np.linalg.norm(vn, axis=1, keepdims=True)
-    norm[norm == 0] = 1.0
-    return vn / norm
+def _typed_array(values: np.ndarray, normalized: bool = False) -> dict:
+    """A numpy array as a three.js buffer attribute (a msgpack typed-array extension)."""
+    # Deferred: umsgpack is meshcat's dependency, needed only with a scene.
+    import umsgpack
+
+    codes = {
+        np.dtype("<f4"): ("Float32Array", 0x17),
+        np.dtype("<i2"): ("Int16Array", 0x13),
+        np.dtype("<u2"): ("Uint16Array", 0x14),
+        np.dtype("<u4"): ("Uint32Array", 0x16),
+    }
+    name, code = codes[values.dtype]
+    return {
+        "itemSize": values.shape[0],
+        "type": name,
+        "array": umsgpack.Ext(code, values.tobytes("F")),
+        "normalized": normalized,
+    }
 
 
 def _mesh_classes():
@@ -237,54 +247,86 @@ def _mesh_classes():
     import meshcat.geometry as mg
 
     class IndexedMesh(mg.TriangularMeshGeometry):
-        """A binary triangle mesh with vertex normals (meshcat's has none)."""
+        """A binary triangle mesh: int16 vertices in its bounding box, uint16 faces where they fit.
 
-        __slots__ = ["normals"]
+        Each coordinate is sent as a normalized int16 (-1 .. 1 across the
+        mesh's bounding box: 1/65534 of its size, 1.5 micrometres on a
+        0.1 m link); the box's centre and half-sizes are the object's
+        matrix (:meth:`intrinsic_transform`), which the browser applies.
+        No normals are sent: meshcat's page computes them
+        (``computeVertexNormals``, area-weighted) for a mesh that has none.
+        That is 6 bytes per vertex and 6 per triangle, instead of 24 and 12.
+        """
 
-        def __init__(self, vertices, faces, normals):
+        def __init__(self, vertices, faces):
             super().__init__(vertices, faces)
-            self.normals = np.asarray(normals, dtype=np.float32)
+            v = np.asarray(vertices, dtype=float)
+            lo, hi = v.min(axis=0), v.max(axis=0)
+            self.center = 0.5 * (lo + hi)
+            self.half = np.maximum(0.5 * (hi - lo), 1e-9)
+            self.quantized = np.round((v - self.center) / self.half * 32767).astype("<i2")
+
+        def intrinsic_transform(self):
+            m = np.diag([*self.half, 1.0])
+            m[:3, 3] = self.center
+            # meshcat writes this matrix row by row; three.js reads it column by column.
+            return m.T
 
         def lower(self, object_data):
-            out = super().lower(object_data)
-            out["data"]["attributes"]["normal"] = mg.pack_numpy_array(self.normals.T)
-            return out
+            faces = self.faces.astype("<u2" if self.vertices.shape[0] <= 65535 else "<u4")
+            return {
+                "uuid": self.uuid,
+                "type": "BufferGeometry",
+                "data": {
+                    "attributes": {"position": _typed_array(self.quantized.T, normalized=True)},
+                    "index": _typed_array(faces.T),
+                },
+            }
 
     return IndexedMesh
 
 
-def _indexed_mesh(geometry_object):
+def _indexed_mesh(geometry_object, cache: dict | None = None):
     """The BVH Pinocchio loaded for a mesh file, as compact binary meshcat geometry.
 
     Pinocchio's own MeshcatVisualizer inlines a ``.dae`` file as text (the
-    UR5's visual meshes are 6.7 MB of XML, per arm); float32 vertices,
-    normals and uint32 faces are about a third of that, which keeps an HTML
-    export with two UR5s and their animation under 20 MB.
+    UR5's visual meshes are 6.7 MB of XML, per arm); int16 vertices and
+    uint16 faces are a small fraction of that (``IndexedMesh``). ``cache``
+    (file, scale, size -> mesh) converts a file used by several parts once.
     """
     geom = geometry_object.geometry
     if not isinstance(geom, coal.BVHModelBase) or geom.num_tris == 0:
         return None
+    scale = np.asarray(geometry_object.meshScale, dtype=float)
+    key = (geometry_object.meshPath, tuple(scale), geom.num_vertices, geom.num_tris)
+    if cache is not None and key in cache:
+        return cache[key]
     vertices = np.asarray(geom.vertices(), dtype=float)
     # coal scaled the vertices by meshScale when it loaded the file, and Pinocchio's
     # visualizer scales every placement by meshScale again: undo the first, or a mesh
     # in millimetres (scale 0.001) is drawn 1000 times too small.
-    scale = np.asarray(geometry_object.meshScale, dtype=float)
     if np.all(scale != 0):
         vertices = vertices / scale
     tris = (geom.tri_indices(k) for k in range(geom.num_tris))
     faces = np.array([(t[0], t[1], t[2]) for t in tris], dtype=np.uint32)
-    return _mesh_classes()(vertices, faces, _vertex_normals(vertices, faces))
+    mesh = _mesh_classes()(vertices, faces)
+    if cache is not None:
+        cache[key] = mesh
+    return mesh
 
 
 def _pin_visualizer_class():
+    """A fresh visualizer class: its mesh cache lives as long as the scene being built."""
     # Deferred: pinocchio.visualize imports meshcat and takes about a second.
     from pinocchio.visualize import MeshcatVisualizer
 
     class _Visualizer(MeshcatVisualizer):
         """Pinocchio's MeshcatVisualizer with meshes sent as binary triangles."""
 
+        meshes: dict = {}
+
         def loadMeshFromFile(self, geometry_object):
-            mesh = _indexed_mesh(geometry_object)
+            mesh = _indexed_mesh(geometry_object, self.meshes)
             return mesh if mesh is not None else super().loadMeshFromFile(geometry_object)
 
     return _Visualizer
@@ -294,12 +336,22 @@ def _visual_models(robot):
     """(visual model, ghost model): meshes when the URDF has them, else link geometry.
 
     The ghost uses the collision meshes when they exist (they are coarse, so
-    the translucent ghost costs little), else the same model as the arm.
+    the translucent ghost costs little), else the same model as the arm. A
+    mesh that cannot be found is drawn as a simple shape spanning its link,
+    with one warning for the robot (:func:`~fsmc_pin.model.geometry.robot_geometry`).
     """
-    try:
-        visual, collision = robot.geometry_models()
-    except Exception as exc:  # a URDF whose meshes cannot be found: say which
-        raise InputError(f"robot '{robot.name}': cannot load its geometry ({exc})") from None
+    geometry = robot_geometry(robot)
+    if geometry.missing:
+        warnings.warn(
+            f"robot '{robot.name}': {len(geometry.missing)} mesh file(s) not found or "
+            f"unreadable, the first '{geometry.missing[0]}'; {geometry.replaced} part(s) "
+            "drawn as simple shapes "
+            "instead: give the folder their package:// URIs resolve against with "
+            "--package-dir DIR",
+            RobotModelWarning,
+            stacklevel=2,
+        )
+    visual, collision = geometry.visual, geometry.collision
     if visual.ngeoms == 0:
         geom = link_geometry(robot)
         return geom, geom

@@ -6,7 +6,7 @@ import contextlib
 
 from ..errors import InputError
 from .base import BaseViewer
-from .scene import DEFAULT_FPS
+from .scene import DEFAULT_FPS, DEFAULT_MAX_FRAMES
 from .server import DEFAULT_HOST, _connect, _stop, start_server
 
 __all__ = ["LiveViewer"]
@@ -20,15 +20,20 @@ class LiveViewer(BaseViewer):
     spacing : float, optional
         Distance [m] between neighbouring runs; by default the runs' extent
         along the horizontal axis where they are widest, plus a margin.
+    max_frames : int or None
+        Most key frames per run (default 1800, a minute at 30 fps): a longer
+        animation gets a lower key-frame rate; None for no cap.
 
     Attributes
     ----------
     url : str or None
         The web URL of the server while the viewer is live, else None.
+    key_frame_rate : float or None
+        The key frames per second of the scene last shown; None before.
     """
 
-    def __init__(self, *, spacing: float | None = None):
-        super().__init__(spacing=spacing)
+    def __init__(self, *, spacing: float | None = None, max_frames=DEFAULT_MAX_FRAMES):
+        super().__init__(spacing=spacing, max_frames=max_frames)
         self._proc = None
         self._vis = None
         self.url: str | None = None

@@ -4,16 +4,20 @@ Each run's arm is drawn in its own colour, with a translucent "ghost" of the
 desired pose and the end-effector paths (actual: the run's colour; desired:
 dark grey) as lines. Several runs stand side by side, offset in space.
 
-The animation is a :class:`meshcat.animation.Animation` whose key frames are
-taken at ``fps`` frames per second of *animation* time; with ``speed`` s the
-animation time runs ``speed`` times faster than the simulated time, so its
-duration is ``duration / speed`` [s]. The joint coordinates are interpolated
-linearly between the result's samples (a 1 kHz result is subsampled).
+The animation (:class:`~fsmc_pin.viz.animation.CompactAnimation`: float32
+arrays, not meshcat's per-key maps) has key frames taken at ``fps`` frames
+per second of *animation* time; with ``speed`` s the animation time runs
+``speed`` times faster than the simulated time, so its duration is
+``duration / speed`` [s]. The joint coordinates are interpolated linearly
+between the result's samples (a 1 kHz result is subsampled). A run has at
+most ``max_frames`` key frames (:data:`DEFAULT_MAX_FRAMES`, a minute at 30 fps):
+a longer animation gets a lower key-frame rate (:func:`key_frame_rate`).
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 import os
 from pathlib import Path
 
@@ -21,12 +25,26 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError
+from .animation import CompactAnimation, Recorder
 from .geometry import _load, _pin_visualizer_class, _visual_models, end_effector_frame
 
-__all__ = ["DEFAULT_FPS", "FRAME_BYTES", "animation_times", "check_animation_size", "build_scene"]
+__all__ = [
+    "DEFAULT_FPS",
+    "DEFAULT_MAX_FRAMES",
+    "FRAME_BYTES",
+    "animation_times",
+    "build_scene",
+    "check_animation_size",
+    "key_frame_rate",
+]
 
 #: Default key-frame rate of the animation [frames per second].
 DEFAULT_FPS = 30.0
+
+#: Default cap on the key frames of one run (a minute at 30 fps): a longer
+#: animation gets a lower key-frame rate (:func:`key_frame_rate`), which
+#: bounds the size of an HTML export.
+DEFAULT_MAX_FRAMES = 1800
 
 #: Memory one key frame of one run holds while a scene is built [bytes]: the
 #: transforms of the arm and its ghost in meshcat's animation (measured on
@@ -163,29 +181,6 @@ def animation_times(duration: float, fps: float = DEFAULT_FPS, speed: float = 1.
     return frames, np.minimum(frames / fps * speed, duration)
 
 
-class _KeyFrame:
-    """Records transforms as key frames of one animation frame.
-
-    meshcat's animation frames record position and rotation only; Pinocchio
-    folds mesh scales into the transforms it sets, so the scale is split off
-    and recorded as its own track.
-    """
-
-    def __init__(self, frame):
-        self._frame = frame
-
-    def __getitem__(self, path):
-        return _KeyFrame(self._frame[path])
-
-    def set_transform(self, matrix):
-        m = np.array(matrix, dtype=float)
-        scale = np.linalg.norm(m[:3, :3], axis=0)
-        m[:3, :3] /= scale
-        self._frame.set_transform(m)
-        if np.any(np.abs(scale - 1.0) > 1e-9):
-            self._frame.set_property("scale", "vector3", scale.tolist())
-
-
 class _Run:
     """One run of the scene: a robot, sample times [s], actual and desired coordinates."""
 
@@ -288,9 +283,15 @@ def _aim_camera(vis, target: np.ndarray, eye: np.ndarray) -> None:
 # ---------------------------------------------------------------------------
 
 
-def _add_arms(vis, run: _Run, cls) -> list:
-    """Load the run's arm (and ghost) below its node; returns [(visualizer, is_ghost)]."""
-    visual, ghost_model = _visual_models(run.robot)
+def _add_arms(vis, run: _Run, cls, models: dict) -> list:
+    """Load the run's arm (and ghost) below its node; returns [(visualizer, is_ghost)].
+
+    ``models`` caches each robot's geometry for the scene: runs of one robot
+    load (and warn about) its meshes once.
+    """
+    if id(run.robot) not in models:
+        models[id(run.robot)] = (run.robot, _visual_models(run.robot))
+    visual, ghost_model = models[id(run.robot)][1]
     arms = []
     arm = cls(run.robot.model, None, visual)
     arm.initViewer(viewer=vis)
@@ -339,24 +340,70 @@ def _add_paths(root, run: _Run) -> None:
         )
 
 
-def _record(vis, anim, run: _Run, arms, frames, ts) -> None:
+def _record(vis, anim: CompactAnimation, run: _Run, arms, frames, ts) -> None:
     """Pose the arms at the first sample and record their key frames into ``anim``."""
     q_act = run.joint_coordinates_at(run.t[0] + ts)
     q_des = run.joint_coordinates_at(run.t[0] + ts, desired=True) if run.ghost else None
     for viz, desired in arms:
         qs = q_des if desired else q_act
         viz.display(run.robot.configuration(qs[0]))
-        for frame, theta in zip(frames, qs):
-            # Pinocchio's display() writes each geometry's placement to
-            # self.viewer; pointing it at an animation frame records
-            # a key frame instead of moving the live scene.
-            viz.viewer = _KeyFrame(anim.at_frame(vis, float(frame)))
-            viz.display(run.robot.configuration(theta))
-        viz.viewer = vis
+        # Pinocchio's display() writes each geometry's placement to self.viewer;
+        # pointed at a Recorder, it records the key frames instead of moving the scene.
+        recorder = Recorder(vis)
+        viz.viewer = recorder
+        try:
+            for theta in qs:
+                viz.display(run.robot.configuration(theta))
+        finally:
+            viz.viewer = vis
+        for path, matrices in recorder.matrices.items():
+            anim.add(path, frames, matrices)
 
 
-def build_scene(vis, runs, spacing: float | None, fps: float, speed: float) -> None:
+def key_frame_rate(
+    duration: float, fps: float = DEFAULT_FPS, speed: float = 1.0, max_frames=DEFAULT_MAX_FRAMES
+) -> float:
+    """The key-frame rate of an animation: ``fps``, lowered so that it has at most ``max_frames``.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated duration [s] (the longest run's).
+    fps : float
+        Key frames per second of animation time asked for.
+    speed : float
+        Playback speed (1 = real time).
+    max_frames : int or None
+        Most key frames per run (at least 2); None for no cap.
+
+    Returns
+    -------
+    float
+        ``fps`` if ``duration / speed * fps + 1 <= max_frames``, else
+        ``(max_frames - 1) * speed / duration``. The browser interpolates
+        linearly between key frames, so a lower rate plays as smoothly and
+        only follows the fastest motions less closely.
+    """
+    fps = _positive(fps, "fps")
+    speed = _positive(speed, "speed")
+    if max_frames is None:
+        return fps
+    whole = isinstance(max_frames, numbers.Integral) and not isinstance(max_frames, bool)
+    if not whole or max_frames < 2:
+        raise InputError(f"max_frames={max_frames!r}: must be a whole number >= 2, or None")
+    span = float(duration) / speed
+    if span * fps + 1.0 > max_frames:
+        return (int(max_frames) - 1) / span
+    return fps
+
+
+def build_scene(
+    vis, runs, spacing: float | None, fps: float, speed: float, max_frames=DEFAULT_MAX_FRAMES
+) -> float:
     """Send the runs and their animation to the meshcat Visualizer ``vis``.
+
+    Returns the key-frame rate of the animation [1/s] (``fps`` unless
+    ``max_frames`` capped it).
 
     Parameters
     ----------
@@ -370,28 +417,34 @@ def build_scene(vis, runs, spacing: float | None, fps: float, speed: float) -> N
         Key frames per second of animation time.
     speed : float
         Playback speed (1 = real time).
+    max_frames : int or None
+        Most key frames per run: a longer animation gets a lower key-frame
+        rate (:func:`key_frame_rate`); None for no cap.
     """
     # Deferred: meshcat pulls in zmq, tornado and IPython; only a scene needs it.
     import meshcat.transformations as tf
-    from meshcat.animation import Animation
 
     if not runs:
         raise InputError("viewer: nothing to show (add a run first)")
-    fps = _positive(fps, "fps")
-    speed = _positive(speed, "speed")
-    check_animation_size(max(r.t[-1] - r.t[0] for r in runs), fps, speed, len(runs))
+    duration = max(r.t[-1] - r.t[0] for r in runs)
+    # The frames asked for must fit (as the command line checks before simulating),
+    # even if max_frames then records fewer.
+    check_animation_size(duration, fps, speed, len(runs))
+    fps = key_frame_rate(duration, fps, speed, max_frames)
     cls = _pin_visualizer_class()
     frame_sets = [animation_times(r.t[-1] - r.t[0], fps, speed) for r in runs]
     offsets, target, eye = _layout(
         runs, [r.t[0] + ts for r, (_, ts) in zip(runs, frame_sets)], spacing
     )
-    anim = Animation(default_framerate=fps)
+    anim = CompactAnimation(fps)
+    models: dict = {}
     for run, off, (frames, ts) in zip(runs, offsets, frame_sets):
         root = vis[run.label]
         root.set_transform(tf.translation_matrix(off - target))
-        arms = _add_arms(vis, run, cls)
+        arms = _add_arms(vis, run, cls, models)
         if run.path:
             _add_paths(root, run)
         _record(vis, anim, run, arms, frames, ts)
     _aim_camera(vis, target, eye)
     vis.set_animation(anim, play=True, repetitions=1)
+    return fps

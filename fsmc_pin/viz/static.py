@@ -3,12 +3,24 @@
 meshcat's JavaScript, the geometry and the animation are inlined, so the
 file opens from disk. The scene is built with no server at all: each meshcat
 command is handed to meshcat's own server logic acting on an in-process scene
-tree (:class:`_OfflineWindow`), which gives exactly the page a running server
-would give.
+tree (:class:`_OfflineWindow`), and the page holds the commands of that tree,
+as the page of a running server would, with two differences that keep it
+small and ordered:
+
+* an array that several commands carry (a mesh drawn by several parts, by
+  the arm and its ghost, by every run of the same robot; the key-frame
+  times of a run's tracks) is inlined once: ``{"fsmcDef": id, "v": array}``
+  the first time, ``{"fsmcRef": id}`` after; a few lines of script
+  (:data:`_SHARED_JS`) put the arrays back before meshcat reads a command;
+* the commands are decoded and run in order, synchronously
+  (``fsmcCommand("<base64>")``), instead of meshcat's one ``fetch`` of a
+  ``data:`` URL per command, whose promises may resolve in any order.
 """
 
 from __future__ import annotations
 
+import base64
+import hashlib
 import os
 import types
 from collections.abc import Sequence
@@ -17,7 +29,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..io import write_atomic
 from .base import BaseViewer, robot_for_result
-from .scene import DEFAULT_FPS, _hex
+from .scene import DEFAULT_FPS, DEFAULT_MAX_FRAMES, _hex
 
 __all__ = ["HtmlViewer", "write_html"]
 
@@ -68,7 +80,105 @@ class _OfflineWindow:
         self._handle([data["type"].encode("utf-8"), data["path"].encode("utf-8"), packed])
 
     def get_scene(self) -> str:
-        return self._handle([b"get_scene"]).decode("utf-8")
+        """The scene as one self-contained HTML page (see the module's docstring)."""
+        # Deferred: meshcat pulls in tornado; only a scene needs it.
+        from meshcat.servers.tree import walk
+        from meshcat.servers.zmqserver import VIEWER_ROOT
+
+        blobs = []
+        for node in walk(self._state.tree):  # meshcat's own order (get_scene)
+            blobs += [node.object] if node.object is not None else []
+            blobs += node.properties
+            blobs += [node.transform] if node.transform is not None else []
+            blobs += [node.animation] if node.animation is not None else []
+        shared = _SharedArrays()
+        commands = "\n".join(f'fsmcCommand("{shared.encode(b)}");' for b in blobs)
+        js = (Path(VIEWER_ROOT) / "main.min.js").read_text(encoding="utf-8")
+        return _PAGE.format(mainminjs=js, shared=_SHARED_JS, commands=commands)
+
+
+class _SharedArrays:
+    """Re-encodes meshcat commands so that each large typed array is inlined once."""
+
+    #: Arrays smaller than this [bytes] are left in place (a reference costs ~12).
+    MIN_BYTES = 64
+
+    def __init__(self):
+        self._ids: dict[bytes, int] = {}
+
+    def _share(self, value):
+        # Deferred: umsgpack is meshcat's dependency, needed only with a scene.
+        import umsgpack
+
+        if isinstance(value, umsgpack.Ext) and len(value.data) >= self.MIN_BYTES:
+            key = bytes([value.type]) + hashlib.sha256(value.data).digest()
+            if key in self._ids:
+                return {"fsmcRef": self._ids[key]}
+            self._ids[key] = len(self._ids)
+            return {"fsmcDef": self._ids[key], "v": value}
+        if isinstance(value, dict):
+            return {k: self._share(v) for k, v in value.items()}
+        if isinstance(value, list):
+            return [self._share(v) for v in value]
+        return value
+
+    def encode(self, blob: bytes) -> str:
+        """The msgpack command ``blob``, its repeated arrays shared, in base64."""
+        # Deferred: umsgpack is meshcat's dependency, needed only with a scene.
+        import umsgpack
+
+        command = self._share(umsgpack.unpackb(blob))
+        return base64.b64encode(umsgpack.packb(command, force_float_precision="single")).decode()
+
+
+#: Puts the shared arrays back (see the module's docstring) and runs the commands in order.
+_SHARED_JS = """
+(function () {
+  var shared = [];
+  function resolve(x) {
+    if (x === null || typeof x !== "object" || ArrayBuffer.isView(x)) return x;
+    if (x.fsmcDef !== undefined) { shared[x.fsmcDef] = x.v; return x.v.slice(); }
+    if (x.fsmcRef !== undefined) return shared[x.fsmcRef].slice();
+    for (var k in x) { x[k] = resolve(x[k]); }
+    return x;
+  }
+  var handle = viewer.handle_command.bind(viewer);
+  viewer.handle_command = function (cmd) { handle(resolve(cmd)); };
+  window.fsmcCommand = function (b64) {
+    var s = atob(b64), bytes = new Uint8Array(s.length);
+    for (var i = 0; i < s.length; i++) { bytes[i] = s.charCodeAt(i); }
+    viewer.handle_command_bytearray(bytes);
+  };
+})();
+"""
+
+# meshcat's page (ZMQWebSocketBridge.handle_zmq, "get_scene"), with the commands run in order.
+_PAGE = """<!DOCTYPE html>
+<html>
+    <head> <meta charset=utf-8> <title>MeshCat</title> </head>
+    <body>
+        <div id="meshcat-pane">
+        </div>
+        <script>
+{mainminjs}
+        </script>
+        <script>
+var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+{shared}
+{commands}
+        </script>
+        <style>
+            body {{margin: 0; }}
+            #meshcat-pane {{
+                width: 100vw;
+                height: 100vh;
+                overflow: hidden;
+            }}
+        </style>
+        <script id="embedded-json"></script>
+    </body>
+</html>
+"""
 
 
 def _escape(text: str) -> str:
@@ -90,6 +200,10 @@ class HtmlViewer(BaseViewer):
     spacing : float, optional
         Distance [m] between neighbouring runs; by default the runs' extent
         along the horizontal axis where they are widest, plus a margin.
+    max_frames : int or None
+        Most key frames per run (default 1800, a minute at 30 fps): a longer
+        animation gets a lower key-frame rate, which bounds the page's size;
+        None for no cap.
     """
 
     def _scene(self):
@@ -158,6 +272,7 @@ def write_html(
     labels: Sequence[str] | None = None,
     robots: Sequence | None = None,
     title: str | None = None,
+    max_frames=DEFAULT_MAX_FRAMES,
 ) -> Path:
     """Write one self-contained HTML animation of several results side by side.
 
@@ -175,6 +290,9 @@ def write_html(
         Legend names; by default each result's controller label.
     robots : sequence of Robot, optional
         The robots; by default loaded from each result's metadata.
+    max_frames : int or None
+        Most key frames per run (default 1800): a longer animation gets a
+        lower key-frame rate; None for no cap.
 
     Returns
     -------
@@ -187,7 +305,7 @@ def write_html(
         raise InputError(f"write_html: {len(labels)} labels for {len(results)} results")
     if robots is not None and len(robots) != len(results):
         raise InputError(f"write_html: {len(robots)} robots for {len(results)} results")
-    viewer = HtmlViewer()
+    viewer = HtmlViewer(max_frames=max_frames)
     cache = {}
     for i, result in enumerate(results):
         robot = robots[i] if robots is not None else None

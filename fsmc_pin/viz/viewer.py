@@ -36,6 +36,10 @@ class Viewer(LiveViewer):
     spacing : float, optional
         Distance [m] between neighbouring runs; by default the runs' extent
         along the horizontal axis where they are widest, plus a margin.
+    max_frames : int or None
+        Most key frames per run (default 1800, a minute at 30 fps): a longer
+        animation gets a lower key-frame rate (:func:`~fsmc_pin.viz.scene.key_frame_rate`),
+        which bounds the size of an HTML export; None for no cap.
 
     Examples
     --------
@@ -51,11 +55,17 @@ class Viewer(LiveViewer):
 
     def static_html(self, *, fps: float = DEFAULT_FPS, speed: float = 1.0, title=None) -> str:
         """The scene and its animation as one self-contained HTML page (no network needed)."""
-        return self._page().static_html(fps=fps, speed=speed, title=title)
+        page = self._page()
+        html = page.static_html(fps=fps, speed=speed, title=title)
+        self.key_frame_rate = page.key_frame_rate
+        return html
 
     def write_html(self, path, *, fps: float = DEFAULT_FPS, speed: float = 1.0, title=None) -> Path:
         """Write :meth:`static_html` to ``path`` atomically; returns the path."""
-        return self._page().write_html(path, fps=fps, speed=speed, title=title)
+        page = self._page()
+        out = page.write_html(path, fps=fps, speed=speed, title=title)
+        self.key_frame_rate = page.key_frame_rate
+        return out
 
     def jupyter_cell(self, height: int = 400, *, fps: float = DEFAULT_FPS, speed: float = 1.0):
         """An IPython HTML object showing the scene inline in a notebook cell.
