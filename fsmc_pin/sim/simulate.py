@@ -35,6 +35,7 @@ from .._version import __version__
 from ..errors import InputError, SimulationDiverged
 from . import recording as _recording
 from .disturbances import SineDisturbance, as_disturbance, noise_levels
+from .initial import initial_state, position_bounds
 from .metrics import SummaryAccumulator
 from .python_loop import LoopInputs, run_python_loop
 from .recording import (
@@ -168,7 +169,7 @@ def simulate(
         raise InputError(f"divergence_factor={divergence_factor}: must be > 1")
     ref = as_reference(reference, plant.nv)
     dist = as_disturbance(disturbance)
-    theta, v = _initial_state(plant, q0, v0)
+    theta, v = initial_state(plant, q0, v0)
     _check_step_stability(plant, theta, dt, substeps)
     levels = noise_levels(noise_std, plant.nv)
     if levels is not None and seed is None:
@@ -416,51 +417,6 @@ def _check_step_stability(plant, theta, dt: float, substeps: int) -> None:
     )
 
 
-def _initial_state(plant, q0, v0):
-    """(theta, v): joint coordinates (nv; from an nq configuration too) and velocity."""
-    nv, nq = plant.nv, plant.nq
-    if q0 is None:
-        theta = np.zeros(nv)
-    else:
-        arr = np.asarray(q0, dtype=float)
-        if arr.shape == (nq,) and nq != nv:
-            theta = plant.joint_coordinates(_state_vector(arr, nq, "q0", plant))
-        else:
-            theta = _state_vector(arr, nv, "q0", plant)
-    v = np.zeros(nv) if v0 is None else _state_vector(v0, nv, "v0", plant)
-    _check_start_in_limits(plant, theta, given=q0 is not None)
-    return theta, v
-
-
-def position_bounds(plant) -> tuple[np.ndarray, np.ndarray]:
-    """The plant's position limits [rad or m] as the metrics use them: +-inf where none.
-
-    A URDF without ``<limit lower upper>`` gives lower == upper (Pinocchio reads
-    0, 0): that joint has no limit, and is never "beyond" it.
-    """
-    lo, hi = plant.position_limits
-    limited = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
-    return np.where(limited, lo, -np.inf), np.where(limited, hi, np.inf)
-
-
-def _check_start_in_limits(plant, theta, *, given: bool) -> None:
-    """Refuse a start outside the joint limits (the run would be reported as divergence)."""
-    lo, hi = plant.position_limits
-    # A URDF without <limit lower/upper> gives lo == hi (Pinocchio reads 0, 0): no limit.
-    limited = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
-    slack = 1e-9 * np.maximum(1.0, np.abs(hi - lo))
-    outside = limited & ((theta < lo - slack) | (theta > hi + slack))
-    if outside.any():
-        j = int(np.flatnonzero(outside)[0])
-        unit = "m" if plant.joint_types[j] == "prismatic" else "rad"
-        where = "q0" if given else "the neutral pose (q0 not given)"
-        raise InputError(
-            f"initial state outside the joint limits: joint '{plant.joint_names[j]}' starts at "
-            f"{theta[j]:.4g} {unit} ({where}), its limits are [{lo[j]:.4g}, {hi[j]:.4g}] {unit}: "
-            "give q0 inside them"
-        )
-
-
 def _plant_bounds(plant, saturate, divergence_factor) -> dict:
     """The plant's arrays of the loop: friction, effort limits, divergence bounds."""
     limit = plant.effort_limits
@@ -565,13 +521,6 @@ def _metadata(plant, controller, scenario, options, saturation, wall, label=None
         },  # fmt: skip
         "wall_time_s": wall,
     }
-
-
-def _state_vector(x, n, what, robot):
-    arr = np.asarray(x, dtype=float)
-    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-        raise InputError(f"{what}: expected {n} finite values for robot '{robot.name}', got {x!r}")
-    return arr.copy()
 
 
 def _diverged(t, theta, v, li: LoopInputs, plant, controller, label=None):
