@@ -21,9 +21,18 @@ The rule (docs/arms.md explains it):
   (docs/tuning.md): ``phi_i = rho k_i dt / m_min``, ``m_min`` the smallest
   eigenvalue of M over the reference (one period), ``rho = 0.7``.
 
+``fsmc-pin init ROBOT`` is the general route (docs/arms.md, "A scenario for
+any arm: fsmc-pin init"): every controller with a gain rule, gains checked at
+the sample time. This script keeps the local rule above, the one the bundled
+ur5, panda and z1 scenarios were written with, and shares init's pieces: the
+working pose when ``--pose`` is not given (the largest smallest singular
+value of the tool Jacobian among seeded poses in the middle half of the
+ranges), the tool frame and its singular values, and the RK4 substeps the
+plant's viscous friction needs (:mod:`fsmc_pin.studies.scenarios.template`).
+
 Usage::
 
-    python arm_gains.py ROBOT --pose Q1 Q2 ... [--lock JOINT ...] [--toml OUT.toml]
+    python arm_gains.py ROBOT [--pose Q1 Q2 ...] [--lock JOINT ...] [--toml OUT.toml]
 """
 
 from __future__ import annotations
@@ -34,6 +43,13 @@ import math
 import numpy as np
 
 from fsmc_pin import load_robot
+from fsmc_pin.sim.trajectories import MultiSine
+from fsmc_pin.studies.scenarios.template_arm import (
+    singular_values,
+    stable_substeps,
+    tool_frame,
+    working_pose,
+)
 from fsmc_pin.studies.tuning import SMC_BL_RHO, phi_rule, smallest_mass_eigenvalue
 
 __all__ = ["suggest_gains", "scenario_toml"]
@@ -129,7 +145,9 @@ def _vec(x) -> str:
     return "[" + ", ".join(f"{_sig(v):g}" for v in np.atleast_1d(x)) + "]"
 
 
-def scenario_toml(robot, gains: dict, *, name: str, spec: str, locks=(), duration=10.0) -> str:
+def scenario_toml(
+    robot, gains: dict, *, name: str, spec: str, locks=(), duration=10.0, substeps=1
+) -> str:
     """A scenario file (the schema of fsmc_pin.studies.scenarios) with these gains."""
     n = robot.nv
     g = gains
@@ -177,7 +195,7 @@ v0 = 0.0
 
 [simulation]
 dt = 0.001
-substeps = 1
+substeps = {substeps}
 saturate = true
 noise_q = 0.0
 noise_v = 0.0
@@ -221,28 +239,32 @@ kd = {g["ctc_kd"]:g}
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description="scale controller gains to an arm")
     ap.add_argument("robot", help="robot name or .urdf path")
-    ap.add_argument("--pose", type=float, nargs="+", required=True, metavar="Q")
+    ap.add_argument(
+        "--pose",
+        type=float,
+        nargs="+",
+        default=None,
+        metavar="Q",
+        help="working pose [rad or m] (default: fsmc-pin init's choice)",
+    )
     ap.add_argument("--lock", action="append", default=[], metavar="JOINT")
     ap.add_argument("--name", default=None)
     ap.add_argument("--duration", type=float, default=10.0)
     ap.add_argument("--toml", default=None, metavar="OUT", help="write a scenario file")
     args = ap.parse_args(argv)
     robot = load_robot(args.robot, locked_joints=args.lock)
+    if args.pose is None:
+        args.pose = np.round(working_pose(robot)[0], 4).tolist()
     if len(args.pose) != robot.nv:
         ap.error(
             f"--pose needs {robot.nv} values for {robot.name} ({', '.join(robot.joint_names)})"
         )
     g = suggest_gains(robot, args.pose)
-    import pinocchio as pin
-
-    model, data = robot.model, robot.data
-    J = pin.computeFrameJacobian(
-        model, data, robot.configuration(g["pose"]), model.nframes - 1, pin.LOCAL_WORLD_ALIGNED
-    )
-    sv = np.linalg.svd(J, compute_uv=False)
+    frame = tool_frame(robot)
+    sv = singular_values(robot, frame, g["pose"])
     print(
-        f"{robot.name}: tool frame '{model.frames[model.nframes - 1].name}', Jacobian "
-        f"singular values {np.round(sv, 3).tolist()} (smallest {sv[-1]:.3g}: not singular)"
+        f"{robot.name}: pose {_vec(g['pose'])}; tool frame '{robot.model.frames[frame].name}', "
+        f"Jacobian singular values {np.round(sv, 3).tolist()} (smallest {sv[-1]:.3g})"
     )
     for key in ("m", "gravity_max", "disturbance", "kp", "kd", "k"):
         print(f"{key:>12} = {_vec(g[key])}")
@@ -258,6 +280,9 @@ def main(argv=None) -> int:
             spec = os.path.relpath(
                 os.path.abspath(spec), os.path.dirname(os.path.abspath(args.toml))
             )
+        terms = [[j, g["amplitude"], g["omega"], 0.0] for j in range(robot.nv)]
+        reference = MultiSine(g["pose"], terms)
+        substeps, _ = stable_substeps(robot, reference, 1e-3, args.duration)
         text = scenario_toml(
             robot,
             g,
@@ -265,6 +290,7 @@ def main(argv=None) -> int:
             spec=spec,
             locks=args.lock,
             duration=args.duration,
+            substeps=substeps,
         )
         write_atomic(args.toml, text)
         print(f"wrote {args.toml}")

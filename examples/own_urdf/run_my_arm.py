@@ -18,6 +18,10 @@ Usage::
     python examples/own_urdf/run_my_arm.py [--out DIR] [--samples N] [--duration T]
 
 Afterwards ``fsmc-pin view DIR/run/my_arm_fsmc.npz`` animates a run.
+
+Step 3 can also be ``fsmc-pin init my_arm.urdf --out my_arm.toml``: a pose
+chosen for you and every controller with a gain rule, its gains checked at
+the sample time (docs/arms.md, "A scenario for any arm: fsmc-pin init").
 """
 
 from __future__ import annotations

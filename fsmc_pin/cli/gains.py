@@ -6,7 +6,11 @@ sampled once (as ``fsmc-pin check`` samples), then each controller class's
 prints ``[controllers.NAME]`` tables ready to paste into a scenario, NAME the
 controller's registry name (``Controller.name``: ``fsmc``, ``terminal_smc``),
 the label a scenario's ``fsmc-pin run --controller NAME`` selects; the rule
-is documented in docs/tuning.md ("The blind gain rule").
+is documented in docs/tuning.md ("The blind gain rule"). Each gain set is
+checked at the sample time and against the effort limits
+(:func:`fsmc_pin.analysis.gains.checked_gains`, docs/tuning.md "Checks at the
+sample time"): a controller's default bandwidth is lowered where a check
+demands it (said on stdout), and each risk left is a warning on stderr.
 """
 
 from __future__ import annotations
@@ -15,7 +19,7 @@ import json
 import re
 from pathlib import Path
 
-from ..analysis.gains import DEFAULT_BANDWIDTH_HZ, gain_scales, has_gain_rule, suggest_gains
+from ..analysis.gains import DEFAULT_BANDWIDTH_HZ, checked_gains, has_gain_rule
 from ..control.registry import available_controllers, controller_parameters, resolve_controller
 from ..errors import InputError
 from ..io import escape_undecodable, toml_key, toml_string
@@ -48,9 +52,11 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--bandwidth",
         type=float,
-        default=DEFAULT_BANDWIDTH_HZ,
+        default=None,
         metavar="HZ",
-        help=f"closed-loop bandwidth [Hz] (default {DEFAULT_BANDWIDTH_HZ:g}, docs/tuning.md)",
+        help=f"closed-loop bandwidth [Hz] (default {DEFAULT_BANDWIDTH_HZ:g}, lowered per "
+        "controller where a check at the sample time demands it; a bandwidth given is kept "
+        "and its risks warned of; docs/tuning.md)",
     )
     parser.add_argument(
         "--dt", type=float, default=1e-3, metavar="S", help="sample time [s] (default 0.001)"
@@ -65,7 +71,9 @@ def add_arguments(parser) -> None:
     out.add_argument(
         "--toml", action="store_true", help="print [controllers.NAME] tables for a scenario"
     )
-    out.add_argument("--json", action="store_true", help="print JSON: scales and gains")
+    out.add_argument(
+        "--json", action="store_true", help="print JSON: scales, gains, bandwidths and checks"
+    )
 
 
 def table_label(spec: str) -> str:
@@ -134,7 +142,7 @@ def _table_labels(specs) -> dict[str, str]:
     return labels
 
 
-def toml_tables(gains: dict, header: str = "") -> str:
+def toml_tables(gains: dict, header: str = "", comments: dict | None = None) -> str:
     """``{controller spec: params}`` as ``[controllers.NAME]`` tables (TOML text).
 
     NAME is the controller's registry name (:func:`table_label`), each table
@@ -144,6 +152,7 @@ def toml_tables(gains: dict, header: str = "") -> str:
     against its own folder. Every string is a TOML basic string
     (:func:`fsmc_pin.io.toml_string`), every key bare or quoted
     (:func:`fsmc_pin.io.toml_key`), so that the text always parses.
+    ``comments`` (spec -> text) puts a comment line above a spec's table.
 
     Raises
     ------
@@ -156,7 +165,10 @@ def toml_tables(gains: dict, header: str = "") -> str:
     """
     lines = [_comment(header)] if header else []
     for label, spec in _table_labels(gains).items():
-        lines += ["", f"[controllers.{toml_key(label, 'controller name')}]"]
+        lines.append("")
+        if comments and comments.get(spec):
+            lines.append(_comment(comments[spec]))
+        lines.append(f"[controllers.{toml_key(label, 'controller name')}]")
         line = f"controller = {toml_string(spec, '--controller')}"
         if _relative_file(spec):
             line += "  # relative to the scenario file's folder"
@@ -179,6 +191,31 @@ def _specs(args) -> list[str]:
     return [info.name for info in available_controllers() if has_gain_rule(info.cls)]
 
 
+def _velocity_line(rule) -> str:
+    """The velocity box of the |H| and |N q'| bounds (the Coriolis bound grows as its square)."""
+    v = rule.scales.velocity_limit
+    return (
+        f"velocity box of the |H| and |N q'| bounds: +-{_cell(v.tolist())} rad/s or m/s "
+        f"({rule.velocity_source})"
+    )
+
+
+def _count(n: int, word: str) -> str:
+    return f"{n} {word}" + ("" if n == 1 else "s")
+
+
+def _checks_lines(rule) -> list[str]:
+    checks = rule.checks
+    failed = sum(not c.passed for c in checks)
+    lines = [f'checks at dt = {rule.dt:g} s (docs/tuning.md, "Checks at the sample time"):']
+    lines += [f"  {note}" for note in rule.notes]
+    lines.append(
+        f"  {len(checks) - failed} of {len(checks)} checks pass"
+        + (f"; {_count(len(rule.risks), 'risk')} left, warned of on stderr" if failed else "")
+    )
+    return lines
+
+
 def run(args) -> int:
     specs = _specs(args)
     if args.toml:
@@ -186,30 +223,40 @@ def run(args) -> int:
     robot = robot_from_args(args)
     vlim = parse_number_list(args.velocity_limit, "--velocity-limit")
     try:
-        scales = gain_scales(robot, bandwidth=args.bandwidth, dt=args.dt, velocity_limits=vlim)
+        rule = checked_gains(
+            robot, specs, bandwidth=args.bandwidth, dt=args.dt, velocity_limits=vlim
+        )
     except InputError as exc:
         if vlim is None or not str(exc).startswith("velocity limit"):
             raise
         raise InputError(f"--velocity-limit {args.velocity_limit}: {exc}") from None
-    gains = {spec: suggest_gains(robot, spec, scales=scales) for spec in specs}
+    scales, gains = rule.scales, rule.gains
+    asked = "given" if rule.bandwidth_explicit else "the default"
     header = (
         f"fsmc-pin gains {args.robot}: blind gain rule (docs/tuning.md), "
-        f"bandwidth {args.bandwidth:g} Hz (omega = {scales.bandwidth_rad_s:.4g} rad/s), "
-        f"dt {args.dt:g} s"
+        f"bandwidth {rule.bandwidth_hz:g} Hz ({asked}; omega = {scales.bandwidth_rad_s:.4g} "
+        f"rad/s), dt {args.dt:g} s"
         + ("" if vlim is None else f", velocity limit {args.velocity_limit} rad/s or m/s")
     )
     if args.toml:
-        print(toml_tables(gains, header), end="")
+        notes = f"\n{_velocity_line(rule)}" + "".join(f"\n{n}" for n in rule.notes)
+        comments = {
+            spec: f"bandwidth {e.bandwidth_hz:g} Hz (lowered from {e.lowered_from_hz:g} Hz)"
+            for spec, e in rule.controllers.items()
+            if e.lowered_from_hz is not None
+        }
+        print(toml_tables(gains, header + notes, comments), end="")
         return 0
     if args.json:
         doc = {
             "robot": robot.name,
             "joints": robot.joint_names,
-            "bandwidth_hz": args.bandwidth,
+            "bandwidth_hz": rule.bandwidth_hz,
             "omega": scales.bandwidth_rad_s,
             "dt": args.dt,
             "scales": {k: v for k, v in vars(scales).items() if k not in ("bandwidth_rad_s", "dt")},
             "controllers": gains,
+            **rule.as_dict(),
         }
         print(json.dumps(json_ready(doc), indent=2, allow_nan=False))
         return 0
@@ -219,10 +266,14 @@ def run(args) -> int:
     rows = []
     for spec, params in gains.items():
         units = {p["name"]: p["unit"] for p in controller_parameters(resolve_controller(spec).cls)}
+        bw = f"{rule.controllers[spec].bandwidth_hz:g}"
         for key, value in params.items():
-            rows.append([spec, key, units.get(key) or "-", _cell(value)])
-    print(format_table(["controller", "parameter", "unit", "value (per joint)"], rows))
+            rows.append([spec, bw, key, units.get(key) or "-", _cell(value)])
+    headers = ["controller", "bandwidth [Hz]", "parameter", "unit", "value (per joint)"]
+    print(format_table(headers, rows))
     print()
+    print("\n".join(_checks_lines(rule)))
+    print(_velocity_line(rule))
     print(
         "scales: inertia max "
         + _cell(scales.inertia_max.tolist())

@@ -52,6 +52,7 @@ from .schema import DISTURBANCE as _DISTURBANCE
 from .schema import REFERENCE as _REFERENCE
 from .schema import TABLES as _TABLES
 from .schema import TOP as _TOP
+from .template import scenario_template
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -64,6 +65,7 @@ __all__ = [
     "bundled_scenarios",
     "bundled_scenario_text",
     "controller_label",
+    "scenario_template",
 ]
 
 

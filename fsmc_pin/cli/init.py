@@ -1,0 +1,134 @@
+"""``fsmc-pin init ROBOT``: a complete, commented scenario for any arm, ready to run.
+
+Thin over :func:`fsmc_pin.studies.scenarios.template.scenario_template`: the
+working pose, the reference, the disturbance, the substeps, the locks of
+``<mimic>`` joints and every controller's gains (the blind gain rule checked
+at the sample time, :func:`fsmc_pin.analysis.gains.checked_gains`) are
+chosen from the arm's model, each with a comment; the rules
+are in docs/arms.md ("A scenario for any arm: fsmc-pin init"). The text goes
+to stdout, or with ``--out FILE`` to FILE (written atomically, never over an
+existing file without ``--force``); relative paths in it (the URDF,
+``--package-dir``, a ``file.py`` controller) are then written relative to
+FILE's folder, as a scenario reads them.
+"""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+from ..analysis.gains import DEFAULT_BANDWIDTH_HZ
+from ..errors import InputError
+from ..io import check_output_file
+from ..studies.scenarios.template import scenario_template
+from ..targets import Targets
+from ._common import add_robot_arguments, lock_items, write_atomic
+
+__all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run"]
+
+NAME = "init"
+HELP = "write a complete, commented scenario TOML for any arm (fsmc-pin run runs it as is)"
+ORDER = 15
+
+
+def add_arguments(parser) -> None:
+    add_robot_arguments(parser)
+    parser.add_argument(
+        "--controller",
+        "-c",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="controller spec (repeatable; default: every controller with a gain rule)",
+    )
+    parser.add_argument(
+        "--bandwidth",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help=f"closed-loop bandwidth of the gain rule [Hz] (default {DEFAULT_BANDWIDTH_HZ:g}, "
+        "lowered per controller where a check at the sample time demands it; a bandwidth "
+        "given is kept and its risks reported)",
+    )
+    parser.add_argument(
+        "--dt", type=float, default=1e-3, metavar="S", help="sample time [s] (default 0.001)"
+    )
+    parser.add_argument(
+        "--duration", type=float, default=10.0, metavar="S", help="simulated time [s] (default 10)"
+    )
+    parser.add_argument(
+        "--name", default=None, help="the scenario's name (default: the robot's name)"
+    )
+    parser.add_argument(
+        "--out",
+        default=None,
+        metavar="FILE",
+        help="write the scenario to FILE (atomically) instead of stdout; relative paths in "
+        "it are then relative to FILE's folder",
+    )
+    parser.add_argument("--force", action="store_true", help="let --out replace an existing file")
+
+
+def _command(args) -> str:
+    """The command line quoted in the scenario's first comment (--out and --force aside)."""
+    argv = [NAME, args.robot]
+    for option, values in (
+        ("--lock", args.lock),
+        ("--package-dir", args.package_dir),
+        ("--repair", args.repair),
+        ("--controller", args.controller or ()),
+    ):
+        for value in values:
+            argv += [option, value]
+    for option, value, default in (
+        ("--bandwidth", args.bandwidth, None),
+        ("--dt", args.dt, 1e-3),
+        ("--duration", args.duration, 10.0),
+    ):
+        if value != default:
+            argv += [option, f"{value:g}"]
+    if args.name is not None:
+        argv += ["--name", args.name]
+    return "fsmc-pin " + shlex.join(argv)
+
+
+def _check_out(args) -> Path:
+    """``--out``, checked before any work: writable, not an existing file (without
+    ``--force``), and never a file the command reads (the URDF, a controller file)."""
+    out = check_output_file(args.out, "--out")
+    if out.exists() and not args.force:
+        raise InputError(f"--out {out}: the file exists; give --force to replace it")
+    targets = Targets()
+    if Path(args.robot).expanduser().is_file():
+        targets.read("ROBOT", args.robot)
+    for spec in args.controller or ():
+        where = spec.rpartition(":")[0]
+        if where.endswith(".py"):
+            targets.read("--controller", where)
+    targets.write("--out", out)
+    targets.check()
+    return out
+
+
+def run(args) -> int:
+    out = None if args.out is None else _check_out(args)
+    text = scenario_template(
+        args.robot,
+        locked_joints=lock_items(args.lock),
+        package_dirs=args.package_dir,
+        repairs=args.repair,
+        controllers=args.controller,
+        bandwidth_hz=args.bandwidth,
+        dt=args.dt,
+        duration=args.duration,
+        out_dir=None if out is None else out.parent,
+        name=args.name,
+        command=_command(args),
+    )
+    if out is None:
+        sys.stdout.write(text)
+        return 0
+    write_atomic(out, text)
+    print(f"wrote {out}; run it with: fsmc-pin run {shlex.quote(str(out))}")
+    return 0
