@@ -488,6 +488,14 @@ def _gain_rule() -> list[str]:
     ]
     out += function_doc(gains_module.gain_scales, "gain_scales")
     out += function_doc(gains_module.suggest_gains, "suggest_gains")
+    out += [
+        "`fsmc_pin.checked_gains` is the same rule checked at the sample time and against",
+        "the effort limits ([tuning.md](tuning.md)): it lowers a controller's default",
+        "bandwidth where a check demands it and warns (`GainRiskWarning`) of each risk",
+        "it cannot remove; `fsmc-pin gains` and `fsmc-pin init` use it.",
+        "",
+    ]
+    out += function_doc(gains_module.checked_gains, "checked_gains")
     out += ["### `GainScales`", "", signature(cls, "GainScales"), "", summary(cls), ""]
     for para in extended(cls):
         out += [para, ""]
@@ -704,7 +712,17 @@ def _robots() -> list[str]:
         "error. The arms, the joint limits and `fsmc-pin info`: [arms.md](arms.md).",
         "",
     ]
-    return out + function_doc(robot_module.load_robot, "load_robot")
+    out += function_doc(robot_module.load_robot, "load_robot")
+    out += [
+        "A URDF that is physically impossible or incomplete is refused, every fault in one",
+        "line naming its repair; `repairs=[...]` (`--repair`, `[robot] repair`) asks for",
+        "them: [arms.md](arms.md#a-urdf-as-shipped-refusals-and-repairs).",
+        "",
+        "`fsmc_pin.scenario_template` (`fsmc-pin init`) writes a complete, commented",
+        "scenario for any arm: [arms.md](arms.md).",
+        "",
+    ]
+    return out + function_doc(scenarios.scenario_template, "scenario_template")
 
 
 def _logging() -> list[str]:
