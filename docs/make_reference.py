@@ -805,6 +805,7 @@ TYPE_DOCS = {
     "bool": "`true` or `false`",
     "str": "a string",
     "strs": "a list of strings (may be empty)",
+    "locks": 'a list of strings (`"name"`, `"name=value"`), or a table `{name = value}`',
     "floats": "a finite number (every joint or body) or a non-empty list of finite numbers "
     "(one per joint or body)",
     "seed": '`"none"` or an integer from 0 to 2**63 - 1 (`MAX_SEED`)',
@@ -829,9 +830,10 @@ KEY_DOCS = {
     ("robot", "locked_joints"): (
         "",
         "",
-        'joints removed from the model, held at 0, or at a position as `"name=0.02"` '
-        "[rad or m] (e.g. panda's fingers); a `<mimic>` joint follows its locked leader "
-        "(multiplier x leader + offset); `[]` for none; `run` and `view` add `--lock`",
+        'joints removed from the model, held at 0, or at a position as `"name=0.02"` or '
+        "a table `{ name = 0.02 }` [rad or m] (e.g. panda's fingers); a `<mimic>` joint "
+        "follows its locked leader (multiplier x leader + offset); `[]` for none; `run`, "
+        "`view`, `sweep` and `compare` add `--lock`",
     ),
     ("robot", "coulomb_velocity_scale"): (
         "rad/s or m/s",

@@ -112,3 +112,24 @@ def test_path_scenario_with_relative_urdf_and_quintic(tmp_path):
     assert res.metadata["simulate"]["reference"]["kind"] == "quintic"
     with pytest.raises(ScenarioError, match="no controller 'lqr'"):
         sc.make_controller("lqr")
+
+
+def test_locked_joints_may_be_a_table_of_positions(tmp_path):
+    from importlib.resources import files
+
+    from fsmc_pin.errors import ScenarioError
+    from fsmc_pin.studies.scenarios import load_scenario
+
+    text = files("fsmc_pin.studies.scenarios").joinpath("panda.toml").read_text()
+    assert "locked_joints = [" in text
+    start = text.index("locked_joints = [")
+    end = text.index("]", start) + 1
+    table = "locked_joints = { panda_finger_joint1 = 0.02 }"
+    (tmp_path / "p.toml").write_text(text[:start] + table + text[end:])
+    robot = load_scenario(tmp_path / "p.toml").nominal_robot()
+    # the mimic follower panda_finger_joint2 takes its leader's 0.02 m
+    assert robot.locked_joints == {"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02}
+    bad = text[:start] + 'locked_joints = { panda_finger_joint1 = "x" }' + text[end:]
+    (tmp_path / "bad.toml").write_text(bad)
+    with pytest.raises(ScenarioError, match="robot.locked_joints.*table of joint = finite number"):
+        load_scenario(tmp_path / "bad.toml")

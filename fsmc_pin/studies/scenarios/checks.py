@@ -54,6 +54,14 @@ def check_type(value, kind: str, key: str, where: str):
         if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
             raise bad("a list of strings")
         return list(value)
+    if kind == "locks":  # ["name", "name=value"] or a table {name = value}
+        if isinstance(value, dict):
+            if not all(is_number(v) and is_finite(v) for v in value.values()):
+                raise bad("a list of strings or a table of joint = finite number [rad or m]")
+            return [f"{k}={float(v)!r}" for k, v in value.items()]
+        if not isinstance(value, list) or not all(isinstance(x, str) for x in value):
+            raise bad("a list of strings or a table of joint = finite number [rad or m]")
+        return list(value)
     if kind == "floats":
         if is_number(value) and is_finite(value):
             return float(value)

@@ -24,7 +24,7 @@ TOP = {
 TABLES = {
     "robot": {
         "spec": ("str", True),
-        "locked_joints": ("strs", True),
+        "locked_joints": ("locks", True),
         "coulomb_velocity_scale": ("float", True, ">=0"),
         "viscous": ("floats", False, ">=0"),
         "coulomb": ("floats", False, ">=0"),
