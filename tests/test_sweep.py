@@ -535,3 +535,63 @@ def test_sweep_records_the_excursion_beyond_the_joint_limits(tmp_path, capsys):
     md = (out / "summary.md").read_text()
     assert "**2 left the joint limits** (largest excursion" in md
     assert md.count("left the joint limits") == 1
+
+
+def _triangle_arm(tmp_path) -> Path:
+    """A two-joint arm whose second link breaks the triangle inequality by 3.5 %."""
+    inertial = (
+        '<inertial><origin xyz="0 0 0.15"/><mass value="{m}"/>'
+        '<inertia ixx="{a}" ixy="0" ixz="0" iyy="{a}" iyz="0" izz="{c}"/></inertial>'
+    )
+    joint = (
+        '<joint name="{n}" type="revolute"><parent link="{p}"/><child link="{c}"/>'
+        '<origin xyz="0 0 {z}"/><axis xyz="0 1 0"/>'
+        '<limit lower="-2" upper="2" effort="40" velocity="3"/></joint>'
+    )
+    text = (
+        '<robot name="tri"><link name="base"/>'
+        f'<link name="l1">{inertial.format(m=2.0, a=0.02, c=0.02)}</link>'
+        f'<link name="l2">{inertial.format(m=1.0, a=0.01, c=0.0207)}</link>'
+        + joint.format(n="j1", p="base", c="l1", z=0.1)
+        + joint.format(n="j2", p="l1", c="l2", z=0.3)
+        + "</robot>"
+    )
+    path = tmp_path / "tri.urdf"
+    path.write_text(text)
+    return path
+
+
+def test_sweep_and_compare_take_repair_into_the_sweep_parameters(tmp_path):
+    import re
+    import warnings
+
+    from fsmc_pin.errors import FsmcError
+    from fsmc_pin.studies.compare import compare_plan
+    from fsmc_pin.studies.scenarios import scenario_template
+
+    urdf = _triangle_arm(tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        text = scenario_template(str(urdf), repairs=["balance_inertia"], controllers=["pd"])
+    # the file as a user would keep it for another machine: no repair inside
+    text = re.sub(r"(?m)^repair = .*$", "", text)
+    scenario = tmp_path / "tri.toml"
+    scenario.write_text(text)
+    with pytest.raises(ScenarioError, match="triangle inequality.*repair balance_inertia"):
+        resolve_params(str(scenario), samples=2, duration=0.05)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        params = resolve_params(str(scenario), samples=2, duration=0.05, repair=["balance_inertia"])
+        plan = compare_plan([str(scenario)], samples=2, duration=0.05, repair=["balance_inertia"])
+    assert params["repair"] == ["balance_inertia"]
+    assert plan[0]["params"]["repair"] == ["balance_inertia"]
+    with pytest.raises(FsmcError, match="unknown; the repairs are"):
+        resolve_params(str(scenario), samples=2, duration=0.05, repair=["balance"])
+    # every worker rebuilds the repaired robot: the sweep runs to the end
+    out = tmp_path / "sw"
+    argv = ["-q", "sweep", str(scenario), "--samples", "2", "--duration", "0.05"]
+    assert main([*argv, "--repair", "balance_inertia", "--out", str(out), "--workers", "2"]) == 0
+    samples = [json.loads(ln) for ln in (out / "samples.jsonl").read_text().splitlines()]
+    assert len(samples) == 2 and all(not s["runs"]["pd"].get("diverged") for s in samples)
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["params"]["repair"] == ["balance_inertia"]

@@ -17,7 +17,7 @@ from ..log import PROGRESS
 from ..studies.compare import GAINS, compare
 from ..studies.compare_report import leaderboard_cells
 from ..studies.scenarios import bundled_scenarios
-from ._common import add_lock_option, format_table, json_ready, lock_items
+from ._common import add_lock_option, add_robot_options, format_table, json_ready, lock_items
 from .sweep import parse_perturb
 
 NAME = "compare"
@@ -78,6 +78,7 @@ def add_arguments(parser) -> None:
         "repeatable): added to each scenario's robot.locked_joints, replacing its entry for "
         "the same joint",
     )
+    add_robot_options(parser, lock=False)  # --package-dir, --repair: every scenario's [robot]
     parser.add_argument(
         "--out",
         "-o",
@@ -139,6 +140,8 @@ def run(args) -> int:
         figures=not args.no_figures,
         doc=args.doc,
         lock=lock_items(args.lock),
+        repair=args.repair,
+        package_dirs=args.package_dir,
     )
     if args.json:
         print(json.dumps(json_ready(board["rows"]), indent=2, allow_nan=False))

@@ -21,7 +21,7 @@ from ..log import PROGRESS
 from ..studies.inputs import sweep_targets
 from ..studies.scenarios import bundled_scenarios
 from ..studies.sweep import check_scheduler, params_hash, resolve_params, run_sweep
-from ._common import add_lock_option, format_table, json_ready, lock_items
+from ._common import add_lock_option, add_robot_options, format_table, json_ready, lock_items
 
 NAME = "sweep"
 HELP = (
@@ -69,6 +69,7 @@ def add_arguments(parser) -> None:
         "scenario's robot.locked_joints, replacing its entry for the same joint; part of "
         "the sweep's parameters (another --lock is another sweep)",
     )
+    add_robot_options(parser, lock=False)  # --package-dir, --repair: into [robot], like --lock
     parser.add_argument(
         "--out",
         "-o",
@@ -177,6 +178,8 @@ def run(args) -> int:
         seed=args.seed,
         duration=args.duration,
         lock=lock_items(args.lock),
+        repair=args.repair,
+        package_dirs=args.package_dir,
     )
     out = (
         Path(args.out)

@@ -31,7 +31,7 @@ from .compare_report import FIGURES, write_leaderboard
 from .inputs import scenario_inputs
 from .scenarios import load_scenario
 from .sweep import check_scheduler, resolve_params, run_sweep
-from .sweep_params import canonical_locks
+from .sweep_params import apply_robot_options, canonical_locks, canonical_robot_options
 from .sweep_report import REPORT_FILES as SWEEP_REPORTS
 from .sweep_store import LOCK, MANIFEST, SAMPLES, FolderLock, check_store
 
@@ -111,6 +111,8 @@ def compare_plan(
     bandwidth: float = DEFAULT_BANDWIDTH_HZ,
     seed: int = 0,
     lock=None,
+    repair=None,
+    package_dirs=None,
 ) -> list[dict]:
     """Check everything and build each scenario's sweep; nothing is written.
 
@@ -134,20 +136,26 @@ def compare_plan(
         bandwidth=bandwidth,
         seed=seed,
         lock=lock,
+        repair=repair,
+        package_dirs=package_dirs,
     )[0]
 
 
-def _plan(scenarios, *, controllers, samples, perturb, duration, gains, bandwidth, seed, lock):
+def _plan(
+    scenarios, *, controllers, samples, perturb, duration, gains, bandwidth, seed, lock, **robot
+):
     """(:func:`compare_plan`'s plan, the files each scenario's sweep reads)."""
     if isinstance(scenarios, str) or not scenarios:
         raise InputError("compare: give at least one scenario")
     if gains not in GAINS:
         raise InputError(f"--gains {gains!r}: must be one of {', '.join(GAINS)}")
     locks = canonical_locks(lock)
+    options = canonical_robot_options(robot.get("repair"), robot.get("package_dirs"))
     plan, folders, inputs = [], {}, []
     for spec in scenarios:
         sc = load_scenario(spec)
-        sc.lock(locks)  # every scenario's robot: a joint it lacks is refused, named
+        # every scenario's robot: a joint it lacks is refused, named
+        apply_robot_options(sc, {"lock": locks, **options})
         names = _controller_names(sc, controllers, gains)
         overrides, source, classes = _gains_for(sc, names, gains, bandwidth)
         params = resolve_params(
@@ -159,6 +167,7 @@ def _plan(scenarios, *, controllers, samples, perturb, duration, gains, bandwidt
             duration=duration,
             controller_params=overrides,
             lock=locks,
+            **options,
         )
         folder = _folder_name(sc.name)
         if folder in folders:
@@ -222,6 +231,8 @@ def compare(
     figures: bool = True,
     doc=None,
     lock=None,
+    repair=None,
+    package_dirs=None,
 ) -> dict:
     """Run every controller on every scenario over ``samples`` perturbed plants.
 
@@ -263,6 +274,10 @@ def compare(
         :func:`~fsmc_pin.studies.sweep_params.canonical_locks`). Part of each
         scenario's sweep parameters; a joint a scenario's robot lacks is
         refused, naming the scenario and the joint.
+    repair, package_dirs : sequence of str, optional
+        Repairs (``--repair``) and package folders (``--package-dir``) added
+        to every scenario's ``[robot]``; part of each sweep's parameters
+        (:func:`~fsmc_pin.studies.sweep_params.canonical_robot_options`).
 
     Returns
     -------
@@ -293,6 +308,8 @@ def compare(
         bandwidth=bandwidth,
         seed=seed,
         lock=lock,
+        repair=repair,
+        package_dirs=package_dirs,
     )
     # Every output against every input and every other output, then every
     # scenario's folder against its sweep: all refusals come before the first sample.

@@ -16,6 +16,7 @@ from ..control.registry import resolve_controller
 from ..targets import Targets
 from .scenarios import bundled_scenarios, load_scenario
 from .sweep_inputs import mesh_files
+from .sweep_params import apply_robot_options
 
 __all__ = ["controller_classes", "scenario_inputs", "read_scenario_inputs", "sweep_targets"]
 
@@ -72,13 +73,15 @@ def read_scenario_inputs(targets: Targets, sc, spec, labels, nominal=None) -> Ta
 def sweep_targets(params, out) -> Targets:
     """What a sweep of ``params`` into folder ``out`` reads and writes, for one check.
 
-    The scenario is rebuilt as a sample's worker rebuilds it (with the
-    controllers that are not labels of the scenario added under their labels).
+    The scenario is rebuilt as a sample's worker rebuilds it (its robot
+    options applied, the controllers that are not labels of the scenario
+    added under their labels).
     """
     from .sweep_report import REPORT_FILES
     from .sweep_store import LOCK, MANIFEST, SAMPLES
 
     sc = load_scenario(params["scenario"])
+    apply_robot_options(sc, params)  # --lock, --repair, --package-dir, as the workers do
     for label, spec in params.get("extra_controllers", {}).items():
         sc.add_controller(spec, label=label)
     targets = read_scenario_inputs(Targets(), sc, params["scenario"], params["controllers"])

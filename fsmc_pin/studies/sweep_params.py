@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import FsmcError, InputError
 from ..limits import is_whole
+from ..model.repairs import parse_repairs
 from ..model.urdf import locked_joint_map
 from .scenarios import _bundled_dir, bundled_scenarios, load_scenario
 from .sweep_inputs import check_buildable, input_fingerprints
@@ -31,6 +32,8 @@ __all__ = [
     "resolve_params",
     "sample_seed",
     "canonical_locks",
+    "canonical_robot_options",
+    "apply_robot_options",
     "MAX_SAMPLES",
 ]
 
@@ -109,6 +112,29 @@ def canonical_locks(lock) -> list[str]:
     return [k if v is None else f"{k}={v!r}" for k, v in sorted(locks.items())]
 
 
+def canonical_robot_options(repair=None, package_dirs=None) -> dict:
+    """``{"repair": [...], "package_dirs": [...]}`` of ``--repair`` / ``--package-dir``, checked.
+
+    Repairs in their running order (:func:`~fsmc_pin.model.repairs.parse_repairs`,
+    which refuses an unknown one), package folders as absolute paths in the
+    order given; a key only when it has items, so that a sweep without them
+    keeps its hash.
+    """
+    out = {}
+    if repair:
+        out["repair"] = [r.spec for r in parse_repairs(list(repair))]
+    if package_dirs:
+        out["package_dirs"] = [str(Path(d).expanduser().resolve()) for d in package_dirs]
+    return out
+
+
+def apply_robot_options(sc, params: Mapping) -> None:
+    """Apply a sweep's ``lock``, ``repair`` and ``package_dirs`` to the scenario ``sc``."""
+    sc.lock(params.get("lock", []))
+    sc.repair(params.get("repair", []))
+    sc.add_package_dirs(params.get("package_dirs", []))
+
+
 def sweep_params(
     scenario: str,
     *,
@@ -122,6 +148,8 @@ def sweep_params(
     inputs: Mapping | None = None,
     controller_params: Mapping[str, Mapping] | None = None,
     lock=None,
+    repair=None,
+    package_dirs=None,
 ) -> dict:
     """The canonical, JSON-ready parameters of a sweep (what the manifest holds).
 
@@ -193,6 +221,7 @@ def sweep_params(
     locks = canonical_locks(lock)
     if locks:  # likewise: absent unless given
         params["lock"] = locks
+    params.update(canonical_robot_options(repair, package_dirs))  # likewise
     if inputs is not None:
         params["inputs"] = dict(inputs)
     return params
@@ -228,6 +257,8 @@ def resolve_params(
     duration: float | None = None,
     controller_params: Mapping[str, Mapping] | None = None,
     lock=None,
+    repair=None,
+    package_dirs=None,
 ) -> dict:
     """:func:`sweep_params` completed from the scenario file itself.
 
@@ -241,11 +272,14 @@ def resolve_params(
     ``lock`` (``"JOINT"`` / ``"JOINT=VALUE"`` items or a mapping, see
     :func:`canonical_locks`) locks more joints of the scenario's robot, in this
     process and in every worker: a joint the robot lacks is refused here,
-    naming the scenario and the joint.
+    naming the scenario and the joint. ``repair`` and ``package_dirs``
+    (``--repair``, ``--package-dir``) are added to the scenario's ``[robot]``
+    the same way (:func:`canonical_robot_options`).
     """
     locks = canonical_locks(lock)
+    robot_options = canonical_robot_options(repair, package_dirs)
     sc = load_scenario(scenario)
-    sc.lock(locks)
+    apply_robot_options(sc, {"lock": locks, **robot_options})
     labels, extra, gains = [], {}, {}
     for name in controllers or list(sc.controllers):
         if name in sc.controllers:
@@ -276,6 +310,7 @@ def resolve_params(
         extra_controllers=extra,
         controller_params=gains,
         lock=locks,
+        **robot_options,
     )
     dt = sc.simulation["dt"]
     if duration is not None:  # finite and > 0: sweep_params checked it

@@ -19,7 +19,7 @@ from ..sim.metrics import summary
 from ..sim.simulate import simulate
 from ..sim.trajectories import check_limits
 from .scenarios import load_scenario
-from .sweep_params import params_hash, sample_seed
+from .sweep_params import apply_robot_options, params_hash, sample_seed
 
 __all__ = ["run_sample", "warm_kernels", "compile_scenario_kernels"]
 
@@ -58,7 +58,8 @@ class _Context:
 
     def __init__(self, params: Mapping):
         self.scenario = sc = load_scenario(params["scenario"])
-        sc.lock(params.get("lock", []))  # --lock: the same robot as the parent's checks
+        # --lock, --repair, --package-dir: the same robot as the parent's checks
+        apply_robot_options(sc, params)
         for label, spec in params.get("extra_controllers", {}).items():
             sc.add_controller(spec, label=label)
         for label, gains in params.get("controller_params", {}).items():
