@@ -863,7 +863,8 @@ KEY_DOCS = {
         "opt-in repairs of a physically impossible or incomplete URDF, each reported on "
         'stderr and in every result: `"balance_inertia"`, `"massless_links"`, '
         '`"bound_mass=KG"`, `"bound_inertia=KG_M2"`, `"inertia_from_geometry"` '
-        '(`"=density:KG_M3"` or `"=mass:KG"`); commands add `--repair` (docs/arms.md)',
+        '(`"=density:KG_M3"` or `"=mass:KG"`), `"missing_effort=N"`, `"missing_velocity=V"`; '
+        "commands add `--repair` (docs/arms.md)",
     ),
     ("perturbation", "mass"): (
         "1 (relative)",

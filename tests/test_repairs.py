@@ -355,3 +355,21 @@ def test_a_joint_that_moves_no_mass_joins_the_other_faults_in_one_message(tmp_pa
     assert robot.nv == 3
     robot, _ = _load(path, ["balance_inertia"], locked_joints=["j2", "j3"])
     assert robot.nv == 1
+
+
+def test_a_limit_without_effort_names_the_repair_that_then_gives_one(tmp_path):
+    path = _arm(tmp_path, {"l1": _inertial(1.0), "l2": _inertial(1.0)})
+    text = open(path).read().replace(' effort="50"', "", 2)
+    open(path, "w").write(text)
+    with pytest.raises(RobotModelError) as info:
+        load_robot(path)
+    msg = str(info.value)
+    want = f"{path}: 2 faults: joints 'j1', 'j2': <limit> has no 'effort' attribute"
+    assert msg.startswith(want) and "repair missing_effort=N" in msg and "\n" not in msg
+    robot, notes = _load(path, ["missing_effort=12.5"])
+    assert robot.effort_limits.tolist() == [12.5, 12.5]
+    assert notes == [
+        f"{path}: repair missing_effort=12.5: set the effort limit to 12.5 on 2 joints: j1, j2"
+    ]
+    with pytest.raises(RobotModelError, match="give missing_velocity=V"):
+        parse_repairs(["missing_velocity"])

@@ -140,7 +140,8 @@ def add_robot_options(parser, lock: bool = True) -> None:
         metavar="R[=VALUE]",
         help="repair an impossible or incomplete URDF, reported: balance_inertia, "
         "massless_links, bound_mass=KG, bound_inertia=KG_M2, inertia_from_geometry"
-        "[=density:KG_M3|mass:KG]; repeatable (docs/arms.md)",
+        "[=density:KG_M3|mass:KG], missing_effort=N, missing_velocity=V; repeatable "
+        "(docs/arms.md)",
     )
 
 

@@ -23,6 +23,11 @@ after MuJoCo's compiler options ``balanceinertia``, ``boundmass``,
 ``bound_inertia=KG_M2``
     The principal moments of every moving link with a mass are raised to at
     least KG_M2 [kg m^2].
+``missing_effort=N``, ``missing_velocity=V``
+    A moving joint whose ``<limit>`` has no ``effort`` (or ``velocity``)
+    attribute, which urdfdom requires, gets N [N m or N] (or V [rad/s or
+    m/s]): the file is incomplete, not impossible, and only its author or
+    the vendor's data sheet knows the true limit.
 ``inertia_from_geometry``, ``=density:KG_M3``, ``=mass:KG``
     A moving link without ``<inertial>`` (or with mass 0) gets the mass
     properties of its collision geometry (its visual geometry if it has no
@@ -32,7 +37,9 @@ after MuJoCo's compiler options ``balanceinertia``, ``boundmass``,
 
 Links welded to the world (the root and links fixed to it) are left alone:
 their mass never enters a fixed-base arm's dynamics. Repairs run in the
-order above, whatever order they are given in; each one that changed
+order of :data:`REPAIRS` (``missing_effort``, ``missing_velocity``,
+``inertia_from_geometry``, ``massless_links``, ``balance_inertia``,
+``bound_mass``, ``bound_inertia``), whatever order they are given in; each one that changed
 something gives one line (:attr:`Robot.repair_report
 <fsmc_pin.model.robot.Robot.repair_report>`), which the command line prints
 on stderr and every result records in its metadata.
@@ -55,6 +62,8 @@ __all__ = ["REPAIRS", "Repair", "apply_repairs", "parse_repairs"]
 
 #: Repair name -> what its value is ("" when it takes none), in the order they run.
 REPAIRS = {
+    "missing_effort": "N, the effort limit [N m or N] of a joint whose <limit> has none",
+    "missing_velocity": "V, the velocity limit [rad/s or m/s] of a joint whose <limit> has none",
     "inertia_from_geometry": "density:KG_M3 or mass:KG (optional; density 1000 kg/m^3)",
     "massless_links": "",
     "balance_inertia": "",
@@ -273,7 +282,29 @@ def _inertia_from_geometry(links, repair, ctx) -> list[str]:
     return lines
 
 
+def _missing_limit(attr: str):
+    def apply(links, repair, ctx) -> list[str]:
+        changed = []
+        for joint in ctx["root"].findall("joint"):
+            limit = joint.find("limit")
+            if joint.get("type") in ("revolute", "continuous", "prismatic") and limit is not None:
+                if limit.get(attr) is None:
+                    limit.set(attr, repr(float(repair.value)))
+                    changed.append(joint.get("name"))
+        if not changed:
+            return []
+        head = ", ".join(changed[:8]) + (
+            f" and {len(changed) - 8} more" if len(changed) > 8 else ""
+        )
+        n = len(changed)
+        return [f"set the {attr} limit to {repair.value:g} on {n} joint{'s' * (n != 1)}: {head}"]
+
+    return apply
+
+
 _APPLY = {
+    "missing_effort": _missing_limit("effort"),
+    "missing_velocity": _missing_limit("velocity"),
     "inertia_from_geometry": _inertia_from_geometry,
     "massless_links": _massless_links,
     "balance_inertia": _balance_inertia,
@@ -299,7 +330,7 @@ def apply_repairs(root: ET.Element, repairs, path: Path, package_dirs) -> list[s
     """
     welded = welded_links(root)
     moving = [link for link in root.findall("link") if link.get("name") not in welded]
-    ctx = {"package_dirs": list(package_dirs)}
+    ctx = {"package_dirs": list(package_dirs), "root": root}
     lines = []
     for repair in repairs:
         for text in _APPLY[repair.name](moving, repair, ctx):

@@ -227,8 +227,24 @@ class _Faults:
             raise RobotModelError(f"{self.path}: {self.items[0]}")
         if self.items:
             raise RobotModelError(
-                f"{self.path}: {len(self.items)} faults: " + "; ".join(self.items)
+                f"{self.path}: {len(self.items)} faults: " + "; ".join(_grouped(self.items))
             )
+
+
+def _grouped(items: list[str]) -> list[str]:
+    """Faults that differ only by the link or joint named, as one: ``joints 'a', 'b': ...``."""
+    groups: dict[tuple, list[str]] = {}
+    for item in items:
+        m = re.match(r"(link|joint) '([^']*)': (.*)", item)
+        key = (m.group(1), m.group(3)) if m else (None, item)
+        groups.setdefault(key, []).append(m.group(2) if m else "")
+    out = []
+    for (kind, rest), names in groups.items():
+        if kind is None or len(names) == 1:
+            out.append(rest if kind is None else f"{kind} '{names[0]}': {rest}")
+        else:
+            out.append(f"{kind}s " + ", ".join(f"'{n}'" for n in names) + f": {rest}")
+    return out
 
 
 def welded_links(root: ET.Element) -> set[str]:
@@ -453,8 +469,16 @@ def _check_limit(where: str, joint: ET.Element, info: JointInfo) -> None:
         return
     lower = _scalar(where, limit, "lower", default=0.0)
     upper = _scalar(where, limit, "upper", default=0.0)
-    _scalar(where, limit, "effort", required=True, minimum=0.0)
-    _scalar(where, limit, "velocity", required=True, minimum=0.0)
+    missing = [a for a in ("effort", "velocity") if limit.get(a) is None]
+    if missing:  # urdfdom refuses the file then
+        names = " or ".join(f"'{a}'" for a in missing)
+        fixes = ", ".join(f"missing_{a}={'N' if a == 'effort' else 'V'}" for a in missing)
+        raise RobotModelError(
+            f"{where}: <limit> has no {names} attribute (urdfdom requires them; repair {fixes} "
+            "gives every such joint that effort [N m or N] or velocity [rad/s or m/s])"
+        )
+    for attr in ("effort", "velocity"):
+        _scalar(where, limit, attr, required=True, minimum=0.0)
     if info.type == "continuous":
         return
     if lower > upper:
