@@ -181,7 +181,7 @@ def test_a_massless_root_welded_to_the_world_is_accepted(tmp_path):
 def test_bound_mass_and_bound_inertia_are_floors(tmp_path):
     links = {"l1": _inertial(2.0), "l2": "", "l3": _inertial(1e-4, (1e-9, 2e-9, 3e-9)), "l4": ""}
     path = _arm(tmp_path, links)
-    with pytest.raises(RobotModelError, match="joint 'j4' moves nothing massive.*bound_mass=KG"):
+    with pytest.raises(RobotModelError, match="joint 'j4': moves nothing massive.*bound_mass=KG"):
         load_robot(path)  # l4 has no <inertial>
     robot, notes = _load(path, ["bound_mass=0.05", "bound_inertia=1e-5"])
     assert _body(robot, "j1")[0] == 2.0  # above the floor: unchanged
@@ -252,7 +252,7 @@ def test_inertia_from_geometry_names_a_missing_mesh(tmp_path):
     with pytest.raises(RobotModelError) as info:
         _load(path, ["inertia_from_geometry"])
     text = str(info.value)
-    assert "joint 'j1' moves nothing massive" in text and "\n" not in text
+    assert "joint 'j1': moves nothing massive" in text and "\n" not in text
     assert "repair inertia_from_geometry: could not use link 'l1': mesh" in text
     assert "not found (add --package-dir)" in text
 
@@ -347,9 +347,10 @@ def test_a_joint_that_moves_no_mass_joins_the_other_faults_in_one_message(tmp_pa
         load_robot(path)
     text = str(info.value)
     assert text.startswith(f"{path}: 3 faults: ") and "\n" not in text
-    assert "joint 'j2' moves nothing massive" in text and "joint 'j3' moves nothing" in text
+    assert "joints 'j2', 'j3': moves nothing massive" in text
+    assert "repair bound_mass=KG with bound_inertia=KG_M2 (they have no geometry" in text
     # locked, the massless end is no fault; the named repairs fix the rest
-    with pytest.raises(RobotModelError, match="joint 'j3'.*point mass on the axis"):
+    with pytest.raises(RobotModelError, match="joint 'j3'.*on its axis.*bound_inertia=KG_M2"):
         _load(path, ["balance_inertia", "bound_mass=0.1"])  # l3's point mass is on j3's axis
     robot, _ = _load(path, ["balance_inertia", "bound_mass=0.1", "bound_inertia=1e-4"])
     assert robot.nv == 3

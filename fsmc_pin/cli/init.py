@@ -23,7 +23,7 @@ from ..errors import InputError
 from ..io import check_output_file
 from ..studies.scenarios.template import scenario_template
 from ..targets import Targets
-from ._common import add_robot_arguments, lock_items, write_atomic
+from ._common import add_robot_arguments, lock_items, parse_number_list, write_atomic
 
 __all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run"]
 
@@ -58,6 +58,12 @@ def add_arguments(parser) -> None:
         "--duration", type=float, default=10.0, metavar="S", help="simulated time [s] (default 10)"
     )
     parser.add_argument(
+        "--velocity-limit",
+        metavar="V",
+        help="the gain rule bounds the Coriolis and friction terms at +-V [rad/s or m/s] "
+        "instead of the URDF limits (one value or one per joint, comma separated; as gains)",
+    )
+    parser.add_argument(
         "--name", default=None, help="the scenario's name (default: the robot's name)"
     )
     parser.add_argument(
@@ -78,6 +84,7 @@ def _command(args) -> str:
         ("--package-dir", args.package_dir),
         ("--repair", args.repair),
         ("--controller", args.controller or ()),
+        ("--velocity-limit", [args.velocity_limit] if args.velocity_limit else ()),
     ):
         for value in values:
             argv += [option, value]
@@ -125,6 +132,7 @@ def run(args) -> int:
         out_dir=None if out is None else out.parent,
         name=args.name,
         command=_command(args),
+        velocity_limits=parse_number_list(args.velocity_limit, "--velocity-limit"),
     )
     if out is None:
         sys.stdout.write(text)

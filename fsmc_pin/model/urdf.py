@@ -427,11 +427,19 @@ def check_mass_matrix(robot, path: Path) -> None:
         diag = np.diag(M)
         k = int(np.argmin(diag))
         if diag[k] <= 1e-12 * scale:
+            model = robot.model
+            jid = model.getJointId(robot.joint_names[k])
+            carried = sum(model.inertias[j].mass for j in model.subtrees[jid])
+            why = (
+                f"the {carried:.3g} kg it carries lie on its axis with no inertia (point "
+                "masses); repair bound_inertia=KG_M2 gives them one"
+                if carried > 0
+                else "give its links a mass, or repair inertia_from_geometry (from their "
+                "geometry) or bound_mass=KG with bound_inertia=KG_M2"
+            )
             raise RobotModelError(
                 f"{path}: joint '{robot.joint_names[k]}' moves nothing massive "
-                f"(M[{k},{k}] = {diag[k]:.3g}): M(q) is singular; give its links a mass, "
-                "or repair inertia_from_geometry (from their meshes) or bound_mass=KG with "
-                "bound_inertia=KG_M2 (a point mass on the axis moves nothing)"
+                f"(M[{k},{k}] = {diag[k]:.3g}): M(q) is singular; {why}"
             )
         eig = np.linalg.eigvalsh(M)
         if eig[0] <= 1e-12 * scale:

@@ -194,10 +194,17 @@ def validate_urdf(path: Path, root: ET.Element | None = None, locked=()) -> Urdf
             if j.mimic not in info.joints or j.mimic == j.name:
                 faults.add(f"joint '{j.name}': <mimic joint=\"{j.mimic}\">: no such other joint")
     if None not in info.joints.values() and faults.attempt(_check_tree, path, root, links) == 0:
-        for name in _massless_joints(root, info, set(locked)):
+        for name, geometry in _massless_joints(root, info, set(locked)):
+            fix = (
+                "repair inertia_from_geometry (from their geometry) or bound_mass=KG with "
+                "bound_inertia=KG_M2"
+                if geometry
+                else "repair bound_mass=KG with bound_inertia=KG_M2 (they have no geometry "
+                "to take it from)"
+            )
             faults.add(
-                f"joint '{name}' moves nothing massive (no link it carries has a mass): give "
-                "them one, or repair inertia_from_geometry (from their meshes) or bound_mass=KG"
+                f"joint '{name}': moves nothing massive (no link it carries has a mass): "
+                f"give them one, or {fix}"
             )
     faults.raise_if_any()
     return info
@@ -503,8 +510,17 @@ def _link_mass(link: ET.Element) -> float:
         return math.nan
 
 
-def _massless_joints(root: ET.Element, info: UrdfInfo, locked: set) -> list[str]:
-    """Moving joints, neither locked nor ``<mimic>``, whose child subtree has no mass at all."""
+def _massless_joints(root: ET.Element, info: UrdfInfo, locked: set) -> list[tuple[str, bool]]:
+    """(name, has geometry) of moving joints, neither locked nor ``<mimic>``, that carry no mass.
+
+    "Has geometry": some link they carry has a ``<collision>`` or ``<visual>``,
+    which the repair ``inertia_from_geometry`` can take the mass properties of.
+    """
+    shaped = {
+        link.get("name")
+        for link in root.findall("link")
+        if link.find("collision") is not None or link.find("visual") is not None
+    }
     mass = {link.get("name"): _link_mass(link) for link in root.findall("link")}
     below: dict[str, list[str]] = {}
     child_of = {}
@@ -516,13 +532,14 @@ def _massless_joints(root: ET.Element, info: UrdfInfo, locked: set) -> list[str]
     for name, j in info.joints.items():
         if j.type == "fixed" or j.mimic is not None or name in locked:
             continue
-        todo, total = [child_of[name]], 0.0
+        todo, total, geometry = [child_of[name]], 0.0, False
         while todo:
             link = todo.pop()
             total += mass[link]
+            geometry |= link in shaped
             todo += below.get(link, [])
         if total == 0:
-            out.append(name)
+            out.append((name, geometry))
     return out
 
 

@@ -236,7 +236,7 @@ URDF_CASES = [
             'iyy="0.1" iyz="0" izz="0.1"/></inertial>\n  </link>\n</robot>',
             'iyy="0" iyz="0" izz="0"/></inertial>\n  </link>\n</robot>',
         ),
-        r"joint 'joint2' moves nothing massive",
+        r"joint 'joint2':? moves nothing massive",
     ),
     _urdf("urdf-malformed-xml", ARM[:-30], r"arm\.urdf: malformed XML"),
     _urdf("urdf-empty-file", "", r"arm\.urdf: malformed XML"),

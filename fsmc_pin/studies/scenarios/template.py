@@ -298,6 +298,7 @@ def scenario_plan(
     duration: float = 10.0,
     out_dir=None,
     seed: int = 0,
+    velocity_limits=None,
 ) -> ScenarioPlan:
     """Choose every number of a scenario for ``robot_spec`` (rules: the module docstring).
 
@@ -328,7 +329,14 @@ def scenario_plan(
             package_dirs=[str(d) for d in package_dirs] or None,
             repairs=[str(r) for r in repairs],
         )
-    rule = checked_gains(robot, list(labels.values()), bandwidth=bandwidth_hz, dt=dt, seed=seed)
+    rule = checked_gains(
+        robot,
+        list(labels.values()),
+        bandwidth=bandwidth_hz,
+        dt=dt,
+        seed=seed,
+        velocity_limits=velocity_limits,
+    )
     slowest = 2 * math.pi * min(e.bandwidth_hz for e in rule.controllers.values())
     time_scale = min(1.0, slowest / (2 * math.pi * DEFAULT_BANDWIDTH_HZ))
     pose, frame, _ = working_pose(robot, seed=seed)
@@ -386,6 +394,7 @@ def scenario_template(
     out_dir=None,
     name: str | None = None,
     command: str | None = None,
+    velocity_limits=None,
 ) -> str:
     """A complete, commented scenario TOML for any arm, ready for ``fsmc-pin run``.
 
@@ -420,6 +429,11 @@ def scenario_template(
         them. None: written as given (right for a file saved in the working folder).
     name : str, optional
         The scenario's name (default: the robot's).
+    velocity_limits : float or sequence of float, optional
+        Velocities [rad/s or m/s] the gain rule bounds the Coriolis and
+        friction terms at, instead of the URDF's limits (``gains
+        --velocity-limit``; a URDF that allows 1000 rad/s makes the
+        switching gains huge).
     command : str, optional
         What wrote it, quoted in the first comment line.
 
@@ -443,5 +457,6 @@ def scenario_template(
         dt=dt,
         duration=duration,
         out_dir=out_dir,
+        velocity_limits=velocity_limits,
     )
     return render_scenario(plan, name=name, command=command)
