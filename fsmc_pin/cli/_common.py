@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import math
 import sys
 
 from .. import limits
+from ..analysis.gains import DEFAULT_BANDWIDTH_HZ
 from ..errors import InputError
 
 # Re-exported for the subcommands; the library imports them from fsmc_pin.io.
@@ -18,6 +20,8 @@ from ..model.robot import load_robot
 __all__ = [
     "OptionRefused",
     "Terminated",
+    "add_gain_rule_options",
+    "velocity_limit_named",
     "add_robot_arguments",
     "bound_numeric_options",
     "configure_logging",
@@ -143,6 +147,50 @@ def add_robot_options(parser, lock: bool = True) -> None:
         "[=density:KG_M3|mass:KG], missing_effort=N, missing_velocity=V; repeatable "
         "(docs/arms.md)",
     )
+
+
+def add_gain_rule_options(parser) -> None:
+    """--controller/-c, --bandwidth HZ, --dt S and --velocity-limit V: the gain rule's inputs.
+
+    For the commands that derive gains from the arm (``gains``, ``init``).
+    """
+    parser.add_argument(
+        "--controller",
+        "-c",
+        action="append",
+        default=None,
+        metavar="NAME",
+        help="controller spec (repeatable; default: every controller with a gain rule)",
+    )
+    parser.add_argument(
+        "--bandwidth",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help=f"closed-loop bandwidth of the gain rule [Hz] (default {DEFAULT_BANDWIDTH_HZ:g}, "
+        "lowered per controller where a check at the sample time demands it; a bandwidth "
+        "given is kept and its risks warned of; docs/tuning.md)",
+    )
+    parser.add_argument(
+        "--dt", type=float, default=1e-3, metavar="S", help="sample time [s] (default 0.001)"
+    )
+    parser.add_argument(
+        "--velocity-limit",
+        metavar="V",
+        help="sample velocities in +-V [rad/s or m/s] instead of the URDF limits, for the "
+        "Coriolis and friction bounds (one value or one per joint, comma separated)",
+    )
+
+
+@contextlib.contextmanager
+def velocity_limit_named(args):
+    """Name ``--velocity-limit V`` in the gain rule's refusal of those velocities."""
+    try:
+        yield
+    except InputError as exc:
+        if args.velocity_limit is None or not str(exc).startswith("velocity limit"):
+            raise
+        raise InputError(f"--velocity-limit {args.velocity_limit}: {exc}") from None
 
 
 def add_robot_arguments(parser) -> None:

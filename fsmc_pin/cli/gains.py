@@ -19,17 +19,19 @@ import json
 import re
 from pathlib import Path
 
-from ..analysis.gains import DEFAULT_BANDWIDTH_HZ, checked_gains, has_gain_rule
+from ..analysis.gains import checked_gains, has_gain_rule
 from ..control.registry import available_controllers, controller_parameters, resolve_controller
 from ..errors import InputError
 from ..io import escape_undecodable, toml_key, toml_string
 from ..studies.scenarios import controller_label
 from ._common import (
+    add_gain_rule_options,
     add_robot_arguments,
     format_table,
     json_ready,
     parse_number_list,
     robot_from_args,
+    velocity_limit_named,
 )
 
 __all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run", "table_label", "toml_tables"]
@@ -41,32 +43,7 @@ ORDER = 25
 
 def add_arguments(parser) -> None:
     add_robot_arguments(parser)
-    parser.add_argument(
-        "--controller",
-        "-c",
-        action="append",
-        default=None,
-        metavar="NAME",
-        help="controller spec (repeatable; default: every controller with a gain rule)",
-    )
-    parser.add_argument(
-        "--bandwidth",
-        type=float,
-        default=None,
-        metavar="HZ",
-        help=f"closed-loop bandwidth [Hz] (default {DEFAULT_BANDWIDTH_HZ:g}, lowered per "
-        "controller where a check at the sample time demands it; a bandwidth given is kept "
-        "and its risks warned of; docs/tuning.md)",
-    )
-    parser.add_argument(
-        "--dt", type=float, default=1e-3, metavar="S", help="sample time [s] (default 0.001)"
-    )
-    parser.add_argument(
-        "--velocity-limit",
-        metavar="V",
-        help="sample velocities in +-V [rad/s or m/s] instead of the URDF limits, for the "
-        "Coriolis and friction bounds (one value or one per joint, comma separated)",
-    )
+    add_gain_rule_options(parser)
     out = parser.add_mutually_exclusive_group()
     out.add_argument(
         "--toml", action="store_true", help="print [controllers.NAME] tables for a scenario"
@@ -222,14 +199,10 @@ def run(args) -> int:
         _table_labels(specs)  # a clash is refused before the arm is sampled
     robot = robot_from_args(args)
     vlim = parse_number_list(args.velocity_limit, "--velocity-limit")
-    try:
+    with velocity_limit_named(args):
         rule = checked_gains(
             robot, specs, bandwidth=args.bandwidth, dt=args.dt, velocity_limits=vlim
         )
-    except InputError as exc:
-        if vlim is None or not str(exc).startswith("velocity limit"):
-            raise
-        raise InputError(f"--velocity-limit {args.velocity_limit}: {exc}") from None
     scales, gains = rule.scales, rule.gains
     asked = "given" if rule.bandwidth_explicit else "the default"
     header = (

@@ -18,12 +18,18 @@ import shlex
 import sys
 from pathlib import Path
 
-from ..analysis.gains import DEFAULT_BANDWIDTH_HZ
 from ..errors import InputError
 from ..io import check_output_file
 from ..studies.scenarios.template import scenario_template
 from ..targets import Targets
-from ._common import add_robot_arguments, lock_items, parse_number_list, write_atomic
+from ._common import (
+    add_gain_rule_options,
+    add_robot_arguments,
+    lock_items,
+    parse_number_list,
+    velocity_limit_named,
+    write_atomic,
+)
 
 __all__ = ["HELP", "NAME", "ORDER", "add_arguments", "run"]
 
@@ -34,34 +40,9 @@ ORDER = 15
 
 def add_arguments(parser) -> None:
     add_robot_arguments(parser)
-    parser.add_argument(
-        "--controller",
-        "-c",
-        action="append",
-        default=None,
-        metavar="NAME",
-        help="controller spec (repeatable; default: every controller with a gain rule)",
-    )
-    parser.add_argument(
-        "--bandwidth",
-        type=float,
-        default=None,
-        metavar="HZ",
-        help=f"closed-loop bandwidth of the gain rule [Hz] (default {DEFAULT_BANDWIDTH_HZ:g}, "
-        "lowered per controller where a check at the sample time demands it; a bandwidth "
-        "given is kept and its risks reported)",
-    )
-    parser.add_argument(
-        "--dt", type=float, default=1e-3, metavar="S", help="sample time [s] (default 0.001)"
-    )
+    add_gain_rule_options(parser)
     parser.add_argument(
         "--duration", type=float, default=10.0, metavar="S", help="simulated time [s] (default 10)"
-    )
-    parser.add_argument(
-        "--velocity-limit",
-        metavar="V",
-        help="the gain rule bounds the Coriolis and friction terms at +-V [rad/s or m/s] "
-        "instead of the URDF limits (one value or one per joint, comma separated; as gains)",
     )
     parser.add_argument(
         "--name", default=None, help="the scenario's name (default: the robot's name)"
@@ -118,9 +99,9 @@ def _check_out(args) -> Path:
     return out
 
 
-def run(args) -> int:
-    out = None if args.out is None else _check_out(args)
-    text = scenario_template(
+def _template(args, out) -> str:
+    """The scenario text of ``args`` (``out``: the checked ``--out`` file, or None)."""
+    return scenario_template(
         args.robot,
         locked_joints=lock_items(args.lock),
         package_dirs=args.package_dir,
@@ -134,6 +115,12 @@ def run(args) -> int:
         command=_command(args),
         velocity_limits=parse_number_list(args.velocity_limit, "--velocity-limit"),
     )
+
+
+def run(args) -> int:
+    out = None if args.out is None else _check_out(args)
+    with velocity_limit_named(args):
+        text = _template(args, out)
     if out is None:
         sys.stdout.write(text)
         return 0

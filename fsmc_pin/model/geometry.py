@@ -31,10 +31,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InputError
-from .loading import placeholder_prefixes
 from .meshes import mesh_file, mesh_search_dirs
 from .urdf import build_model, build_reduced, native_output_captured
-from .urdf_checks import read_urdf
+from .urdf_checks import read_urdf, urdf_text
 
 __all__ = ["RobotGeometry", "geometry_models", "robot_geometry"]
 
@@ -145,9 +144,7 @@ def _with_placeholders(root: ET.Element, refs: list[_MeshRef], missing: set[str]
             ref.parent.remove(ref.element)
             ref.element = ET.Element(placeholder.tag, placeholder.attrib)
             ref.parent.insert(index, ref.element)
-    for prefix in placeholder_prefixes(root):
-        ET.register_namespace(prefix, f"urn:fsmc-pin:undeclared:{prefix}")
-    return ET.tostring(root, encoding="unicode")
+    return urdf_text(root)
 
 
 def _root(robot) -> ET.Element:

@@ -8,7 +8,6 @@ Robot class stays about the robot.
 from __future__ import annotations
 
 import warnings
-import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,12 +26,11 @@ from .urdf import (
     reduced_model,
     urdf_joint_dynamics,
 )
-from .urdf_checks import read_urdf, validate_urdf
+from .urdf_checks import read_urdf, urdf_text, validate_urdf
 
 __all__ = [
     "ModelParts",
     "RobotModelWarning",
-    "placeholder_prefixes",
     "plausibility_warnings",
     "read_model",
 ]
@@ -78,39 +76,23 @@ def read_model(
     except RobotModelError as exc:
         raise RobotModelError(f"{path}: {exc}") from None
     root, notes = read_urdf(path)
-    report = apply_repairs(root, chosen, path, package_dirs)
+    report, trouble = apply_repairs(root, chosen, path, package_dirs)
     for line in notes + report:
         warnings.warn(line, RobotModelWarning, stacklevel=3)
     try:
         info = validate_urdf(path, root, locked=locked)
     except RobotModelError as exc:
         # A repair that could not do its work says why in the refusal (its one line).
-        trouble = [ln.partition(": repair ")[2] for ln in report if "could not use" in ln]
         if not trouble:
             raise
         raise RobotModelError(f"{exc}; repair {'; '.join(trouble)}") from None
-    xml = None
-    if report:
-        for prefix in placeholder_prefixes(root):
-            ET.register_namespace(prefix, f"urn:fsmc-pin:undeclared:{prefix}")
-        xml = ET.tostring(root, encoding="unicode")
+    xml = urdf_text(root) if report else None
     dynamics = urdf_joint_dynamics(info)
     locked = check_locks(info, locked)  # with <mimic> followers at their leader's value
     model = reduced_model(build_model(path, xml=xml), locked, path)
     check_urdf_friction(dynamics, path)
     viscous, coulomb = joint_friction(model, dynamics)
     return ModelParts(model, viscous, coulomb, locked, [r.spec for r in chosen], report, xml)
-
-
-def placeholder_prefixes(root: ET.Element) -> set[str]:
-    """The undeclared XML prefixes :func:`~.urdf_checks.read_urdf` declared in ``root``."""
-    marker = "{urn:fsmc-pin:undeclared:"
-    found = set()
-    for el in root.iter():
-        for name in [el.tag, *el.attrib]:
-            if isinstance(name, str) and name.startswith(marker):
-                found.add(name[len(marker) :].partition("}")[0])
-    return found
 
 
 def plausibility_warnings(robot) -> list[str]:

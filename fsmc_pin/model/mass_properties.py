@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
 from .meshes import mesh_file, mesh_search_dirs
 
@@ -106,31 +107,11 @@ def _mesh_solid(path: Path, scale) -> Solid:
     return Solid(float(props["mass"]), center, np.asarray(props["inertia"], dtype=float), source)
 
 
-def _rotation(rpy) -> np.ndarray:
-    """URDF's fixed-axis roll-pitch-yaw: R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(r),
-        math.sin(r),
-        math.cos(p),
-        math.sin(p),
-        math.cos(y),
-        math.sin(y),
-    )
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
-
-
 def _origin(el: ET.Element) -> tuple[np.ndarray, np.ndarray]:
     origin = el.find("origin")
     xyz = [0.0] * 3 if origin is None else [float(x) for x in origin.get("xyz", "0 0 0").split()]
     rpy = [0.0] * 3 if origin is None else [float(x) for x in origin.get("rpy", "0 0 0").split()]
-    return np.array(xyz), _rotation(rpy)
+    return np.array(xyz), pin.rpy.rpyToMatrix(*rpy)  # URDF's fixed-axis roll-pitch-yaw
 
 
 def geometry_solids(link: ET.Element, package_dirs) -> tuple[list, list]:

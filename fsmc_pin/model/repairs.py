@@ -279,6 +279,7 @@ def _inertia_from_geometry(links, repair, ctx) -> list[str]:
         lines.append(f"mass properties from the geometry at {how} {_listed(changed)}")
     if problems:
         lines.append("could not use " + "; ".join(problems))
+        ctx["trouble"].append(f"{repair.spec}: {lines[-1]}")
     return lines
 
 
@@ -293,11 +294,7 @@ def _missing_limit(attr: str):
                     changed.append(joint.get("name"))
         if not changed:
             return []
-        head = ", ".join(changed[:8]) + (
-            f" and {len(changed) - 8} more" if len(changed) > 8 else ""
-        )
-        n = len(changed)
-        return [f"set the {attr} limit to {repair.value:g} on {n} joint{'s' * (n != 1)}: {head}"]
+        return [f"set the {attr} limit to {repair.value:g} {_listed(changed, noun='joint')}"]
 
     return apply
 
@@ -313,26 +310,32 @@ _APPLY = {
 }
 
 
-def _listed(items: list[str], most: int = 8) -> str:
+def _listed(items: list[str], most: int = 8, noun: str = "link") -> str:
+    """``"on 2 links: a, b"``, the first ``most`` items named."""
     head = ", ".join(items[:most])
     more = f" and {len(items) - most} more" if len(items) > most else ""
-    return f"on {len(items)} link{'s' if len(items) != 1 else ''}: {head}{more}"
+    return f"on {len(items)} {noun}{'s' if len(items) != 1 else ''}: {head}{more}"
 
 
-def apply_repairs(root: ET.Element, repairs, path: Path, package_dirs) -> list[str]:
+def apply_repairs(
+    root: ET.Element, repairs, path: Path, package_dirs
+) -> tuple[list[str], list[str]]:
     """Apply ``repairs`` (from :func:`parse_repairs`) to the parsed URDF ``root``, in place.
 
     Returns
     -------
-    list of str
-        One line per repair that changed something: ``"FILE: repair NAME:
-        what it did to which links"``.
+    report : list of str
+        One line per repair that changed something (or could not use
+        something): ``"FILE: repair NAME: what it did to which links"``.
+    trouble : list of str
+        ``"NAME: could not use ..."`` for each repair that could not do all
+        its work (a mesh not found), for the refusal that may follow.
     """
     welded = welded_links(root)
     moving = [link for link in root.findall("link") if link.get("name") not in welded]
-    ctx = {"package_dirs": list(package_dirs), "root": root}
+    ctx = {"package_dirs": list(package_dirs), "root": root, "trouble": []}
     lines = []
     for repair in repairs:
         for text in _APPLY[repair.name](moving, repair, ctx):
             lines.append(f"{path}: repair {repair.spec}: {text}")
-    return lines
+    return lines, ctx["trouble"]

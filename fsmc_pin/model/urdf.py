@@ -379,8 +379,7 @@ def build_reduced(full: pin.Model, locked: Mapping[str, float | None], geometry_
     ids = [full.getJointId(n) for n in locked]
     q = lock_configuration(full, locked)
     if geometry_models is None:
-        out = pin.buildReducedModel(full, ids, q)
-        model = out
+        out = model = pin.buildReducedModel(full, ids, q)
     else:
         out = pin.buildReducedModel(full, list(geometry_models), ids, q)
         model = out[0]

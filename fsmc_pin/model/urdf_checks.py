@@ -47,11 +47,14 @@ __all__ = [
     "inertia_faults",
     "inertia_matrix",
     "read_urdf",
+    "urdf_text",
     "validate_urdf",
     "welded_links",
 ]
 
 _MOVING = ("revolute", "continuous", "prismatic")
+# The namespace read_urdf declares an undeclared prefix P under: this, then P.
+_PLACEHOLDER_NS = "urn:fsmc-pin:undeclared:"
 _INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 # Relative slack of the inertia checks (URDFs exported from CAD round their digits).
 _INERTIA_RTOL = 1e-6
@@ -119,7 +122,7 @@ def read_urdf(path: Path) -> tuple[ET.Element, list[str]]:
         error = exc
     prefixes = _undeclared_prefixes(text)
     if "unbound prefix" in str(error) and prefixes:
-        declared = " ".join(f'xmlns:{p}="urn:fsmc-pin:undeclared:{p}"' for p in prefixes)
+        declared = " ".join(f'xmlns:{p}="{_PLACEHOLDER_NS}{p}"' for p in prefixes)
         patched = re.sub(r"<robot\b", "<robot " + declared, text, count=1)
         try:
             root = ET.fromstring(patched)
@@ -133,6 +136,21 @@ def read_urdf(path: Path) -> tuple[ET.Element, list[str]]:
             )
             return root, notes
     raise RobotModelError(f"{path}: malformed XML ({error})") from None
+
+
+def urdf_text(root: ET.Element) -> str:
+    """The URDF text of a parsed (possibly repaired) ``root`` from :func:`read_urdf`.
+
+    Prefixes it declared under placeholder namespaces are written back with
+    their own names, so that urdfdom reads the text as it read the file.
+    """
+    marker = "{" + _PLACEHOLDER_NS
+    for el in root.iter():
+        for name in [el.tag, *el.attrib]:
+            if isinstance(name, str) and name.startswith(marker):
+                prefix = name[len(marker) :].partition("}")[0]
+                ET.register_namespace(prefix, _PLACEHOLDER_NS + prefix)
+    return ET.tostring(root, encoding="unicode")
 
 
 def _undeclared_prefixes(text: str) -> list[str]:

@@ -485,12 +485,8 @@ def _metadata(plant, controller, scenario, options, saturation, wall, label=None
         "joint_types": plant.joint_types,
         # [rad or m]; None: no limit (continuous joints). For the limit-excursion metric.
         "position_limits": {
-            "lower": [
-                None if not math.isfinite(x) else float(x) for x in position_bounds(plant)[0]
-            ],
-            "upper": [
-                None if not math.isfinite(x) else float(x) for x in position_bounds(plant)[1]
-            ],
+            side: [None if not math.isfinite(x) else float(x) for x in bound]
+            for side, bound in zip(("lower", "upper"), position_bounds(plant))
         },
         "robot": {
             "spec": plant.name,
