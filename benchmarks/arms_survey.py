@@ -50,8 +50,12 @@ hanging or crashing never stops the others.
 
 Output: a Markdown table on stdout (arm, package==version, file, nv, locked
 joints, check, init (with the number of warning lines it printed), one column
-per built-in controller: ok / diverged / error / -, view HTML size, repairs,
-notes), then the first fault message of every failing step of every arm,
+per built-in controller: its error ratio where it ran to the end (the largest
+``max_t |e_i| / A_i`` over the joints, ``A_i`` the reference's amplitude: below 1,
+the error stayed smaller than the motion asked for; ``ok`` where it is not known)
+/ diverged / error / -, view HTML size, repairs, notes), a table per controller
+(runs, divergences, error ratios above 1 and 3, the median), then the first
+fault message of every failing step of every arm,
 verbatim (the cache folder shown as ``<cache>``), the repair lines the CLI
 printed, and any internal error (exit status 3, or a traceback on stderr: a
 bug of the CLI) with its command line. ``--markdown FILE`` also writes them to
@@ -75,6 +79,7 @@ import re
 import shlex
 import shutil
 import signal
+import statistics
 import subprocess
 import sys
 import tarfile
@@ -599,6 +604,7 @@ def survey_arm(
             res["duration"] = text.get("duration")
             res["dt"] = text.get("simulation", {}).get("dt")
             res["substeps"] = text.get("simulation", {}).get("substeps")
+            res["amplitude"] = _amplitude(text.get("reference", {}))
         except (OSError, tomllib.TOMLDecodeError) as exc:
             res["faults"].append(("scenario", f"the scenario is not TOML: {exc}"))
 
@@ -672,6 +678,25 @@ def _labels(scenario: Path) -> list[str]:
         return []
 
 
+def _amplitude(reference: dict) -> list[float] | None:
+    """Per joint, the sum of the reference's sine amplitudes [rad or m] (None: no multisine)."""
+    terms, offset = reference.get("terms"), reference.get("offset")
+    if not terms or offset is None:
+        return None
+    amp = [0.0] * len(offset)
+    for j, a, *_ in terms:
+        amp[int(j)] += abs(float(a))
+    return amp
+
+
+def error_ratio(res: dict, s: dict) -> float | None:
+    """max over joints of max_t |e_i| / A_i: the run's largest error over the motion asked."""
+    amp, err = res.get("amplitude"), s.get("max_abs_error")
+    if not amp or not err or len(amp) != len(err):
+        return None
+    return max(e / a for e, a in zip(err, amp) if a > 0)
+
+
 def _fill(res: dict, summary: dict, results: dict) -> None:
     for label, s in summary["controllers"].items():
         name = s.get("controller", label)
@@ -685,7 +710,10 @@ def _fill(res: dict, summary: dict, results: dict) -> None:
             res["faults"].append((f"run:{key}", f"{res['controllers'][key]}: {msg}"))
         res.setdefault("metrics", {})[key] = {
             k: s.get(k) for k in ("diverged", "saturated", "engine", "wall_time_s") if k in s
-        } | {"max_rms": max(s["rms"]) if s.get("rms") else None}
+        } | {
+            "max_rms": max(s["rms"]) if s.get("rms") else None,
+            "error_ratio": None if s.get("diverged") else error_ratio(res, s),
+        }
         if s.get("result_file") and not s.get("diverged"):
             results[key] = s["result_file"]
 
@@ -706,6 +734,34 @@ def shorten(text: str, cache: Path, n: int) -> str:
     text = text.replace(str(cache.resolve()), "<cache>").replace(str(cache), "<cache>")
     text = text.replace("|", "\\|")
     return text if len(text) <= n else text[: n - 1] + "…"
+
+
+def _cell(r: dict, label: str) -> str:
+    """A controller's cell: its error ratio where it ran (:func:`error_ratio`), else its state."""
+    state = r["controllers"].get(label, "-")
+    ratio = r.get("metrics", {}).get(label, {}).get("error_ratio")
+    return f"{ratio:.2g}" if state == "ok" and ratio is not None else state
+
+
+def tracking_summary(rows: list[dict], builtins: list[str]) -> list[str]:
+    """Per controller: runs, diverged, and runs whose error ratio exceeds 1 (and 3)."""
+    out = [
+        "| controller | ran | diverged | error ratio > 1 | error ratio > 3 | median ratio |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in builtins:
+        ran = [r for r in rows if r["controllers"].get(c) in ("ok", "diverged")]
+        ratios = [
+            r["metrics"][c]["error_ratio"]
+            for r in ran
+            if r["controllers"][c] == "ok" and r.get("metrics", {}).get(c, {}).get("error_ratio")
+        ]
+        median = f"{statistics.median(ratios):.2g}" if ratios else "-"
+        out.append(
+            f"| {c} | {len(ran)} | {sum(r['controllers'][c] == 'diverged' for r in ran)} | "
+            f"{sum(x > 1 for x in ratios)} | {sum(x > 3 for x in ratios)} | {median} |"
+        )
+    return out
 
 
 def markdown(
@@ -765,7 +821,7 @@ def markdown(
             ", ".join(r["locks"]) or "-",
             shorten(str(r["check"]), cache, 40),
             init,
-            *[r["controllers"].get(c, "-") for c in builtins],
+            *[_cell(r, c) for c in builtins],
             "-"
             if r["view_mb"] is None
             else f"{r['view_mb']:.1f}"
@@ -774,6 +830,8 @@ def markdown(
             "; ".join(notes) or "-",
         ]
         out.append("| " + " | ".join(cells) + " |")
+    out += ["", "Per controller (error ratio: the run's largest |e_i| over A_i):", ""]
+    out += tracking_summary(rows, builtins)
     out += ["", "First message of each failing step (verbatim, shortened):", ""]
     for r in rows:
         steps_of: dict[str, list[str]] = {}

@@ -285,19 +285,22 @@ def test_friction_over_compensation_of_the_computed_torque_is_its_closed_form(fl
     assert np.abs(run(12.0).q[-100:]).max() < 1e-3
 
 
-def test_paper_arms_keep_their_gains_but_the_tdc_bandwidth(capsys):
+def test_paper_arms_keep_their_gains_tdc_included(capsys):
     # The two-link arm's M depends on q2 only: mu_max = sup over q2 of the largest eigenvalue
-    # of M^-1 Mbar (a fine grid), on a plant 15 % lighter mu_max / (1 - e) < 2 / (1 + omega dt):
-    # omega dt < 2 (1 - e) / mu_max - 1.
+    # of M^-1 Mbar (a fine grid); on a plant 15 % lighter mu_max / (1 - e) < 2 / (1 + omega dt)
+    # at the default 3 Hz, since the rule's c is sized for that bound (the rule before kept mu
+    # under 2 and lowered tdc to 2.4 Hz).
     robot = load_robot("two_link_payload")
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no risk left on the paper's arm
         rule = checked_gains(robot)
     old = gain_scales(robot)
     for spec, entry in rule.controllers.items():
-        if spec != "tdc":
-            assert entry.bandwidth_hz == 3.0 and entry.lowered_from_hz is None, spec
-            assert entry.params == suggest_gains(robot, spec, scales=old), spec
+        assert entry.bandwidth_hz == 3.0 and entry.lowered_from_hz is None, spec
+        plain = suggest_gains(robot, spec, scales=old)
+        assert entry.params.keys() == plain.keys(), spec
+        for key, value in plain.items():  # the searched coupling range moves them by < 1e-6
+            np.testing.assert_allclose(entry.params[key], value, rtol=1e-6, err_msg=spec)
     mbar = np.diag(rule.gains["tdc"]["mbar"])
     lo, hi = robot.position_limits
     mu = max(
@@ -306,8 +309,7 @@ def test_paper_arms_keep_their_gains_but_the_tdc_bandwidth(capsys):
         ).real.max()
         for q2 in np.linspace(lo[1], hi[1], 2001)
     )
-    x = 2.0 * (1.0 - MODEL_ERROR) / mu - 1.0
-    assert rule.controllers["tdc"].bandwidth_hz == floor_bandwidth(x / (2 * math.pi * 1e-3))
+    assert mu / (1.0 - MODEL_ERROR) < 2.0 / (1.0 + 2 * math.pi * 3.0 * 1e-3)
 
 
 def _largest(robot, pose, diag):
@@ -382,13 +384,16 @@ def test_kinova_pd_has_no_bandwidth_for_both_the_sampled_loop_and_gravity():
     assert "no bandwidth passes both" in grav.hint and "no bandwidth passes both" in entry.reason
 
 
-def test_kinova_tdc_lag_lowers_its_bandwidth_and_the_sample_rate_side_is_a_risk():
+def test_kinova_tdc_lag_lowers_its_bandwidth_and_the_sample_rate_side_holds():
+    # Mbar's c is sized for the coupling range the checks' search finds and for the sampled
+    # loop's bound 4 / (2 + kd dt): the sample-rate side holds with no warning (the rule
+    # before kept mu under 2, and the searched mu on a lighter plant was 2.23).
     robot = load_robot("kinova")
-    with pytest.warns(GainRiskWarning, match="tdc: sampled TDC loop, sample-rate side"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
         rule = checked_gains(robot, ["tdc"])
     entry = rule.controllers["tdc"]
-    first = gain_scales(robot)
-    mbar = suggest_gains(robot, "tdc", scales=first)["mbar"]
+    mbar = suggest_gains(robot, "tdc", scales=rule.scales)["mbar"]  # at 3 Hz, as checked first
     by_name = {c.name: c for c in entry.checks}
     lag = by_name["tdc_lag"]
     m = np.linalg.solve(robot.mass_matrix(robot.configuration(np.asarray(lag.pose))), np.diag(mbar))
@@ -396,8 +401,10 @@ def test_kinova_tdc_lag_lowers_its_bandwidth_and_the_sample_rate_side_is_a_risk(
     # 2 x / (x + 4) < m1  <=>  x < 4 m1 / (2 - m1), x = omega dt.
     expect = floor_bandwidth(4 * m1 / (2 - m1) / (2 * math.pi * 1e-3))
     assert entry.bandwidth_hz == expect and lag.passed
-    assert not by_name["tdc_nyquist"].passed and by_name["tdc_nyquist"].max_bandwidth_hz is None
-    assert 0 < 1 - by_name["tdc_contraction"].value < 1e-3  # the contraction margin: tiny
+    assert by_name["tdc_nyquist"].passed and by_name["tdc_contraction"].passed
+    nyq = by_name["tdc_nyquist"]
+    mu = _largest(robot, nyq.pose, entry.params["mbar"]) / (1 - MODEL_ERROR)
+    assert mu < 4 / (2 + 2 * 2 * math.pi * entry.bandwidth_hz * 1e-3)
 
 
 def test_gains_cli_says_what_it_lowered_and_warns_of_the_rest(capsys):

@@ -19,7 +19,7 @@ from fsmc_pin.analysis.gains import gain_scales, has_gain_rule
 from fsmc_pin.cli import main
 from fsmc_pin.control import Controller, available_controllers, make_controller
 from fsmc_pin.control.gain_rule import BOUNDARY_LAYER_RHO, MODEL_ERROR
-from fsmc_pin.errors import GainError
+from fsmc_pin.errors import GainError, InputError
 from fsmc_pin.studies.scenarios import load_scenario
 
 if sys.version_info >= (3, 11):
@@ -205,17 +205,20 @@ def test_gains_table_json_and_bad_inputs(capsys):
         assert len(err) == 1 and what in err[0] and err[0].startswith("fsmc-pin gains: error:")
 
 
-def test_tdc_inertia_estimate_minimises_the_worst_contraction(one_joint):
-    # Mbar = c diag(I_min), c minimizing the worst spectral radius of I - M_plant^-1 Mbar
-    # over the sampled workspace and plants whose M is up to MODEL_ERROR lighter or
-    # heavier: a brute-force minimum over c must reproduce it. One joint, constant M:
-    # the radius is |1 - c / f| for f in [1 - e, 1 + e], smallest at c = 2 / (1/(1+e) + 1/(1-e)).
-    e = MODEL_ERROR
-    one = gain_scales(one_joint, bandwidth=3.0)
-    c_one = 2.0 / (1.0 / (1.0 + e) + 1.0 / (1.0 - e))
+def test_tdc_inertia_estimate_contracts_inside_the_sampled_loop_bound(one_joint):
+    # Mbar = c diag(I_min), c = B / (1/(1+e) + 1/(1-e)) on one joint of constant M, with
+    # B = 4 / (2 + kd dt) the sampled TDC loop's bound on mu (B = 2 would minimize the worst
+    # spectral radius of I - M_plant^-1 Mbar over plants up to MODEL_ERROR lighter or
+    # heavier); on two joints a brute-force minimax over c lies within B / 2 of the rule's.
+    e, dt = MODEL_ERROR, 1e-3
+    one = gain_scales(one_joint, bandwidth=3.0, dt=dt)
+    bound = 4.0 / (2.0 + 2.0 * one.bandwidth_rad_s * dt)
+    c_one = bound / (1.0 / (1.0 + e) + 1.0 / (1.0 - e))
     np.testing.assert_allclose(
         suggest_gains(one_joint, "tdc")["mbar"], c_one * one.inertia_min, rtol=1e-9
     )
+    # the lighter plant's mu = c / (1 - e) stays below the bound
+    assert c_one / (1.0 - e) < bound
     robot = load_robot("two_link_payload")
     s = gain_scales(robot, samples=200)
     mbar = np.asarray(suggest_gains(robot, "tdc", scales=s)["mbar"])
@@ -224,15 +227,19 @@ def test_tdc_inertia_estimate_minimises_the_worst_contraction(one_joint):
     Ms = [robot.mass_matrix(robot.configuration(rng.uniform(lo, hi))) for _ in range(200)]
     D = np.diag(s.inertia_min)
 
+    def mus(c):
+        return np.concatenate([np.linalg.eigvals(c * np.linalg.solve(f * M, D)).real
+                               for M in Ms for f in (1.0 - e, 1.0 + e)])  # fmt: skip
+
     def worst(c):
-        return max(np.abs(np.linalg.eigvals(np.eye(2) - c * np.linalg.solve(f * M, D))).max()
-                   for M in Ms for f in (1.0 - e, 1.0 + e))  # fmt: skip
+        return np.abs(1.0 - mus(c)).max()
 
     cs = np.linspace(0.05, 1.0, 400)
     best = cs[np.argmin([worst(c) for c in cs])]
     c_rule = float(mbar[0] / s.inertia_min[0])
     np.testing.assert_allclose(mbar, c_rule * s.inertia_min, rtol=1e-12)
-    assert abs(c_rule - best) < 0.02 and worst(c_rule) < 1.0
+    assert abs(c_rule - bound / 2 * best) < 0.02 and worst(c_rule) < 1.0
+    assert mus(c_rule).max() < 4.0 / (2.0 + 2.0 * s.bandwidth_rad_s * s.dt)
 
 
 def test_gains_velocity_limit_sets_the_sampled_speeds(capsys):
@@ -254,3 +261,58 @@ def test_gains_velocity_limit_sets_the_sampled_speeds(capsys):
     assert main(["gains", "two_link_payload", "--velocity-limit", "1,2,3"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--velocity-limit 1,2,3" in err and "2 values" in err
+
+
+def test_a_disturbance_bound_is_added_to_every_switching_gain(one_joint):
+    plain = gain_scales(one_joint, bandwidth=2.0)
+    bound = gain_scales(one_joint, bandwidth=2.0, disturbance_bound=0.25)
+    np.testing.assert_allclose(bound.disturbance_max, [0.25])
+    assert plain.disturbance_max is None
+    for name, key in (("smc", "k"), ("smc_bl", "k"), ("ismc", "k"), ("fsmc", "k")):
+        a = np.asarray(suggest_gains(one_joint, name, scales=plain)[key], dtype=float)
+        b = np.asarray(suggest_gains(one_joint, name, scales=bound)[key], dtype=float)
+        np.testing.assert_allclose(b - a, 0.25, rtol=1e-9, err_msg=name)
+    for bad in (-1.0, float("nan"), [1.0, 2.0], "x"):
+        with pytest.raises(InputError, match="disturbance bound"):
+            gain_scales(one_joint, disturbance_bound=bad)
+
+
+def test_gains_cli_takes_a_disturbance_bound(capfd):
+    capfd.readouterr()
+    assert main(["gains", "two_link_payload", "-c", "smc", "--json"]) == 0
+    plain = json.loads(capfd.readouterr().out)
+    argv = ["gains", "two_link_payload", "-c", "smc", "--json", "--disturbance-bound", "5"]
+    assert main(argv) == 0
+    doc = json.loads(capfd.readouterr().out)
+    assert doc["disturbance_bound"] == [5.0, 5.0]
+    k0, k1 = plain["controllers"]["smc"]["k"], doc["controllers"]["smc"]["k"]
+    np.testing.assert_allclose(np.asarray(k1) - np.asarray(k0), 5.0, rtol=1e-6)
+    assert main(["gains", "two_link_payload", "--disturbance-bound", "-3"]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--disturbance-bound -3" in err[0]
+
+
+def test_the_boundary_layer_holds_the_sampled_bound_in_every_direction():
+    # ur5: joints of unlike inertias (I_min from 0.017 to 1.25 kg m^2). With phi_i =
+    # rho k_i dt / m_i, m = GainScales.layer_inertia, dt M(q)^-1 diag(k / phi) has every
+    # eigenvalue at most 1 / rho on poses the rule never sampled, and the heavy shoulder's
+    # layer follows its own inertia instead of the lightest direction's m_min.
+    from fsmc_pin.control.gain_rule import BOUNDARY_LAYER_RHO
+
+    robot = load_robot("ur5")
+    s = gain_scales(robot, seed=3)
+    params = suggest_gains(robot, "smc_bl", scales=s)
+    gain = np.asarray(params["k"]) / np.asarray(params["phi"])
+    rng = np.random.default_rng(11)
+    lo, hi = robot.position_limits
+    worst = 0.0
+    for q in rng.uniform(np.maximum(lo, -3), np.minimum(hi, 3), (300, robot.nv)):
+        m_inv = np.linalg.inv(robot.mass_matrix(q))
+        worst = max(worst, np.linalg.eigvals(s.dt * m_inv @ np.diag(gain)).real.max())
+    assert worst <= 1 / BOUNDARY_LAYER_RHO * 1.05
+    heavy = int(np.argmax(s.inertia_min))
+    assert s.layer_inertia[heavy] >= 5 * s.eig_min
+    shared = BOUNDARY_LAYER_RHO * np.asarray(params["k"]) * s.dt / s.eig_min
+    assert params["phi"][heavy] <= shared[heavy] / 5
+    # no joint's layer is thicker than the shared m_min's by more than the rescaling
+    assert np.all(s.layer_inertia >= 0.5 * s.eig_min)

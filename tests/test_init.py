@@ -332,3 +332,74 @@ def test_bad_input_is_one_line(args, match, capfd):
     assert code == 2 and out == ""
     assert len(lines) == 1 and lines[0].startswith("fsmc-pin init: error: "), err
     assert re.search(match, lines[0]), lines[0]
+
+
+def fast_urdf(path):
+    """The mimic arm's two joints with a URDF that allows 1000 rad/s (as TriFinger's does)."""
+    body = [
+        '<link name="base"/>',
+        _link("upper", 1.0, 0.2, 0.02, 0.002),
+        _link("fore", 0.6, 0.15, 0.008, 0.001),
+        _joint("shoulder", "revolute", "base", "upper", 0, "0 1 0", -1.5, 1.5, 20, 1000),
+        _joint("elbow", "revolute", "upper", "fore", 0.4, "0 1 0", -2.0, 2.0, 10, 1000),
+    ]
+    path.write_text('<?xml version="1.0"?><robot name="fast_arm">' + "".join(body) + "</robot>")
+    return path
+
+
+def test_the_velocity_box_is_the_references_speed_not_the_urdfs(tmp_path):
+    from fsmc_pin.studies.scenarios.template_arm import SPEED_FACTOR
+
+    urdf = fast_urdf(tmp_path / "fast.urdf")
+    plan = scenario_plan(str(urdf), controllers=["smc", "fsmc"])
+    # Independently: the reference's peak speed is sum |A omega| of its terms at time scale 1.
+    peak = np.zeros(2)
+    for j, a, w, _ in plan.terms:
+        peak[j] += abs(a * w) / plan.time_scale
+    box = plan.rule.scales.velocity_limit
+    np.testing.assert_allclose(box, SPEED_FACTOR * peak.max(), rtol=1e-3)
+    assert "reference's peak speed" in plan.velocity_source
+    urdf_box = scenario_plan(str(urdf), controllers=["smc", "fsmc"], velocity_limits="urdf")
+    np.testing.assert_allclose(urdf_box.rule.scales.velocity_limit, [1000.0, 1000.0])
+    # The Coriolis bound grows as the box squared: the URDF's box gives a switching gain
+    # far above the reference's (and above the effort limits).
+    k_ref, k_urdf = plan.gains["smc"]["k"], urdf_box.gains["smc"]["k"]
+    assert np.all(np.asarray(k_urdf) > 100 * np.asarray(k_ref))
+    # A box given is kept.
+    given = scenario_plan(str(urdf), controllers=["smc"], velocity_limits=[0.7, 0.9])
+    np.testing.assert_allclose(given.rule.scales.velocity_limit, [0.7, 0.9])
+
+
+def test_init_velocity_limit_urdf_on_the_command_line(tmp_path, capfd):
+    urdf = fast_urdf(tmp_path / "fast.urdf")
+    code, out, err = _init([urdf, "-c", "smc", "--velocity-limit", "urdf"], capfd)
+    assert code == 0, err
+    assert "(the URDF's velocity limits)" in " ".join(out.replace("#", " ").split())
+    code, out, _ = _init([urdf, "-c", "smc"], capfd)
+    assert code == 0 and "reference's peak speed" in " ".join(out.replace("#", " ").split())
+
+
+def test_every_switching_gain_covers_the_disturbance_init_writes():
+    # ur5's wrists and gen3lite-like light links: the model-based k alone is below 3 %
+    # of the effort limit; the rule is given the disturbance and covers it.
+    specs = ["smc", "smc_bl", "ismc", "fsmc"]
+    plan = scenario_plan("ur5", controllers=specs)
+    for spec in specs:
+        k = np.asarray(plan.gains[spec]["k"], dtype=float)
+        assert np.all(k >= plan.disturbance), spec
+    np.testing.assert_allclose(plan.rule.scales.disturbance_max, plan.disturbance, rtol=0.02)
+
+
+def test_the_disturbance_cap_uses_the_joints_smallest_inertia(tmp_path):
+    from fsmc_pin.analysis.gains import gain_scales
+
+    urdf = fast_urdf(tmp_path / "fast.urdf")
+    plan = scenario_plan(str(urdf), controllers=["pd"])
+    scales = gain_scales(plan.robot, bandwidth=plan.rule.controllers["pd"].bandwidth_hz)
+    amp = np.zeros(2)
+    for j, a, _, _ in plan.terms:
+        amp[j] += abs(a)
+    w = scales.bandwidth_rad_s
+    cap = 0.5 * amp * scales.inertia_min * w * w
+    assert np.all(plan.disturbance <= cap * 1.01)
+    assert np.all(plan.disturbance <= 0.03 * plan.robot.effort_limits + 1e-9)

@@ -374,3 +374,36 @@ def test_a_limit_without_effort_names_the_repair_that_then_gives_one(tmp_path):
     ]
     with pytest.raises(RobotModelError, match="give missing_velocity=V"):
         parse_repairs(["missing_velocity"])
+
+
+def test_init_refuses_effort_limits_that_cannot_do_the_task_and_names_bound_effort(tmp_path):
+    # Two 1 kg links: the shoulder's gravity torque (about 1.96 N m at 0.1 m + 0.3 m of lever
+    # away from upright) is far above an effort limit of 0.05 N m.
+    from fsmc_pin.studies.scenarios.template import scenario_plan
+
+    path = _arm(tmp_path, {"l1": _inertial(1.0), "l2": _inertial(1.0)})
+    text = open(path).read().replace(' effort="50"', ' effort="0.05"')
+    open(path, "w").write(text)
+    with pytest.raises(RobotModelError) as info:
+        scenario_plan(path, controllers=["pd"])
+    msg = str(info.value)
+    assert "its effort limits cannot do the task: joint" in msg and "\n" not in msg
+    value = re.search(r"repair bound_effort=([0-9.e+-]+) ", msg).group(1)
+    # The repair named then works: the limits are raised, reported, and init plans the task.
+    robot, notes = _load(path, [f"bound_effort={value}"])
+    assert robot.effort_limits.tolist() == [float(value)] * 2
+    assert notes == [
+        f"{path}: repair bound_effort={float(value):g}: raised the effort limit to "
+        f"{float(value):g} on 2 joints: j1 (was 0.05), j2 (was 0.05)"
+    ]
+    plan = scenario_plan(path, controllers=["pd"], repairs=[f"bound_effort={value}"])
+    # Independently: the reference's inverse dynamics stays within the new limits.
+    qd, vd, ad = plan.reference().sample(np.linspace(0, 6.3, 200))
+    tau = [np.abs(robot.inverse_dynamics(q, v, a)) for q, v, a in zip(qd, vd, ad)]
+    assert np.max(tau) + plan.disturbance.max() <= float(value)
+
+
+def test_bound_effort_leaves_larger_limits_alone(tmp_path):
+    path = _arm(tmp_path, {"l1": _inertial(1.0), "l2": _inertial(1.0)})
+    robot, notes = _load(path, ["bound_effort=20"])  # the file's 50 N m stay
+    assert robot.effort_limits.tolist() == [50.0, 50.0] and notes == []

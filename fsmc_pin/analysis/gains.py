@@ -23,12 +23,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .. import limits
 from ..control.gain_rule import DEFAULT_BANDWIDTH_HZ, GainScales
 from ..control.registry import available_controllers, resolve_controller
-from ..errors import FsmcError, GainError, InputError, PluginError, exit_call, user_code_location
-from ._dynamics import RobotDynamics
-from .closed_form import DEFAULT_VELOCITY
+from ..errors import FsmcError, GainError, PluginError, exit_call, user_code_location
+from .arm_scales import DEFAULT_SAMPLES, gain_scales, searched_coupling
 from .gain_checks import (
     ArmProbe,
     GainCheck,
@@ -50,110 +48,6 @@ __all__ = [
     "GainCheck",
     "GainRiskWarning",
 ]
-
-#: States sampled by :func:`gain_scales` (``fsmc-pin check``'s default count).
-DEFAULT_SAMPLES = 1000
-
-
-def _positive(value, what: str, unit: str) -> float:
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise InputError(f"{what} {value!r}: not a number [{unit}]") from None
-    if not (math.isfinite(x) and x > 0):
-        raise InputError(f"{what} {value!r}: must be a positive number [{unit}]")
-    return x
-
-
-def gain_scales(
-    robot,
-    *,
-    bandwidth: float = DEFAULT_BANDWIDTH_HZ,
-    dt: float = 1e-3,
-    samples: int = DEFAULT_SAMPLES,
-    seed: int = 0,
-    velocity_limits=None,
-    default_velocity: float = DEFAULT_VELOCITY,
-) -> GainScales:
-    """The :class:`GainScales` of ``robot``, sampled as ``fsmc-pin check`` samples.
-
-    Parameters
-    ----------
-    robot : Robot
-        The arm (its nominal model).
-    bandwidth : float
-        Closed-loop bandwidth [Hz], at most the Nyquist rate 1/(2 dt) of the
-        sample time; the scales hold omega = 2 pi bandwidth, in rad/s, as
-        ``GainScales.bandwidth_rad_s``.
-    dt : float
-        Controller sample time [s], from :data:`fsmc_pin.limits.MIN_DT_S` to
-        :data:`fsmc_pin.limits.MAX_DT_S`.
-    samples : int
-        States (q, q') drawn uniformly from the joint-limit and velocity boxes
-        (the draws of ``check_properties`` with the same seed).
-    seed : int
-        Seed of ``numpy.random.default_rng``.
-    velocity_limits : array_like, optional
-        Overrides the velocity box [rad/s or m/s].
-    default_velocity : float
-        For joints without a velocity limit [rad/s or m/s].
-
-    Returns
-    -------
-    GainScales
-        Maxima (minima) over the samples, and the smallest eigenvalue of M;
-        |H| and |N q'| also at the velocity box's corner in the orthant of
-        each sample (|H_i| is largest there). These are lower estimates of
-        the suprema, as ``check``'s are.
-    """
-    bw = _positive(bandwidth, "--bandwidth", "Hz")
-    dt = _positive(dt, "--dt", "s")
-    limits.check_dt(dt, f"--dt {dt:.4g}")
-    # A loop sampled every dt cannot act on frequencies above the Nyquist rate
-    # 1/(2 dt): a bandwidth above it gives gains that only make the sampled loop unstable.
-    nyquist = 0.5 / dt
-    if bw > nyquist:
-        raise InputError(
-            f"--bandwidth {bw:.4g}: must be at most the Nyquist rate 1/(2 dt) = {nyquist:.4g} Hz "
-            f"of the sample time dt = {dt:g} s"
-        )
-    if isinstance(samples, bool) or not limits.is_whole(samples) or samples < 1:
-        raise InputError(f"samples={samples!r}: must be an integer >= 1")
-    dyn = RobotDynamics(robot, velocity_limits, default_velocity)
-    rng = np.random.default_rng(seed)
-    # The draw order of analysis._sampling.sample_states: theta, then v.
-    TH = rng.uniform(dyn.lo, dyn.hi, (int(samples), dyn.nv))
-    V = rng.uniform(-dyn.vlim, dyn.vlim, (int(samples), dyn.nv))
-    inertia = np.empty((TH.shape[0], dyn.nv))
-    masses = np.empty((TH.shape[0], dyn.nv, dyn.nv))
-    grav, fric, cor = (np.zeros(dyn.nv) for _ in range(3))
-    eig_min = math.inf
-    for i, (th, v) in enumerate(zip(TH, V)):
-        m = masses[i] = dyn.M(th)
-        inertia[i] = np.diag(m)
-        eig_min = min(eig_min, float(np.linalg.eigvalsh(m)[0]))
-        grav = np.maximum(grav, np.abs(dyn.G(th)))
-        corner = np.where(v >= 0, dyn.vlim, -dyn.vlim)
-        for vel in (v, corner):
-            cor = np.maximum(cor, np.abs(dyn.N(th, vel) @ vel))
-            fric = np.maximum(fric, np.abs(dyn.H(vel)))
-    # M^-1 D with D = diag(inertia_min) is similar to a symmetric positive definite
-    # matrix: its eigenvalues are real and positive.
-    d = np.diag(inertia.min(axis=0))
-    lam = np.linalg.eigvals(np.linalg.solve(masses, d[None, :, :])).real
-    return GainScales(
-        coupling_range=(float(lam.min()), float(lam.max())),
-        bandwidth_rad_s=2.0 * math.pi * bw,
-        inertia_max=inertia.max(axis=0),
-        inertia_min=inertia.min(axis=0),
-        gravity_max=grav,
-        friction_max=fric,
-        coriolis_max=cor,
-        dt=dt,
-        effort_limit=np.asarray(robot.effort_limits, dtype=float).copy(),
-        velocity_limit=dyn.vlim.copy(),
-        eig_min=eig_min,
-    )
 
 
 def has_gain_rule(controller) -> bool:
@@ -406,6 +300,7 @@ class GainRuleResult:
             "bandwidths_hz": {s: e.bandwidth_hz for s, e in self.controllers.items()},
             "velocity_limit": self.scales.velocity_limit,
             "velocity_source": self.velocity_source,
+            "disturbance_bound": self.scales.disturbance_max,
             "notes": self.notes,
             "risks": self.risks,
             "checks": [c.as_dict() for c in self.checks],
@@ -487,6 +382,7 @@ def checked_gains(
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
     velocity_limits=None,
+    disturbance_bound=None,
     warn: bool = True,
 ) -> GainRuleResult:
     """The blind gain rule for several controllers, each gain set checked (``fsmc-pin gains``).
@@ -514,7 +410,7 @@ def checked_gains(
         lowered per controller where a check demands it.
     dt : float
         Sample time [s].
-    samples, seed, velocity_limits
+    samples, seed, velocity_limits, disturbance_bound
         As for :func:`gain_scales` (the checks use the same draws).
     warn : bool
         Emit a GainRiskWarning per risk left.
@@ -537,8 +433,10 @@ def checked_gains(
         samples=samples,
         seed=seed,
         velocity_limits=velocity_limits,
+        disturbance_bound=disturbance_bound,
     )
     probe = ArmProbe(robot, samples, seed, velocity_limits)
+    scales = searched_coupling(scales, probe)
     if controllers is None:
         controllers = [i.name for i in available_controllers() if has_gain_rule(i.cls)]
     entries = {}

@@ -149,10 +149,11 @@ def add_robot_options(parser, lock: bool = True) -> None:
     )
 
 
-def add_gain_rule_options(parser) -> None:
+def add_gain_rule_options(parser, velocity_help: str | None = None) -> None:
     """--controller/-c, --bandwidth HZ, --dt S and --velocity-limit V: the gain rule's inputs.
 
-    For the commands that derive gains from the arm (``gains``, ``init``).
+    For the commands that derive gains from the arm (``gains``, ``init``);
+    ``velocity_help`` replaces the help of ``--velocity-limit``.
     """
     parser.add_argument(
         "--controller",
@@ -177,7 +178,8 @@ def add_gain_rule_options(parser) -> None:
     parser.add_argument(
         "--velocity-limit",
         metavar="V",
-        help="sample velocities in +-V [rad/s or m/s] instead of the URDF limits, for the "
+        help=velocity_help
+        or "sample velocities in +-V [rad/s or m/s] instead of the URDF limits, for the "
         "Coriolis and friction bounds (one value or one per joint, comma separated)",
     )
 

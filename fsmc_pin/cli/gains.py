@@ -15,6 +15,7 @@ demands it (said on stdout), and each risk left is a warning on stderr.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import re
 from pathlib import Path
@@ -44,6 +45,12 @@ ORDER = 25
 def add_arguments(parser) -> None:
     add_robot_arguments(parser)
     add_gain_rule_options(parser)
+    parser.add_argument(
+        "--disturbance-bound",
+        metavar="D",
+        help="a bound on the external disturbance [N m or N] that the switching gains must "
+        "also cover (one value or one per joint, comma separated; default none)",
+    )
     out = parser.add_mutually_exclusive_group()
     out.add_argument(
         "--toml", action="store_true", help="print [controllers.NAME] tables for a scenario"
@@ -193,15 +200,32 @@ def _checks_lines(rule) -> list[str]:
     return lines
 
 
+@contextlib.contextmanager
+def _disturbance_named(args):
+    """Name ``--disturbance-bound D`` in the gain rule's refusal of it."""
+    try:
+        yield
+    except InputError as exc:
+        if not str(exc).startswith("disturbance bound"):
+            raise
+        raise InputError(f"--disturbance-bound {args.disturbance_bound}: {exc}") from None
+
+
 def run(args) -> int:
     specs = _specs(args)
     if args.toml:
         _table_labels(specs)  # a clash is refused before the arm is sampled
     robot = robot_from_args(args)
     vlim = parse_number_list(args.velocity_limit, "--velocity-limit")
-    with velocity_limit_named(args):
+    dist = parse_number_list(args.disturbance_bound, "--disturbance-bound")
+    with velocity_limit_named(args), _disturbance_named(args):
         rule = checked_gains(
-            robot, specs, bandwidth=args.bandwidth, dt=args.dt, velocity_limits=vlim
+            robot,
+            specs,
+            bandwidth=args.bandwidth,
+            dt=args.dt,
+            velocity_limits=vlim,
+            disturbance_bound=dist,
         )
     scales, gains = rule.scales, rule.gains
     asked = "given" if rule.bandwidth_explicit else "the default"
@@ -210,6 +234,7 @@ def run(args) -> int:
         f"bandwidth {rule.bandwidth_hz:g} Hz ({asked}; omega = {scales.bandwidth_rad_s:.4g} "
         f"rad/s), dt {args.dt:g} s"
         + ("" if vlim is None else f", velocity limit {args.velocity_limit} rad/s or m/s")
+        + ("" if dist is None else f", disturbance bound {args.disturbance_bound} N m or N")
     )
     if args.toml:
         notes = f"\n{_velocity_line(rule)}" + "".join(f"\n{n}" for n in rule.notes)

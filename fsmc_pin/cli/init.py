@@ -21,6 +21,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..io import check_output_file
 from ..studies.scenarios.template import scenario_template
+from ..studies.scenarios.template_arm import SPEED_FACTOR
 from ..targets import Targets
 from ._common import (
     add_gain_rule_options,
@@ -40,7 +41,13 @@ ORDER = 15
 
 def add_arguments(parser) -> None:
     add_robot_arguments(parser)
-    add_gain_rule_options(parser)
+    add_gain_rule_options(
+        parser,
+        velocity_help="the velocity box [rad/s or m/s] of the gain rule's Coriolis and friction "
+        "bounds: V (one value or one per joint, comma separated), or 'urdf' for the URDF's "
+        f"limits (default: {SPEED_FACTOR:g} x the reference's peak speed, at most the URDF's "
+        "limits)",
+    )
     parser.add_argument(
         "--duration", type=float, default=10.0, metavar="S", help="simulated time [s] (default 10)"
     )
@@ -113,8 +120,15 @@ def _template(args, out) -> str:
         out_dir=None if out is None else out.parent,
         name=args.name,
         command=_command(args),
-        velocity_limits=parse_number_list(args.velocity_limit, "--velocity-limit"),
+        velocity_limits=_velocity_limits(args.velocity_limit),
     )
+
+
+def _velocity_limits(text):
+    """``--velocity-limit``: None, ``"urdf"`` or the numbers [rad/s or m/s]."""
+    if text is not None and text.strip().lower() == "urdf":
+        return "urdf"
+    return parse_number_list(text, "--velocity-limit")
 
 
 def run(args) -> int:

@@ -100,6 +100,17 @@ class GainScales:
         ``M(q)^-1 diag(inertia_min)`` over the sampled workspace [1] (real and
         positive). 1 and 1 for an arm whose M is diagonal and constant; the
         wider the range, the more the joints couple and the more M varies.
+    layer_inertia : ndarray or None, shape (nv,)
+        The inertia scale of a boundary layer per joint [kg m^2 or kg]
+        (:func:`boundary_layer`): the larger of ``eig_min`` and ``inertia_min
+        / lambda_max`` (``coupling_range``), scaled so that every eigenvalue
+        of ``M(q)^-1 diag(layer_inertia)`` stays at most 1 over the sampled
+        (and, from ``checked_gains``, searched) poses.
+    disturbance_max : ndarray or None, shape (nv,)
+        A bound on the external disturbance torque per joint [N m or N]
+        that the switching gains must also cover (None: none declared).
+        ``fsmc-pin init`` passes the disturbance it writes; ``fsmc-pin
+        gains --disturbance-bound D`` one of the user's.
     """
 
     bandwidth_rad_s: float
@@ -114,6 +125,8 @@ class GainScales:
     model_error: float = MODEL_ERROR
     eig_min: float | None = None
     coupling_range: tuple[float, float] | None = None
+    disturbance_max: np.ndarray | None = None
+    layer_inertia: np.ndarray | None = None
 
     @property
     def nv(self) -> int:
@@ -164,16 +177,22 @@ def torque_gains(scales: GainScales) -> tuple[np.ndarray, np.ndarray]:
     return inertia * kp, inertia * kd
 
 
+def _disturbance(scales: GainScales):
+    d = scales.disturbance_max
+    return 0.0 if d is None else np.asarray(d, dtype=float)
+
+
 def model_free_bound(scales: GainScales) -> np.ndarray:
     """Switching gain of a model-free controller: ``gravity_max + friction_max + coriolis_max``.
 
     It models none of G, H, N q', so its robust term must be able to
-    overcome all three [N m or N].
+    overcome all three [N m or N], plus ``disturbance_max`` where declared.
     """
     return (
         np.asarray(scales.gravity_max, dtype=float)
         + np.asarray(scales.friction_max, dtype=float)
         + np.asarray(scales.coriolis_max, dtype=float)
+        + _disturbance(scales)
     )
 
 
@@ -182,23 +201,45 @@ def model_based_bound(scales: GainScales) -> np.ndarray:
 
     The nominal rigid-body terms are trusted to the fraction ``e =
     scales.model_error``; friction (Coulomb's switch at every velocity
-    reversal, coefficients rarely known) is covered whole [N m or N].
+    reversal, coefficients rarely known) and ``disturbance_max`` where
+    declared are covered whole [N m or N]: a switching gain below the
+    disturbance lets the surface drift, and the error with it.
     """
     e = float(scales.model_error)
-    return np.asarray(scales.friction_max, dtype=float) + e * (
-        np.asarray(scales.gravity_max, dtype=float) + np.asarray(scales.coriolis_max, dtype=float)
+    return (
+        np.asarray(scales.friction_max, dtype=float)
+        + e
+        * (
+            np.asarray(scales.gravity_max, dtype=float)
+            + np.asarray(scales.coriolis_max, dtype=float)
+        )
+        + _disturbance(scales)
     )
 
 
 def boundary_layer(k, scales: GainScales, rho: float = BOUNDARY_LAYER_RHO) -> np.ndarray:
-    """Boundary-layer width ``phi = rho k dt / m_min`` per joint [rad/s or m/s].
+    """Boundary-layer width ``phi_i = rho k_i dt / m_i`` per joint [rad/s or m/s].
 
-    Inside the layer ``k sat(s / phi)`` is a gain ``k / phi`` on ``s``; one
-    sample changes ``s`` by about ``dt k / (m phi)`` of itself, so ``rho``
-    below 1 over-corrects each sample in the lightest direction ``m_min``
-    (docs/tuning.md). ``m_min`` is ``scales.eig_min``, the smallest
-    eigenvalue of M as in the smc_bl study, else the joint's ``inertia_min``
-    (a diagonal entry is never below it: a thinner layer).
+    Inside the layer ``k sat(s / phi)`` is a gain ``K = diag(k / phi)`` on
+    ``s``; one sample changes ``s`` by about ``dt M^-1 K s``, so ``rho``
+    below 1 over-corrects each sample in the lightest direction
+    (docs/tuning.md). With ``m = scales.layer_inertia`` every eigenvalue
+    of ``M(q)^-1 diag(m)`` is at most 1, so every eigenvalue of ``dt M^-1
+    K`` is at most ``1 / rho``: the bound of the smc_bl study's ``m_min``
+    (the smallest eigenvalue of M, which ``m`` never goes below before that
+    scaling), while a heavy joint's layer follows its own inertia: one shared
+    ``m_min`` gives a heavy shoulder the layer of a light wrist (``k / phi``
+    near 0: gravity's model error uncorrected). Without ``layer_inertia``:
+    ``inertia_min / lambda_max`` (``scales.coupling_range``), else
+    ``scales.eig_min``, else the joint's ``inertia_min``.
     """
-    m_min = scales.inertia_min if scales.eig_min is None else scales.eig_min
-    return rho * np.asarray(k, dtype=float) * float(scales.dt) / np.asarray(m_min, dtype=float)
+    k = np.asarray(k, dtype=float)
+    if scales.layer_inertia is not None:
+        m = np.asarray(scales.layer_inertia, dtype=float)
+    elif scales.coupling_range is not None:
+        m = np.asarray(scales.inertia_min, dtype=float) / float(scales.coupling_range[1])
+    elif scales.eig_min is not None:
+        m = float(scales.eig_min)
+    else:
+        m = np.asarray(scales.inertia_min, dtype=float)
+    return rho * k * float(scales.dt) / m

@@ -124,15 +124,18 @@ class TimeDelayController(Controller):
 
         * ``kp = w^2``, ``kd = 2 w`` [1/s^2, 1/s]: error dynamics critically
           damped at w (:func:`~fsmc_pin.control.gain_rule.error_gains`);
-        * ``mbar = c inertia_min`` [kg m^2 or kg] with ``c = 2 / (lambda_min /
-          (1 + e) + lambda_max / (1 - e))``: ``(lambda_min, lambda_max) =
+        * ``mbar = c inertia_min`` [kg m^2 or kg] with ``c = B / (lambda_min /
+          (1 + e) + lambda_max / (1 - e))``, ``B = 4 / (2 + kd dt)`` the
+          sampled loop's bound on mu (just below 2): ``(lambda_min, lambda_max) =
           scales.coupling_range`` are the extreme eigenvalues of ``M(q)^-1
           diag(inertia_min)`` over the sampled workspace of the nominal model,
           widened by the model error ``e = scales.model_error`` that the rule
           assumes everywhere (a plant whose M is up to ``e`` lighter or
           heavier). The time-delay estimate's error contracts by the spectral
           radius of ``I - M(q)^-1 Mbar`` per sample (below 1: Youcef-Toumi &
-          Ito 1990); this c minimizes its worst case over that range. A
+          Ito 1990); with B = 2 this c would minimize its worst case over that
+          range; B keeps the lighter plant's largest mu, ``B - c lambda_min /
+          (1 + e)``, below the sampled loop's bound too. A
           smaller Mbar (the smallest eigenvalue of M, say) also satisfies the
           condition but makes the estimate lag: on ur5 its error decays by
           0.6 % per sample, a 0.16 s lag that a loop at 3 Hz cannot follow,
@@ -146,7 +149,11 @@ class TimeDelayController(Controller):
         if scales.coupling_range is not None:
             lo, hi = scales.coupling_range
             e = float(scales.model_error)
-            c = 2.0 / (lo / (1.0 + e) + hi / (1.0 - e))
+            # The sampled loop's own bound, 4 / (2 + kd dt) (gain_checks.tdc_stable_interval),
+            # not the contraction's 2: on an arm whose lambda_min is near 0 the minimax puts
+            # the lighter plant's largest mu at 2 - c lambda_min / (1 + e), past it.
+            bound = 4.0 / (2.0 + float(np.max(kd)) * float(scales.dt))
+            c = bound / (lo / (1.0 + e) + hi / (1.0 - e))
             mbar = c * np.asarray(scales.inertia_min, dtype=float)
         elif scales.eig_min is None:
             mbar = np.asarray(scales.inertia_min, dtype=float)

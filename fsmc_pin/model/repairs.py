@@ -28,6 +28,11 @@ after MuJoCo's compiler options ``balanceinertia``, ``boundmass``,
     attribute, which urdfdom requires, gets N [N m or N] (or V [rad/s or
     m/s]): the file is incomplete, not impossible, and only its author or
     the vendor's data sheet knows the true limit.
+``bound_effort=N``
+    Every moving joint's effort limit below N [N m or N] is raised to N: for
+    a file whose limits cannot hold the arm against gravity (a vendor's
+    motor torque before the gearbox, written as the joint's), as
+    ``fsmc-pin init`` finds it.
 ``inertia_from_geometry``, ``=density:KG_M3``, ``=mass:KG``
     A moving link without ``<inertial>`` (or with mass 0) gets the mass
     properties of its collision geometry (its visual geometry if it has no
@@ -38,7 +43,7 @@ after MuJoCo's compiler options ``balanceinertia``, ``boundmass``,
 Links welded to the world (the root and links fixed to it) are left alone:
 their mass never enters a fixed-base arm's dynamics. Repairs run in the
 order of :data:`REPAIRS` (``missing_effort``, ``missing_velocity``,
-``inertia_from_geometry``, ``massless_links``, ``balance_inertia``,
+``bound_effort``, ``inertia_from_geometry``, ``massless_links``, ``balance_inertia``,
 ``bound_mass``, ``bound_inertia``), whatever order they are given in; each one that changed
 something gives one line (:attr:`Robot.repair_report
 <fsmc_pin.model.robot.Robot.repair_report>`), which the command line prints
@@ -64,6 +69,7 @@ __all__ = ["REPAIRS", "Repair", "apply_repairs", "parse_repairs"]
 REPAIRS = {
     "missing_effort": "N, the effort limit [N m or N] of a joint whose <limit> has none",
     "missing_velocity": "V, the velocity limit [rad/s or m/s] of a joint whose <limit> has none",
+    "bound_effort": "N, the least effort limit [N m or N] of a moving joint",
     "inertia_from_geometry": "density:KG_M3 or mass:KG (optional; density 1000 kg/m^3)",
     "massless_links": "",
     "balance_inertia": "",
@@ -299,9 +305,28 @@ def _missing_limit(attr: str):
     return apply
 
 
+def _bound_effort(links, repair, ctx) -> list[str]:
+    changed = []
+    for joint in ctx["root"].findall("joint"):
+        limit = joint.find("limit")
+        if joint.get("type") not in ("revolute", "continuous", "prismatic") or limit is None:
+            continue
+        try:
+            effort = float(limit.get("effort"))
+        except (TypeError, ValueError):
+            continue  # none (missing_effort) or unreadable: the loader names it
+        if effort < repair.value:
+            limit.set("effort", repr(float(repair.value)))
+            changed.append(f"{joint.get('name')} (was {effort:g})")
+    if not changed:
+        return []
+    return [f"raised the effort limit to {repair.value:g} {_listed(changed, noun='joint')}"]
+
+
 _APPLY = {
     "missing_effort": _missing_limit("effort"),
     "missing_velocity": _missing_limit("velocity"),
+    "bound_effort": _bound_effort,
     "inertia_from_geometry": _inertia_from_geometry,
     "massless_links": _massless_links,
     "balance_inertia": _balance_inertia,

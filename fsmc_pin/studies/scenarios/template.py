@@ -33,10 +33,11 @@ for any arm: fsmc-pin init"):
 * **Disturbance.** ``d_i sin(3 t)``, ``d_i`` = :data:`DISTURBANCE_SHARE` of
   the joint's effort limit; a joint without one (none, 0 or infinite) gets
   :data:`DISTURBANCE_GRAVITY_SHARE` of its largest gravity torque. Either
-  is capped at :data:`DISTURBANCE_ERROR_SHARE` ``A_i I_max,i omega^2``, the
-  torque of the gain rule's ``kp`` at half the reference's amplitude: a
-  light wrist driven by a strong motor (3 % of a UR10 wrist's 54 N m on
-  its small inertia) would else be thrown far off its reference.
+  is capped at :data:`DISTURBANCE_ERROR_SHARE` ``A_i I_min,i omega^2``, the
+  torque of a stiffness ``I_min omega^2`` (a computed-torque loop's
+  ``M(q) omega^2`` where the joint is lightest) at half the reference's
+  amplitude: a light wrist driven by a strong motor (3 % of a UR10 wrist's
+  54 N m on its small inertia) would else be thrown far off its reference.
 * **Substeps.** The integration-stability check of
   :func:`~fsmc_pin.sim.simulate.simulate` (RK4 needs ``h lambda <
   RK4_REAL_LIMIT``, ``lambda`` the largest eigenvalue of ``M^-1 diag(F_v)``)
@@ -79,12 +80,15 @@ from .template_arm import (
     MODEL_ERROR,
     RANGE_SHARE,
     REFERENCE_TERMS,
+    SPEED_FACTOR,
     VELOCITY_SHARE,
+    check_effort,
     check_reference,
     disturbance_amplitudes,
     mimic_leader_locks,
     reference_terms,
     singular_values,
+    speed_box,
     stable_substeps,
     tool_frame,
     working_pose,
@@ -160,6 +164,8 @@ class ScenarioPlan:
         The sample time [s] and the simulated time [s].
     controller_specs : dict
         Table label -> (spec, spec as written in the scenario).
+    velocity_source : str
+        What set the gain rule's velocity box (``rule.scales.velocity_limit``).
     notes : list of str
         The warnings of the robot's loading (repairs, implausible numbers).
     """
@@ -185,6 +191,7 @@ class ScenarioPlan:
     dt: float
     duration: float
     controller_specs: dict = field(default_factory=dict)
+    velocity_source: str = ""
     notes: list = field(default_factory=list)
 
     @property
@@ -275,6 +282,38 @@ def _controller_specs(controllers) -> dict:
     return labels
 
 
+def _time_scale(rule) -> float:
+    """The slowest controller's bandwidth over the default one, at most 1."""
+    slowest = min(e.bandwidth_hz for e in rule.controllers.values())
+    return min(1.0, slowest / DEFAULT_BANDWIDTH_HZ)
+
+
+def _disturbance(robot, rule):
+    """(amplitudes, sources, reference terms) at the time scale of ``rule``."""
+    time_scale = _time_scale(rule)
+    terms = reference_terms(robot, time_scale)
+    amplitude = np.zeros(robot.nv)
+    for j, a, _, _ in terms:
+        amplitude[j] += abs(a)
+    slowest = min(e.bandwidth_hz for e in rule.controllers.values())
+    scales = replace(rule.scales, bandwidth_rad_s=2 * math.pi * slowest)
+    dist, source = disturbance_amplitudes(robot, scales, amplitude)
+    return dist, source, terms
+
+
+def _velocity_box(robot, velocity_limits):
+    """The gain rule's velocity box (None: the URDF's), and what set it."""
+    if velocity_limits is None:
+        box = speed_box(robot, reference_terms(robot))
+        return box, (
+            f"{SPEED_FACTOR:g} x the reference's peak speed, at most the URDF's velocity "
+            "limits (benchmarks/init_speed_study.py)"
+        )
+    if isinstance(velocity_limits, str) and velocity_limits.strip().lower() == "urdf":
+        return None, "the URDF's velocity limits"
+    return velocity_limits, "given (--velocity-limit)"
+
+
 def _check_duration(duration) -> float:
     try:
         value = float(duration)
@@ -329,27 +368,23 @@ def scenario_plan(
             package_dirs=[str(d) for d in package_dirs] or None,
             repairs=[str(r) for r in repairs],
         )
-    rule = checked_gains(
-        robot,
-        list(labels.values()),
-        bandwidth=bandwidth_hz,
-        dt=dt,
-        seed=seed,
-        velocity_limits=velocity_limits,
-    )
-    slowest = 2 * math.pi * min(e.bandwidth_hz for e in rule.controllers.values())
-    time_scale = min(1.0, slowest / (2 * math.pi * DEFAULT_BANDWIDTH_HZ))
+    box, box_source = _velocity_box(robot, velocity_limits)
+    rule_args = dict(bandwidth=bandwidth_hz, dt=dt, seed=seed, velocity_limits=box)
+    # Twice: the disturbance is scaled by the slowest bandwidth of a first pass,
+    # then every switching gain covers it. Covering it can only lower a
+    # bandwidth, and so the disturbance; the one written stays below the bound.
+    first = checked_gains(robot, list(labels.values()), warn=False, **rule_args)
+    bound, _, _ = _disturbance(robot, first)
+    rule = checked_gains(robot, list(labels.values()), disturbance_bound=bound, **rule_args)
+    dist, source, terms = _disturbance(robot, rule)
+    dist = np.minimum(dist, bound)
+    time_scale = _time_scale(rule)
     pose, frame, _ = working_pose(robot, seed=seed)
     pose = np.round(pose, 4)
-    terms = reference_terms(robot, time_scale)
     ref = MultiSine(pose, terms)
     check_reference(robot, ref, duration)
+    check_effort(robot, ref, dist, duration)
     substeps, lam = stable_substeps(robot, ref, dt, duration)
-    amplitude = np.zeros(robot.nv)
-    for j, a, _, _ in terms:
-        amplitude[j] += abs(a)
-    scales = replace(rule.scales, bandwidth_rad_s=slowest)
-    dist, source = disturbance_amplitudes(robot, scales, amplitude)
     spec = os.fspath(robot_spec)
     if spec not in known_robot_names():
         spec = _relocated(spec, out_dir)
@@ -377,6 +412,7 @@ def scenario_plan(
         controller_specs={
             label: (spec_, _relocated_controller(spec_, out_dir)) for label, spec_ in labels.items()
         },
+        velocity_source=box_source,
         notes=notes,
     )
 
@@ -429,10 +465,13 @@ def scenario_template(
         them. None: written as given (right for a file saved in the working folder).
     name : str, optional
         The scenario's name (default: the robot's).
-    velocity_limits : float or sequence of float, optional
-        Velocities [rad/s or m/s] the gain rule bounds the Coriolis and
-        friction terms at, instead of the URDF's limits (``gains
-        --velocity-limit``; a URDF that allows 1000 rad/s makes the
+    velocity_limits : float, sequence of float or "urdf", optional
+        The velocity box [rad/s or m/s] the gain rule bounds the Coriolis
+        and friction terms over (``init --velocity-limit``). None: how fast
+        the run will move, :data:`~.template_arm.SPEED_FACTOR` times the
+        reference's peak speed, at most the URDF's limits
+        (:func:`~.template_arm.speed_box`); ``"urdf"``: the URDF's limits,
+        as ``fsmc-pin gains`` (a URDF that allows 1000 rad/s then makes the
         switching gains huge).
     command : str, optional
         What wrote it, quoted in the first comment line.

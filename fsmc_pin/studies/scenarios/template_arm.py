@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from ... import limits
-from ...errors import InputError
+from ...errors import InputError, RobotModelError
 from ...model.sources import resolve_spec
 from ...model.urdf_checks import read_urdf
 from ...sim.simulate import RK4_REAL_LIMIT
@@ -30,11 +30,14 @@ __all__ = [
     "MODEL_ERROR",
     "RANGE_SHARE",
     "REFERENCE_TERMS",
+    "SPEED_FACTOR",
     "VELOCITY_SHARE",
+    "check_effort",
     "disturbance_amplitudes",
     "joint_ranges",
     "mimic_leader_locks",
     "reference_terms",
+    "speed_box",
     "stable_substeps",
     "tool_frame",
     "working_pose",
@@ -52,11 +55,14 @@ RANGE_SHARE = 0.1
 REFERENCE_TERMS = ((0.6, 1.0), (0.4, 2.3))
 #: The reference's peak speed stays under this share of each velocity limit.
 VELOCITY_SHARE = 0.5
+#: The gain rule's velocity box: this factor times the reference's peak speed
+#: (benchmarks/init_speed_study.py: the largest closed-loop speed it measured, with a margin).
+SPEED_FACTOR = 4.0
 #: Disturbance amplitude: this share of each joint's effort limit (z1.toml's 3 %).
 DISTURBANCE_SHARE = 0.03
 #: ... or, for a joint with no effort limit, this share of its largest gravity torque.
 DISTURBANCE_GRAVITY_SHARE = 0.1
-#: ... and at most the torque of the gain rule's kp = I_max omega^2 at this share of ``A_i``.
+#: ... and at most the torque of a stiffness I_min omega^2 at this share of ``A_i``.
 DISTURBANCE_ERROR_SHARE = 0.5
 #: The disturbance's angular frequency [rad/s] (the paper's d = 5 sin 3t).
 DISTURBANCE_OMEGA = 3.0
@@ -260,6 +266,26 @@ def reference_terms(robot, time_scale: float = 1.0) -> list:
     return [[j, _sig(share * float(amp[j])), w, 0.0] for j in range(robot.nv) for share, w in terms]
 
 
+def speed_box(robot, terms) -> np.ndarray:
+    """The velocity box of init's gain rule [rad/s or m/s]: how fast the run will move.
+
+    Per joint, :data:`SPEED_FACTOR` times the largest peak speed of the
+    reference ``terms`` (:func:`reference_terms` at ``time_scale`` 1, the
+    fastest reference init writes) among the joints of its kind (revolute
+    or prismatic: a joint is moved by its neighbours' motion too), and at
+    most the joint's velocity limit. benchmarks/init_speed_study.py
+    measured the closed-loop speeds against the reference's.
+    """
+    peak = np.zeros(robot.nv)
+    for j, a, w, _ in terms:
+        peak[int(j)] += abs(a) * abs(w)
+    kinds = np.asarray(robot.joint_types)
+    top = np.array([peak[kinds == k].max() for k in kinds])
+    vlim = np.asarray(robot.velocity_limits, dtype=float)
+    vlim = np.where(np.isfinite(vlim) & (vlim > 0), vlim, np.inf)
+    return np.array([_sig(x) for x in np.minimum(SPEED_FACTOR * top, vlim)])
+
+
 def check_reference(robot, ref: MultiSine, duration: float) -> None:
     """Refuse a reference that leaves the position or velocity limits (never expected)."""
     t = np.linspace(0.0, duration, max(2, min(20001, int(duration * 100) + 1)))
@@ -270,6 +296,42 @@ def check_reference(robot, ref: MultiSine, duration: float) -> None:
     inside = np.all(((qd > lo) & (qd < hi)) | ~bounded) and np.all(np.abs(vd) <= vlim)
     if not inside:  # pragma: no cover - the rule keeps it inside; a guard, not a branch
         raise InputError(f"robot '{robot.name}': no reference inside the joint limits was found")
+
+
+def check_effort(robot, ref: MultiSine, disturbance, duration: float) -> None:
+    """Refuse a task the effort limits cannot do: the reference's own torque beyond them.
+
+    Along the reference (one slowest period, at most ``duration``, 400
+    samples) the nominal inverse dynamics ``M qd'' + N qd' + G + H(qd')``
+    plus the disturbance amplitude must stay within each effort limit;
+    else no controller can follow it, and the refusal names the joint, the
+    time and a ``bound_effort=N`` repair: ``N`` twice the largest such
+    torque, rounded up to 2 significant digits (for a file whose limits are
+    the motors' before the gearbox).
+    """
+    eff = np.asarray(robot.effort_limits, dtype=float)
+    has = np.isfinite(eff) & (eff > 0)
+    if not np.any(has):
+        return
+    slowest = min(w for _, _, w, _ in ref.terms) if ref.terms else 1.0
+    t = np.linspace(0.0, min(duration, 2 * math.pi / slowest), 400)
+    qd, vd, ad = ref.sample(t)
+    tau = np.array([np.abs(robot.inverse_dynamics(q, v, a)) for q, v, a in zip(qd, vd, ad)])
+    tau += np.abs(np.asarray(disturbance, dtype=float))
+    over = np.where(has, tau / np.where(has, eff, 1.0), 0.0)
+    if over.max() <= 1.0:
+        return
+    k, j = np.unravel_index(int(np.argmax(over)), over.shape)
+    need = 2.0 * float(tau[:, has].max())
+    step = 10.0 ** (math.floor(math.log10(need)) - 1)
+    n = math.ceil(need / step) * step  # 2 significant digits, rounded up
+    raise RobotModelError(
+        f"robot '{robot.name}': its effort limits cannot do the task: joint "
+        f"'{robot.joint_names[j]}' needs {tau[k, j]:.3g} N m or N at t = {t[k]:.3g} s of the "
+        f"reference (gravity, inertia, friction and the disturbance) against its effort "
+        f"limit {eff[j]:.3g}; if the file's limits are the motors' before the gearbox, "
+        f"repair bound_effort={n:g} gives every joint at least {n:g} N m or N"
+    )
 
 
 def disturbance_amplitudes(robot, scales, amplitude) -> tuple[np.ndarray, list]:
@@ -291,14 +353,18 @@ def disturbance_amplitudes(robot, scales, amplitude) -> tuple[np.ndarray, list]:
         Per joint ``"effort"`` (:data:`DISTURBANCE_SHARE` of the effort
         limit), ``"gravity"`` (no effort limit: :data:`DISTURBANCE_GRAVITY_SHARE`
         of the largest gravity torque) or ``"loop"``: capped at
-        :data:`DISTURBANCE_ERROR_SHARE` ``A_i I_max,i omega^2``, the torque
-        of the rule's proportional gain ``I_max omega^2`` at that share of the
+        :data:`DISTURBANCE_ERROR_SHARE` ``A_i I_min,i omega^2``, the torque
+        of a stiffness ``I_min omega^2`` (a computed-torque loop's ``M(q)
+        omega^2`` where the joint is lightest) at that share of the
         reference's amplitude (a light wrist with a strong motor).
     """
     eff = np.asarray(robot.effort_limits, dtype=float)
     has = np.isfinite(eff) & (eff > 0)
     w = float(scales.bandwidth_rad_s)
-    cap = DISTURBANCE_ERROR_SHARE * np.asarray(amplitude) * np.asarray(scales.inertia_max) * w * w
+    # I_min, not I_max: a computed-torque loop's stiffness is M(q) omega^2, so the
+    # error it leaves is d / (M_ii omega^2), largest where the joint is lightest
+    # (benchmarks/init_speed_study.py: with I_max, 0.69 rad on a 0.1 rad reference).
+    cap = DISTURBANCE_ERROR_SHARE * np.asarray(amplitude) * np.asarray(scales.inertia_min) * w * w
     gravity = DISTURBANCE_GRAVITY_SHARE * np.asarray(scales.gravity_max, dtype=float)
     base = np.where(has, DISTURBANCE_SHARE * np.where(has, eff, 0.0), gravity)
     base = np.where(base > 0, base, cap)

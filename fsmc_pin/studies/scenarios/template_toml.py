@@ -117,7 +117,9 @@ def _header(plan, name: str, command: str) -> list[str]:
     lines += _wrapped(
         f"Gains: the blind gain rule, checked at the sample time and against the effort limits "
         f"(fsmc_pin.analysis.gains.checked_gains, docs/tuning.md): bandwidth "
-        f"{rule.bandwidth_hz:g} Hz ({asked}), dt = {plan.dt:g} s."
+        f"{rule.bandwidth_hz:g} Hz ({asked}), dt = {plan.dt:g} s. Velocity box of its "
+        f"friction and Coriolis bounds: +-{_value(rule.scales.velocity_limit)} rad/s or m/s "
+        f"({plan.velocity_source})."
     )
     if rule.notes:
         lines += ["# Bandwidths lowered by the gain rule's checks:", *_bullets(rule.notes)]
@@ -189,8 +191,8 @@ def _disturbance_comment(robot, sources) -> str:
         ("gravity", f"{DISTURBANCE_GRAVITY_SHARE * 100:g} % of the largest gravity torque"),
         (
             "loop",
-            f"capped at kp A x {DISTURBANCE_ERROR_SHARE:g}, kp = I_max omega^2 the gain "
-            "rule's at the slowest bandwidth, A the reference's amplitude,",
+            f"capped at I_min omega^2 A x {DISTURBANCE_ERROR_SHARE:g}, I_min the joint's "
+            "smallest inertia, omega the slowest bandwidth, A the reference's amplitude,",
         ),
     ):
         joints = [n for n, s in zip(robot.joint_names, sources) if s == source]
