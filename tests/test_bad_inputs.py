@@ -46,6 +46,7 @@ def _subst(arg: str, work: Path) -> str:
     return arg.replace("{work}", str(work))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
 def test_clean_refusal(case, tmp_path, capfd, monkeypatch):
     work = tmp_path / "outer" / "inner" / "work"

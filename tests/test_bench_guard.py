@@ -36,6 +36,7 @@ def test_every_variant_is_valid_python_with_one_class_each(oob_demo):
         assert f"class {cls}(_PD):" in source
 
 
+@pytest.mark.slow
 def test_the_demo_sees_exit_2_and_one_line_for_every_variant(oob_demo, capsys):
     argv = ["--runs", "2", "--jobs", "2"]
     for name in oob_demo.REQUIRED:
@@ -50,6 +51,7 @@ def test_the_demo_sees_exit_2_and_one_line_for_every_variant(oob_demo, capsys):
     assert out.count("indexes outside its arrays at t=0.501 s") == 3, out
 
 
+@pytest.mark.slow
 def test_the_guard_bench_prints_its_tables(bench_guard, capsys):
     argv = ["--duration", "0.05", "--repeat", "1", "--first-repeat", "1"]
     assert bench_guard.main([*argv, "--scenario", "paper_two_link", "--no-cold"]) == 0

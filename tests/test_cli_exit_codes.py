@@ -59,6 +59,7 @@ def test_controller_exception_names_the_controller(tmp_path, capsys, monkeypatch
     assert "controller 'worse' failed at t=0 s: KeyError" in err and len(err.splitlines()) == 1
 
 
+@pytest.mark.subprocess
 def test_sigterm_is_handled_like_ctrl_c(tmp_path):
     code = (
         "import time, sys\n"

@@ -47,6 +47,7 @@ def scenario(tmp_path):
     return path
 
 
+@pytest.mark.slow
 def test_compare_writes_the_leaderboard_and_figures(tmp_path, scenario):
     out = tmp_path / "cmp"
     doc = tmp_path / "docs" / "bench.md"
@@ -136,6 +137,8 @@ def _wait_until(cond, timeout, what):
         time.sleep(0.02)
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_compare_resumes_after_a_kill_without_recomputing(tmp_path):
     scen = tmp_path / "kill.toml"
     scen.write_text(
@@ -195,6 +198,7 @@ def test_run_json_reports_the_after_start_share(tmp_path, capsys):
     assert pd["model_based"] is False
 
 
+@pytest.mark.slow
 def test_versus_smc_follows_from_the_samples(tmp_path, scenario):
     # pd, smc_bl and smc (the rule's gains, no table) on the short scenario: the
     # per-joint ratios are recomputed here from the stored samples themselves.

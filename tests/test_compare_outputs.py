@@ -84,6 +84,7 @@ TARGETS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("doc", "what"), TARGETS, ids=[t[0] for t in TARGETS])
 def test_a_doc_at_any_input_or_output_is_refused_and_changes_nothing(
     finished, doc, what, capsys, monkeypatch
@@ -124,6 +125,7 @@ def test_same_file_follows_links_and_spellings(tmp_path):
         targets.check()
 
 
+@pytest.mark.slow
 def test_every_scenario_folder_is_checked_before_the_first_sample(tmp_path, capsys):
     out = tmp_path / "cmp"
     # The second scenario's folder holds a sweep of other controllers.
@@ -139,6 +141,7 @@ def test_every_scenario_folder_is_checked_before_the_first_sample(tmp_path, caps
     assert not (out / "paper_two_link").exists()
 
 
+@pytest.mark.slow
 def test_a_scenario_named_like_a_report_file_completes(tmp_path):
     scen = _write(tmp_path / "lj.toml", name="leaderboard.json")
     out = tmp_path / "cmp"
@@ -148,6 +151,7 @@ def test_a_scenario_named_like_a_report_file_completes(tmp_path):
     assert (out / "leaderboard.json_scenario" / "manifest.json").is_file()
 
 
+@pytest.mark.slow
 def test_a_scenario_path_is_compared_resolved_on_resume(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     _write(tmp_path / "a.toml")
@@ -160,6 +164,8 @@ def test_a_scenario_path_is_compared_resolved_on_resume(tmp_path, monkeypatch, c
         assert samples.read_bytes() == before  # resumed: nothing ran again
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_two_compares_at_once_one_is_refused_the_other_completes(tmp_path):
     for name in ("a", "b"):
         _write(tmp_path / f"{name}.toml", name=f"scen_{name}", duration=2.0)

@@ -155,6 +155,7 @@ CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario, label, options", CASES)
 def test_compiled_loop_reproduces_the_python_engine(scenario, label, options):
     # The scenarios carry the perturbed plant, d = 5 sin 3t and Coulomb friction;

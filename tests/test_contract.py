@@ -39,11 +39,13 @@ def _broken_module():
 BROKEN = _broken_module().BROKEN
 
 
+@pytest.mark.slow
 @parametrize_with_checks(sorted(CONTROLLERS) + EXAMPLES)
 def test_builtins_and_examples_keep_the_contract(controller, check):
     check(controller)
 
 
+@pytest.mark.slow
 @parametrize_with_checks(sorted(CONTROLLERS), robot="ur5")
 def test_builtins_keep_the_contract_on_a_six_joint_arm(controller, check):
     check(controller)
@@ -60,6 +62,7 @@ VARIANTS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant", sorted(VARIANTS))
 def test_option_variants_keep_the_contract(variant):
     name, params = VARIANTS[variant]
@@ -67,6 +70,7 @@ def test_option_variants_keep_the_contract(variant):
     assert [r.status for r in report.results] == ["pass"] * len(RULES), str(report)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cls", list(BROKEN), ids=[c.__name__ for c in BROKEN])
 def test_each_broken_controller_is_named_by_the_rule_it_breaks(cls):
     rule = BROKEN[cls]

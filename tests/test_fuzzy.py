@@ -234,6 +234,7 @@ def test_table_shapes_and_errors():
 
 
 # -- supervisor --------------------------------------------------------------
+@pytest.mark.slow
 def test_supervisor_matches_exact_centroid_of_pyfuzzylite_set(supervisor_oracle):
     rng = np.random.default_rng(2)
     s = _points(rng, 60)
@@ -306,6 +307,7 @@ def test_where_eq27_fails_are_the_two_wedges():
     np.testing.assert_allclose(fuzzy.fsmc_table(x, 0.0), x, atol=1e-15)
 
 
+@pytest.mark.subprocess
 def test_importing_the_controllers_does_not_import_numba():
     # numba takes ~1 s to import; it is loaded on the first fuzzy evaluation only.
     import subprocess

@@ -407,6 +407,7 @@ def test_kinova_tdc_lag_lowers_its_bandwidth_and_the_sample_rate_side_holds():
     assert mu < 4 / (2 + 2 * 2 * math.pi * entry.bandwidth_hz * 1e-3)
 
 
+@pytest.mark.slow
 def test_gains_cli_says_what_it_lowered_and_warns_of_the_rest(capsys):
     assert main(["gains", "kinova", "-c", "smc", "-c", "ctc"]) == 0
     cap = capsys.readouterr()

@@ -205,6 +205,7 @@ def test_gains_table_json_and_bad_inputs(capsys):
         assert len(err) == 1 and what in err[0] and err[0].startswith("fsmc-pin gains: error:")
 
 
+@pytest.mark.slow
 def test_tdc_inertia_estimate_contracts_inside_the_sampled_loop_bound(one_joint):
     # Mbar = c diag(I_min), c = B / (1/(1+e) + 1/(1-e)) on one joint of constant M, with
     # B = 4 / (2 + kd dt) the sampled TDC loop's bound on mu (B = 2 would minimize the worst

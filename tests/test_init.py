@@ -18,7 +18,6 @@ import pytest
 
 from fsmc_pin import load_robot
 from fsmc_pin.analysis.gains import has_gain_rule
-from fsmc_pin.cli import main
 from fsmc_pin.control.registry import available_controllers
 from fsmc_pin.errors import FsmcError
 from fsmc_pin.studies.scenarios import load_scenario, scenario_template
@@ -107,17 +106,8 @@ def _rule_controllers() -> set:
     return {info.name for info in available_controllers() if has_gain_rule(info.cls)}
 
 
-def _init(args, capfd) -> tuple[int, str, str]:
-    capfd.readouterr()
-    code = main(["init", *map(str, args)])
-    out, err = capfd.readouterr()
-    return code, out, err
-
-
-def _run_all(path, out_dir, capfd) -> dict:
-    capfd.readouterr()
-    code = main(["run", str(path), "--out", str(out_dir), "--json", "--duration", str(RUN_S)])
-    out, err = capfd.readouterr()
+def _run_all(path, out_dir, cli) -> dict:
+    code, out, err = cli("run", path, "--out", out_dir, "--json", "--duration", RUN_S)
     assert code == 0, err
     return json.loads(out)
 
@@ -151,9 +141,10 @@ ARMS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spec, locks", ARMS, ids=[a[0] for a in ARMS])
 def test_init_writes_a_scenario_that_loads_the_same_robot_and_runs_every_controller(
-    spec, locks, tmp_path, capfd, monkeypatch
+    spec, locks, tmp_path, monkeypatch, cli
 ):
     monkeypatch.chdir(tmp_path)
     if spec == "mimic":
@@ -162,7 +153,7 @@ def test_init_writes_a_scenario_that_loads_the_same_robot_and_runs_every_control
     args = [spec, "--out", path, "--duration", "2"]
     for lock in locks:
         args += ["--lock", lock]
-    code, out, err = _init(args, capfd)
+    code, out, err = cli("init", *args)
     assert code == 0, err
     assert out.startswith(f"wrote {path}")
     text = path.read_text()
@@ -186,14 +177,14 @@ def test_init_writes_a_scenario_that_loads_the_same_robot_and_runs_every_control
     )
     _check_reference_inside(sc, robot, horizon=max(sc.duration, 60.0))
     assert set(sc.controllers) == _rule_controllers()
-    summary = _run_all(path, tmp_path / "results", capfd)
+    summary = _run_all(path, tmp_path / "results", cli)
     assert set(summary["controllers"]) == _rule_controllers()
     diverged = [k for k, v in summary["controllers"].items() if v["diverged"]]
     assert not diverged, diverged
 
 
-def test_panda_without_locks_gets_its_finger_leader_locked(tmp_path, capfd):
-    code, out, err = _init(["panda", "-c", "pd", "--duration", "1"], capfd)
+def test_panda_without_locks_gets_its_finger_leader_locked(tmp_path, cli):
+    code, out, err = cli("init", "panda", "-c", "pd", "--duration", "1")
     assert code == 0, err
     data = tomllib.loads(out)
     assert data["robot"]["locked_joints"] == ["panda_finger_joint1"]
@@ -206,6 +197,7 @@ def test_panda_without_locks_gets_its_finger_leader_locked(tmp_path, capfd):
     }
 
 
+@pytest.mark.slow
 def test_the_pose_is_far_from_singularities_and_inside_the_middle_half():
     # Planar 2R arm: the Jacobian is singular at q2 = 0 (stretched) and best near |q2| = pi/2,
     # the edge of the middle half of its +-pi range.
@@ -239,10 +231,10 @@ def test_the_disturbance_is_a_few_percent_of_the_effort_limits():
     assert plan.disturbance[1] == pytest.approx(0.03 * 150.0)  # the heavy shoulder: 3 %
 
 
-def test_substeps_follow_the_integration_stability_check(tmp_path, capfd):
+def test_substeps_follow_the_integration_stability_check(tmp_path, cli):
     urdf = stiff_urdf(tmp_path / "stiff_arm.urdf")
     path = tmp_path / "stiff.toml"
-    code, _, err = _init([urdf, "-c", "pd", "-c", "ctc", "--out", path, "--duration", "1"], capfd)
+    code, _, err = cli("init", urdf, "-c", "pd", "-c", "ctc", "--out", path, "--duration", "1")
     assert code == 0, err
     sc = load_scenario(path)
     chosen = sc.simulation["substeps"]
@@ -255,17 +247,17 @@ def test_substeps_follow_the_integration_stability_check(tmp_path, capfd):
     with pytest.raises(FsmcError, match=r"substeps >= (\d+)") as info:
         sc.run("pd", duration=0.01)
     assert int(re.search(r"substeps >= (\d+)", str(info.value)).group(1)) <= chosen
-    summary = _run_all(path, tmp_path / "results", capfd)
+    summary = _run_all(path, tmp_path / "results", cli)
     assert not any(v["diverged"] for v in summary["controllers"].values())
 
 
-def test_relative_paths_are_written_relative_to_the_output_folder(tmp_path, capfd, monkeypatch):
+def test_relative_paths_are_written_relative_to_the_output_folder(tmp_path, monkeypatch, cli):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "robots").mkdir()
     mimic_urdf(tmp_path / "robots" / "arm.urdf")
     (tmp_path / "meshes").mkdir()
     args = ["robots/arm.urdf", "--package-dir", "meshes", "-c", "pd", "--out", "out/arm.toml"]
-    code, _, err = _init(args, capfd)
+    code, _, err = cli("init", *args)
     assert code == 0, err
     data = tomllib.loads((tmp_path / "out" / "arm.toml").read_text())
     assert data["robot"]["spec"] == "../robots/arm.urdf"
@@ -274,21 +266,21 @@ def test_relative_paths_are_written_relative_to_the_output_folder(tmp_path, capf
     assert load_scenario(tmp_path / "out" / "arm.toml").nominal_robot().nv == 2
 
 
-def test_out_refuses_an_existing_file_without_force(tmp_path, capfd):
+def test_out_refuses_an_existing_file_without_force(tmp_path, cli):
     path = tmp_path / "s.toml"
     path.write_text("keep me")
-    code, _, err = _init(["two_link_payload", "-c", "pd", "--out", path], capfd)
+    code, _, err = cli("init", "two_link_payload", "-c", "pd", "--out", path)
     assert code == 2 and path.read_text() == "keep me"
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert len(lines) == 1 and "--force" in lines[0] and "Traceback" not in err
-    code, _, err = _init(["two_link_payload", "-c", "pd", "--out", path, "--force"], capfd)
+    code, _, err = cli("init", "two_link_payload", "-c", "pd", "--out", path, "--force")
     assert code == 0, err
     assert load_scenario(path).controllers.keys() == {"pd"}
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temporary left
 
 
-def test_stdout_is_the_text_of_the_python_function(capfd):
-    code, out, err = _init(["scara3", "-c", "pd", "-c", "smc", "--duration", "3"], capfd)
+def test_stdout_is_the_text_of_the_python_function(cli):
+    code, out, err = cli("init", "scara3", "-c", "pd", "-c", "smc", "--duration", "3")
     assert code == 0, err
     text = scenario_template(
         "scara3",
@@ -305,8 +297,8 @@ def test_stdout_is_the_text_of_the_python_function(capfd):
             assert "#" in line, line
 
 
-def test_a_bandwidth_given_is_kept_and_its_risks_are_comments(capfd):
-    code, out, err = _init(["panda", "-c", "pd", "--bandwidth", "3", "--duration", "1"], capfd)
+def test_a_bandwidth_given_is_kept_and_its_risks_are_comments(cli):
+    code, out, err = cli("init", "panda", "-c", "pd", "--bandwidth", "3", "--duration", "1")
     assert code == 0, err
     data = tomllib.loads(out)
     # kp = I_max omega^2: the ratio to kd = 2 I_max omega is omega / 2 at 3 Hz on every joint.
@@ -326,8 +318,8 @@ def test_a_bandwidth_given_is_kept_and_its_risks_are_comments(capfd):
         (["ur5", "--dt", "0.5", "--bandwidth", "3"], "Nyquist"),
     ],
 )
-def test_bad_input_is_one_line(args, match, capfd):
-    code, out, err = _init(args, capfd)
+def test_bad_input_is_one_line(args, match, cli):
+    code, out, err = cli("init", *args)
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert code == 2 and out == ""
     assert len(lines) == 1 and lines[0].startswith("fsmc-pin init: error: "), err
@@ -370,12 +362,12 @@ def test_the_velocity_box_is_the_references_speed_not_the_urdfs(tmp_path):
     np.testing.assert_allclose(given.rule.scales.velocity_limit, [0.7, 0.9])
 
 
-def test_init_velocity_limit_urdf_on_the_command_line(tmp_path, capfd):
+def test_init_velocity_limit_urdf_on_the_command_line(tmp_path, cli):
     urdf = fast_urdf(tmp_path / "fast.urdf")
-    code, out, err = _init([urdf, "-c", "smc", "--velocity-limit", "urdf"], capfd)
+    code, out, err = cli("init", urdf, "-c", "smc", "--velocity-limit", "urdf")
     assert code == 0, err
     assert "(the URDF's velocity limits)" in " ".join(out.replace("#", " ").split())
-    code, out, _ = _init([urdf, "-c", "smc"], capfd)
+    code, out, _ = cli("init", urdf, "-c", "smc")
     assert code == 0 and "reference's peak speed" in " ".join(out.replace("#", " ").split())
 
 

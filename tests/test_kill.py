@@ -147,12 +147,16 @@ def _kill_sweep(tmp_path, sig):
     return code, err, took
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_sigkill_of_the_main_sweep_process_ends_its_workers_and_frees_the_folder(tmp_path):
     code, _, took = _kill_sweep(tmp_path, signal.SIGKILL)
     assert code == -signal.SIGKILL
     assert took < GRACE
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_sigterm_of_the_main_sweep_process_stops_it_like_an_interrupt(tmp_path):
     code, err, took = _kill_sweep(tmp_path, signal.SIGTERM)
     assert code == 143, err
@@ -191,6 +195,8 @@ def _spawned_workers(pid: int) -> set[int]:
     return out
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
 def test_killing_the_main_reproduce_process_ends_its_workers(tmp_path, sig):
     out = tmp_path / "repro"

@@ -28,6 +28,7 @@ def scales(two_link):
     return gain_scales(two_link, dt=1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(CONTROLLERS))
 def test_each_builtin_law_equals_its_independent_numpy_reference(name, two_link, scales):
     """Recorded inputs of a Python-engine run, fed to the law and to tests/reference_laws.py."""
@@ -226,6 +227,8 @@ def test_a_torque_of_the_wrong_shape_is_refused(two_link):
         One(two_link)(0.0, *(np.zeros(2),) * 5)
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_a_law_loaded_from_the_disk_cache_in_a_new_process_is_not_recompiled(tmp_path):
     code = textwrap.dedent(
         """

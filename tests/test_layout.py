@@ -66,6 +66,7 @@ def test_public_api_of_the_first_release():
     assert fsmc_pin.metrics.iae(res.t, res.qd - res.q).shape == (2,)
 
 
+@pytest.mark.subprocess
 def test_importing_the_package_and_its_controllers_does_not_import_numba():
     code = "import sys, fsmc_pin, fsmc_pin.control, fsmc_pin.cli; print('numba' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

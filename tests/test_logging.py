@@ -82,12 +82,14 @@ def _warm():
     compiled.warm_up()
 
 
+@pytest.mark.slow
 def test_progress_is_off_when_stderr_is_not_a_terminal(tmp_path, capsys, _warm):
     cap = _reproduce(tmp_path, capsys)  # pytest's captured stderr is not a terminal
     assert cap.err == ""
     assert "| IAE FSMC |" in cap.out  # the results went to stdout
 
 
+@pytest.mark.slow
 def test_progress_when_asked_reaches_stderr_line_by_line(tmp_path, capsys, _warm):
     cap = _reproduce(tmp_path, capsys, "--progress")
     lines = cap.err.splitlines()
@@ -97,6 +99,7 @@ def test_progress_when_asked_reaches_stderr_line_by_line(tmp_path, capsys, _warm
     assert all(LINE.match(ln) for ln in lines), lines[:3]
 
 
+@pytest.mark.slow
 def test_quiet_silences_progress_even_when_asked(tmp_path, capsys, _warm):
     cap = _reproduce(tmp_path, capsys, "-q", "--progress")
     assert cap.err == ""

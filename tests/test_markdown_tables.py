@@ -244,6 +244,7 @@ def generated(tmp_path_factory):
     return sorted(tmp.rglob("*.md"))
 
 
+@pytest.mark.slow
 def test_generated_markdown_tables_render(generated):
     names = {p.name for p in generated}
     want = {"report.md", "claims.md", "table3.md", "reproduction.md", "summary.md"}

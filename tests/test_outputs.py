@@ -120,6 +120,7 @@ def test_temp_names_are_recognizable_and_carry_the_pid(tmp_path, monkeypatch):
     assert name.startswith(f".a.npz{TEMP_MARKER}{os.getpid()}-")
 
 
+@pytest.mark.subprocess
 def test_stale_temps_of_the_same_target_are_removed(tmp_path):
     dead = tmp_path / f".a.npz{TEMP_MARKER}{_dead_pid()}-abc123"
     mine = tmp_path / f".a.npz{TEMP_MARKER}{os.getpid()}-live42"  # a writer still at work
@@ -149,6 +150,7 @@ fio.write_atomic(sys.argv[1], b"x" * 100000)
 """
 
 
+@pytest.mark.subprocess
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
 def test_a_writer_killed_mid_save_leaves_a_temp_the_next_write_removes(tmp_path, sig):
     target = tmp_path / "r.npz"

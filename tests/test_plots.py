@@ -117,6 +117,7 @@ def _png_size(data: bytes) -> tuple[int, int]:
     return struct.unpack(">II", data[16:24])
 
 
+@pytest.mark.slow
 def test_cli_plot_writes_png_and_svg(runs, tmp_path, capsys):
     f, s = str(runs["fsmc"][1]), str(runs["smc"][1])
     out = tmp_path / "fig" / "both.png"
@@ -275,6 +276,7 @@ def test_run_table_headers_carry_units(tmp_path, capsys):
     assert "IAE [rad s / rad s / m s]" in out and "TV(tau)/s [N m/s / N m/s / N/s]" in out
 
 
+@pytest.mark.subprocess
 def test_importing_fsmc_pin_does_not_import_matplotlib():
     code = (
         "import sys, fsmc_pin, fsmc_pin.plots, fsmc_pin.sim.plotting\n"

@@ -215,6 +215,7 @@ def _run(folder, spec="mine.py:Mine", *extra):
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("body, expected", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_a_plugin_s_failure_is_one_line_naming_its_file_and_line(tmp_path, body, expected):
     line = _plugin(tmp_path, body)
@@ -301,6 +302,8 @@ def test_a_module_plugin_s_helper_failing_in_the_run_is_named(tmp_path):
     assert f"controller 'mine' (mypkg/helper.py:{line}): ValueError: two joints" in err[0], err
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 @pytest.mark.parametrize("command", ["run", "sweep"])
 def test_exit_in_compute_is_a_refusal_not_done(tmp_path, command):
     line = _plugin(tmp_path, EXIT_IN_COMPUTE)
@@ -323,6 +326,7 @@ def test_exit_with_debug_shows_the_traceback_and_is_no_success(tmp_path):
     assert f"(mine.py:{line}) called sys.exit(0) at t=" in err[-1], err
 
 
+@pytest.mark.subprocess
 def test_exit_in_a_gain_rule_is_a_refusal(tmp_path):
     line = _plugin(
         tmp_path,
@@ -430,6 +434,8 @@ def _labelled_scenario(folder, label: str = "custom") -> str:
     return "scenario.toml"
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 @pytest.mark.parametrize("command", ["run", "sweep"])
 def test_an_exit_in_the_run_names_the_scenario_s_label(tmp_path, command):
     line = _plugin(tmp_path, EXIT_IN_COMPUTE)  # its class's name is "mine"
@@ -444,6 +450,7 @@ def test_an_exit_in_the_run_names_the_scenario_s_label(tmp_path, command):
     assert "'mine'" not in err[0], err
 
 
+@pytest.mark.subprocess
 def test_an_exception_in_the_run_names_the_scenario_s_label(tmp_path):
     line = _plugin(
         tmp_path,
@@ -539,6 +546,7 @@ class Mine(Controller):
 """
 
 
+@pytest.mark.subprocess
 def test_an_exception_in_a_gain_rule_names_its_file_and_line(tmp_path):
     line = _plugin(tmp_path, GAIN_RULE.format(body='return {"kp": {}["kp"]}'))
     code, err = _cli(tmp_path, "gains", "two_link_payload", "-c", "mine.py:Mine")

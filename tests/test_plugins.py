@@ -129,6 +129,7 @@ def plugin_dir(tmp_path):
     return tmp_path
 
 
+@pytest.mark.slow
 def test_plugin_by_path_compiled_equals_python_engine(plugin_dir):
     sc = load_scenario(plugin_dir / "scenario.toml")
     comp = sc.run("mine")
@@ -161,6 +162,7 @@ def test_plugin_state_is_written_back(plugin_dir):
     np.testing.assert_allclose(states["compiled"], states["python"], rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_plugin_in_run_sweep_and_view(plugin_dir, capsys, monkeypatch):
     monkeypatch.chdir(plugin_dir)
     out = plugin_dir / "out"
@@ -346,6 +348,8 @@ def _fresh_process(scenario: Path) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_edited_kernel_never_runs_stale_and_the_loop_is_cached(plugin_dir):
     scenario = plugin_dir / "scenario.toml"
     first = _fresh_process(scenario)
@@ -401,6 +405,8 @@ print(json.dumps(r.tau_cmd[0].tolist()))
 """
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_an_edited_helper_file_listed_in_sources_recompiles_the_step(tmp_path):
     (tmp_path / "helper.py").write_text(HELPER.format(factor=3.0))
     (tmp_path / "uses_helper.py").write_text(USES_HELPER)
@@ -419,6 +425,7 @@ def test_an_edited_helper_file_listed_in_sources_recompiles_the_step(tmp_path):
     assert run() == [5.0, 5.0]
 
 
+@pytest.mark.slow
 def test_example_scenario_runs_in_sweep_and_view(tmp_path, capsys):
     scen = str(EXAMPLE / "scenario.toml")
     argv = ["sweep", scen, "--samples", "2", "--workers", "2", "--duration", "0.2"]
@@ -480,6 +487,7 @@ def module_plugin(tmp_path, monkeypatch):
     sys.modules.pop("fp_module_plugin", None)
 
 
+@pytest.mark.slow
 def test_an_edited_module_plugin_is_refused_on_resume(module_plugin, tmp_path, capsys):
     from fsmc_pin.errors import InputError
     from fsmc_pin.studies.sweep import resolve_params, run_sweep
@@ -548,6 +556,7 @@ class PkgPD(Controller):
 """
 
 
+@pytest.mark.slow
 def test_a_package_plugin_is_fingerprinted_by_the_files_it_imports(tmp_path, monkeypatch):
     from fsmc_pin.studies.sweep_inputs import controller_changes, controller_fingerprint
 

@@ -415,6 +415,7 @@ ARMS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,locks", ARMS)
 def test_example_robot_data_arms_pass(name, locks):
     robot = load_robot(name, locked_joints=locks)

@@ -317,6 +317,8 @@ def test_repairs_reach_the_scenario_and_the_result_metadata(tmp_path):
     assert meta["repairs"] == robot.repairs and meta["repair_report"] == robot.repair_report
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_cli_info_takes_repair_and_prints_each_repair_once(tmp_path):
     path = _faulty(tmp_path)
     cmd = [sys.executable, "-m", "fsmc_pin.cli", "info", path, "--json"]

@@ -46,6 +46,7 @@ def quick_run(tmp_path_factory):
     return cwd / "reproduction", proc
 
 
+@pytest.mark.slow
 def test_quick_writes_every_file(quick_run):
     out, proc = quick_run
     for name in (

@@ -26,6 +26,7 @@ def _locks(name):
     return BAXTER_FINGERS if name == "baxter" else ()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name",
     [n for n in example_robot_data_names() if n not in IMPOSSIBLE_INERTIA]
@@ -225,6 +226,8 @@ def _cli(*args):
     )
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 @pytest.mark.parametrize("name", ["two_link_payload", "scara3", "ur5"])
 def test_cli_info_prints_a_table(name):
     res = _cli("info", name)
@@ -235,6 +238,7 @@ def test_cli_info_prints_a_table(name):
     assert "M(q) at the neutral pose" in res.stdout
 
 
+@pytest.mark.subprocess
 def test_cli_info_json_and_lock():
     res = _cli(
         "info", "panda", "--lock", "panda_finger_joint1", "--lock", "panda_finger_joint2", "--json"
@@ -245,6 +249,8 @@ def test_cli_info_json_and_lock():
     assert len(desc["mass_matrix_neutral"]) == 7
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_cli_bad_input_is_one_line_no_traceback(tmp_path):
     bad = _write(tmp_path, textwrap.dedent("<robot><link name='a'>"), "broken.urdf")
     for args in (("info", "ur55"), ("info", str(bad)), ("info", "panda", "--lock", "xyz")):

@@ -22,6 +22,7 @@ START_TIMEOUT_S = 120.0
 STOP_TIMEOUT_S = 30.0
 
 
+@pytest.mark.subprocess
 @pytest.mark.slow
 def test_sigterm_stops_the_live_viewer_with_status_143(tmp_path):
     out, err = tmp_path / "stdout", tmp_path / "stderr"
@@ -53,6 +54,7 @@ def test_sigterm_stops_the_live_viewer_with_status_143(tmp_path):
     assert lines == ["fsmc-pin view: terminated"], lines
 
 
+@pytest.mark.subprocess
 @pytest.mark.slow
 def test_the_file_size_limit_is_one_refusal_not_sigxfsz(tmp_path):
     """Past ``ulimit -f`` a write fails with EFBIG (one line, status 2), no SIGXFSZ death."""

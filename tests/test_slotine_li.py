@@ -130,6 +130,7 @@ def _feasible(ctrl, theta, tol=1e-12):
     )
 
 
+@pytest.mark.slow
 def test_projection_is_the_nearest_consistent_estimate():
     rng = np.random.default_rng(3)
     for robot in (load_robot("ur5"), load_robot("two_link_payload"), load_robot("scara3")):

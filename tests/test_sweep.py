@@ -114,6 +114,7 @@ def test_record_metrics_belong_to_the_recorded_plant(tmp_path):
     assert _metrics_only([again]) == _metrics_only([rec])
 
 
+@pytest.mark.slow
 def test_divergence_is_recorded_not_retried_and_the_sweep_completes(tmp_path):
     params = resolve_params(_scenario(tmp_path), samples=4, seed=0)
     assert params["controllers"] == ["pd", "pd_wild", "smc"]
@@ -157,6 +158,7 @@ def test_summary_statistics_match_the_records(tmp_path):
     assert s["p95"] == pytest.approx(v[4] + 0.75 * (v[5] - v[4]), rel=1e-12)
 
 
+@pytest.mark.slow
 def test_torn_last_line_is_cut_and_that_sample_recomputed(tmp_path):
     params = resolve_params(_scenario(tmp_path), samples=3, controllers=["pd"], seed=5)
     ref_dir, out = tmp_path / "ref", tmp_path / "out"
@@ -177,6 +179,8 @@ def test_torn_last_line_is_cut_and_that_sample_recomputed(tmp_path):
     assert sorted(json.loads(x)["index"] for x in got) == [0, 1, 2]
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_changed_command_on_the_same_folder_is_refused(tmp_path):
     scen = _scenario(tmp_path)
     out = tmp_path / "out"
@@ -203,6 +207,7 @@ def test_changed_command_on_the_same_folder_is_refused(tmp_path):
     assert len(proc.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_an_edited_urdf_is_refused_on_resume_naming_the_file(tmp_path):
     urdf = Path(load_robot("two_link_payload").urdf_path)
     (tmp_path / "arm.urdf").write_text(urdf.read_text())
@@ -226,6 +231,7 @@ def test_an_edited_urdf_is_refused_on_resume_naming_the_file(tmp_path):
     assert [r["index"] for r in load_records(out)[1]] == [0, 1]
 
 
+@pytest.mark.subprocess
 def test_every_controller_is_built_before_the_folder_is_touched(tmp_path):
     scen = tmp_path / "scenario.toml"
     # The second controller has a negative gain: refused, naming it, before any sample.
@@ -276,6 +282,8 @@ def _cli(scen, out, *extra):
     ]
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_killed_sweep_resumes_to_the_same_summary_each_sample_once(tmp_path):
     scen = _scenario(tmp_path, duration=1.0)
     killed, whole = tmp_path / "killed", tmp_path / "whole"
@@ -317,6 +325,7 @@ def test_killed_sweep_resumes_to_the_same_summary_each_sample_once(tmp_path):
     assert _metrics_only(load_records(killed)[1]) == _metrics_only(load_records(whole)[1])
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_local_pool_metrics(tmp_path):
     from dask import distributed
 
@@ -339,6 +348,7 @@ def test_dask_local_cluster_gives_the_local_pool_metrics(tmp_path):
     assert remote["controllers"]["pd_wild"]["failures"] == 6
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["ur5", "panda"])
 def test_bundled_arm_scenarios_follow_the_documented_gain_rule_and_sweep(name, tmp_path):
     """docs/arms.md: kp = M_ii(q*) wn^2, kd = 2 zeta M_ii wn, k above the gravity torque."""
@@ -371,6 +381,8 @@ def test_bundled_arm_scenarios_follow_the_documented_gain_rule_and_sweep(name, t
         assert c["metrics"]["iae.total"]["worst"] < 0.1 * robot.nv * 0.2  # < 0.1 rad mean error
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_own_urdf_example_runs_end_to_end(tmp_path):
     script = Path(__file__).resolve().parent.parent / "examples" / "own_urdf" / "run_my_arm.py"
     proc = subprocess.run(
@@ -388,6 +400,8 @@ def test_own_urdf_example_runs_end_to_end(tmp_path):
     assert all(c["failures"] == 0 for c in summary["controllers"].values())
 
 
+@pytest.mark.slow
+@pytest.mark.subprocess
 def test_pool_from_a_threaded_caller_uses_the_forkserver_and_gives_the_same_records(tmp_path):
     import threading
 
@@ -491,6 +505,7 @@ def test_a_lock_on_top_of_the_scenarios_own_is_another_sweep(tmp_path, capsys):
         sweep_params("s", samples=1, lock=["a", "a=1"])
 
 
+@pytest.mark.slow
 def test_sweep_records_the_excursion_beyond_the_joint_limits(tmp_path, capsys):
     from fsmc_pin.sim.simulate import simulate
     from fsmc_pin.studies.scenarios import load_scenario
@@ -561,6 +576,7 @@ def _triangle_arm(tmp_path) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_sweep_and_compare_take_repair_into_the_sweep_parameters(tmp_path):
     import re
     import warnings

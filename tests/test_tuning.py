@@ -118,6 +118,7 @@ def test_bundled_smc_bl_widths_follow_the_chosen_rule():
     assert checked >= 4
 
 
+@pytest.mark.slow
 def test_smc_bl_quick_study_writes_its_tables(tmp_path):
     study = tuning.run_smc_bl_study(tmp_path, quick=True, jobs=1, log=lambda m: None)
     assert [p["point"]["rho"] for p in study["points"]] == list(tuning.QUICK_SMC_BL_RHOS)

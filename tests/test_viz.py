@@ -216,6 +216,7 @@ def test_runs_side_by_side_do_not_overlap(two_link):
     np.testing.assert_allclose(np.diff(xs), np.diff(xs)[0])
 
 
+@pytest.mark.slow
 def test_ur5_meshes_shared_and_size_for_20_s(tmp_path):
     ur5 = load_robot("ur5")
     t, q, qd = synthetic(ur5, duration=20.0, dt=2e-3)

@@ -173,6 +173,7 @@ def _check_page(driver, results, labels) -> np.ndarray:
     return with_arms
 
 
+@pytest.mark.slow
 def test_exported_html_renders_offline(driver, results, tmp_path):
     viewer = Viewer()
     labels = [viewer.add_result(r) for r in results]
@@ -192,6 +193,7 @@ def test_exported_html_renders_offline(driver, results, tmp_path):
         Image.fromarray(image.astype(np.uint8)).save(Path(out) / "viewer_two_link.png")
 
 
+@pytest.mark.slow
 def test_live_server_renders(driver, results):
     with Viewer() as viewer:
         labels = [viewer.add_result(r) for r in results]
@@ -238,6 +240,7 @@ def _chain_origins_and_axes(q):
     return out
 
 
+@pytest.mark.slow
 def test_shared_meshes_render_in_every_run(driver, tmp_path):
     import importlib.util
 

@@ -327,6 +327,7 @@ def chain_origins(q) -> np.ndarray:
     return np.array(out)
 
 
+@pytest.mark.slow
 def test_a_44_joint_arm_page_is_within_25_mb(tmp_path):
     urdf = _chain_module().write_chain_arm(tmp_path, joints=44, subdivisions=4)
     robot = load_robot(urdf)

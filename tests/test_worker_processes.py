@@ -96,6 +96,7 @@ def test_a_tuning_worker_runs_one_thread_per_pool(unlimited, monkeypatch):
     assert all(r["pools"] >= 1 and r["threads"] == [1] for r in reports), reports
 
 
+@pytest.mark.subprocess
 def test_the_command_line_limits_its_own_pools():
     code = (
         "import json, numpy\n"
