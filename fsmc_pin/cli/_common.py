@@ -21,6 +21,7 @@ __all__ = [
     "OptionRefused",
     "Terminated",
     "add_gain_rule_options",
+    "option_named",
     "velocity_limit_named",
     "add_robot_arguments",
     "bound_numeric_options",
@@ -185,14 +186,19 @@ def add_gain_rule_options(parser, velocity_help: str | None = None) -> None:
 
 
 @contextlib.contextmanager
-def velocity_limit_named(args):
-    """Name ``--velocity-limit V`` in the gain rule's refusal of those velocities."""
+def option_named(option: str, value, prefix: str):
+    """Name ``OPTION VALUE`` in a library refusal of that value (text starting ``prefix``)."""
     try:
         yield
     except InputError as exc:
-        if args.velocity_limit is None or not str(exc).startswith("velocity limit"):
+        if value is None or not str(exc).startswith(prefix):
             raise
-        raise InputError(f"--velocity-limit {args.velocity_limit}: {exc}") from None
+        raise InputError(f"{option} {value}: {exc}") from None
+
+
+def velocity_limit_named(args):
+    """Name ``--velocity-limit V`` in the gain rule's refusal of those velocities."""
+    return option_named("--velocity-limit", args.velocity_limit, "velocity limit")
 
 
 def add_robot_arguments(parser) -> None:

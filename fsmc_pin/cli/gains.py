@@ -15,7 +15,6 @@ demands it (said on stdout), and each risk left is a warning on stderr.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import re
 from pathlib import Path
@@ -30,6 +29,7 @@ from ._common import (
     add_robot_arguments,
     format_table,
     json_ready,
+    option_named,
     parse_number_list,
     robot_from_args,
     velocity_limit_named,
@@ -200,17 +200,6 @@ def _checks_lines(rule) -> list[str]:
     return lines
 
 
-@contextlib.contextmanager
-def _disturbance_named(args):
-    """Name ``--disturbance-bound D`` in the gain rule's refusal of it."""
-    try:
-        yield
-    except InputError as exc:
-        if not str(exc).startswith("disturbance bound"):
-            raise
-        raise InputError(f"--disturbance-bound {args.disturbance_bound}: {exc}") from None
-
-
 def run(args) -> int:
     specs = _specs(args)
     if args.toml:
@@ -218,7 +207,8 @@ def run(args) -> int:
     robot = robot_from_args(args)
     vlim = parse_number_list(args.velocity_limit, "--velocity-limit")
     dist = parse_number_list(args.disturbance_bound, "--disturbance-bound")
-    with velocity_limit_named(args), _disturbance_named(args):
+    named = option_named("--disturbance-bound", args.disturbance_bound, "disturbance bound")
+    with velocity_limit_named(args), named:
         rule = checked_gains(
             robot,
             specs,

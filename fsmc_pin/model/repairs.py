@@ -289,15 +289,21 @@ def _inertia_from_geometry(links, repair, ctx) -> list[str]:
     return lines
 
 
+def _moving_limits(root):
+    """``(joint, <limit>)`` of every joint that moves and has a ``<limit>``."""
+    for joint in root.findall("joint"):
+        limit = joint.find("limit")
+        if joint.get("type") in ("revolute", "continuous", "prismatic") and limit is not None:
+            yield joint, limit
+
+
 def _missing_limit(attr: str):
     def apply(links, repair, ctx) -> list[str]:
         changed = []
-        for joint in ctx["root"].findall("joint"):
-            limit = joint.find("limit")
-            if joint.get("type") in ("revolute", "continuous", "prismatic") and limit is not None:
-                if limit.get(attr) is None:
-                    limit.set(attr, repr(float(repair.value)))
-                    changed.append(joint.get("name"))
+        for joint, limit in _moving_limits(ctx["root"]):
+            if limit.get(attr) is None:
+                limit.set(attr, repr(float(repair.value)))
+                changed.append(joint.get("name"))
         if not changed:
             return []
         return [f"set the {attr} limit to {repair.value:g} {_listed(changed, noun='joint')}"]
@@ -307,10 +313,7 @@ def _missing_limit(attr: str):
 
 def _bound_effort(links, repair, ctx) -> list[str]:
     changed = []
-    for joint in ctx["root"].findall("joint"):
-        limit = joint.find("limit")
-        if joint.get("type") not in ("revolute", "continuous", "prismatic") or limit is None:
-            continue
+    for joint, limit in _moving_limits(ctx["root"]):
         try:
             effort = float(limit.get("effort"))
         except (TypeError, ValueError):

@@ -282,10 +282,14 @@ def _controller_specs(controllers) -> dict:
     return labels
 
 
+def _slowest_hz(rule) -> float:
+    """The slowest controller's bandwidth [Hz]."""
+    return min(e.bandwidth_hz for e in rule.controllers.values())
+
+
 def _time_scale(rule) -> float:
     """The slowest controller's bandwidth over the default one, at most 1."""
-    slowest = min(e.bandwidth_hz for e in rule.controllers.values())
-    return min(1.0, slowest / DEFAULT_BANDWIDTH_HZ)
+    return min(1.0, _slowest_hz(rule) / DEFAULT_BANDWIDTH_HZ)
 
 
 def _disturbance(robot, rule):
@@ -295,8 +299,7 @@ def _disturbance(robot, rule):
     amplitude = np.zeros(robot.nv)
     for j, a, _, _ in terms:
         amplitude[j] += abs(a)
-    slowest = min(e.bandwidth_hz for e in rule.controllers.values())
-    scales = replace(rule.scales, bandwidth_rad_s=2 * math.pi * slowest)
+    scales = replace(rule.scales, bandwidth_rad_s=2 * math.pi * _slowest_hz(rule))
     dist, source = disturbance_amplitudes(robot, scales, amplitude)
     return dist, source, terms
 

@@ -56,7 +56,8 @@ REFERENCE_TERMS = ((0.6, 1.0), (0.4, 2.3))
 #: The reference's peak speed stays under this share of each velocity limit.
 VELOCITY_SHARE = 0.5
 #: The gain rule's velocity box: this factor times the reference's peak speed
-#: (benchmarks/init_speed_study.py: the largest closed-loop speed it measured, with a margin).
+#: (benchmarks/init_speed_study.py: the smallest factor of its grid 2, 4, 8, 16 whose box
+#: held the closed-loop peak speed on at least 90 % of the joints of its runs).
 SPEED_FACTOR = 4.0
 #: Disturbance amplitude: this share of each joint's effort limit (z1.toml's 3 %).
 DISTURBANCE_SHARE = 0.03
@@ -245,6 +246,18 @@ def _sig(x: float, digits: int = 4) -> float:
     return float(f"{x:.{digits}g}")
 
 
+def _velocity_limits(robot) -> np.ndarray:
+    """Each joint's velocity limit [rad/s or m/s]; inf where the URDF gives none (or 0)."""
+    vlim = np.asarray(robot.velocity_limits, dtype=float)
+    return np.where(np.isfinite(vlim) & (vlim > 0), vlim, np.inf)
+
+
+def _one_period(ref: MultiSine, duration: float, samples: int) -> np.ndarray:
+    """``samples`` times over the reference's slowest period, at most ``duration`` [s]."""
+    slowest = min(w for _, _, w, _ in ref.terms) if ref.terms else 1.0
+    return np.linspace(0.0, min(duration, 2 * math.pi / slowest), samples)
+
+
 def reference_terms(robot, time_scale: float = 1.0) -> list:
     """The reference's sinusoids ``[joint, amplitude, omega, phase]`` (the module's rule).
 
@@ -256,8 +269,7 @@ def reference_terms(robot, time_scale: float = 1.0) -> list:
     slower loop gets a slower reference).
     """
     lo, hi, _ = joint_ranges(robot)
-    vlim = robot.velocity_limits
-    vlim = np.where(np.isfinite(vlim) & (vlim > 0), vlim, np.inf)
+    vlim = _velocity_limits(robot)
     terms = [(share, _sig(w * time_scale)) for share, w in REFERENCE_TERMS]
     peak = sum(share * w for share, w in terms)  # peak speed per unit amplitude
     amp = np.minimum(
@@ -281,8 +293,7 @@ def speed_box(robot, terms) -> np.ndarray:
         peak[int(j)] += abs(a) * abs(w)
     kinds = np.asarray(robot.joint_types)
     top = np.array([peak[kinds == k].max() for k in kinds])
-    vlim = np.asarray(robot.velocity_limits, dtype=float)
-    vlim = np.where(np.isfinite(vlim) & (vlim > 0), vlim, np.inf)
+    vlim = _velocity_limits(robot)
     return np.array([_sig(x) for x in np.minimum(SPEED_FACTOR * top, vlim)])
 
 
@@ -291,8 +302,7 @@ def check_reference(robot, ref: MultiSine, duration: float) -> None:
     t = np.linspace(0.0, duration, max(2, min(20001, int(duration * 100) + 1)))
     qd, vd, _ = ref.sample(t)
     lo, hi, bounded = joint_ranges(robot)
-    vlim = robot.velocity_limits
-    vlim = np.where(np.isfinite(vlim) & (vlim > 0), vlim, np.inf)
+    vlim = _velocity_limits(robot)
     inside = np.all(((qd > lo) & (qd < hi)) | ~bounded) and np.all(np.abs(vd) <= vlim)
     if not inside:  # pragma: no cover - the rule keeps it inside; a guard, not a branch
         raise InputError(f"robot '{robot.name}': no reference inside the joint limits was found")
@@ -313,8 +323,7 @@ def check_effort(robot, ref: MultiSine, disturbance, duration: float) -> None:
     has = np.isfinite(eff) & (eff > 0)
     if not np.any(has):
         return
-    slowest = min(w for _, _, w, _ in ref.terms) if ref.terms else 1.0
-    t = np.linspace(0.0, min(duration, 2 * math.pi / slowest), 400)
+    t = _one_period(ref, duration, 400)
     qd, vd, ad = ref.sample(t)
     tau = np.array([np.abs(robot.inverse_dynamics(q, v, a)) for q, v, a in zip(qd, vd, ad)])
     tau += np.abs(np.asarray(disturbance, dtype=float))
@@ -411,8 +420,7 @@ def stable_substeps(robot, reference, dt: float, duration: float, *, model_error
     fv = np.asarray(robot.viscous, dtype=float)
     if not np.any(fv > 0):
         return 1, 0.0
-    slowest = min(w for _, _, w, _ in reference.terms) if reference.terms else 1.0
-    t = np.linspace(0.0, min(duration, 2 * math.pi / slowest), 64)
+    t = _one_period(reference, duration, 64)
     lam = 0.0
     for q in reference.sample(t)[0]:
         ratio = np.linalg.solve(robot.mass_matrix(q), np.diag(fv))
