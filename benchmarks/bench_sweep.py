@@ -46,14 +46,9 @@ def main(argv=None) -> int:
     # This process runs the baseline and the 1-worker sweep: one thread per
     # BLAS/OpenMP pool, as `fsmc-pin sweep` and every pool worker run.
     limit_thread_pools()
-    from fsmc_pin.studies.sweep import (
-        _Context,
-        _init_worker,
-        load_records,
-        resolve_params,
-        run_sweep,
-        sample_seed,
-    )
+    from fsmc_pin.studies.runner import init_worker
+    from fsmc_pin.studies.sweep import load_records, resolve_params, run_sweep, sample_seed
+    from fsmc_pin.studies.sweep.worker import SweepContext
 
     params = resolve_params(
         args.scenario,
@@ -62,7 +57,7 @@ def main(argv=None) -> int:
         seed=0,
         duration=args.duration,
     )
-    ctx = _Context(params)
+    ctx = SweepContext(params)
     sim_s = args.samples * ctx.duration
     print(
         f"{args.scenario}, controller {args.controller}, N = {args.samples}, "
@@ -73,7 +68,7 @@ def main(argv=None) -> int:
     # Compile (or load from numba's disk cache) the simulator's loop before any
     # timing: a one-time cost per installation, not per sweep.
     t0 = time.perf_counter()
-    _init_worker()
+    init_worker()
     print(f"compiled loop ready in {time.perf_counter() - t0:.2f} s (not timed below)")
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     rows = []

@@ -22,7 +22,7 @@ import numpy as np
 from fsmc_pin.analysis.properties import ClosedFormModel, check_properties
 from fsmc_pin.cli import main as cli_main
 from fsmc_pin.cli._common import format_table
-from fsmc_pin.io import write_atomic
+from fsmc_pin.files import write_atomic
 
 DOC = Path(__file__).with_name("properties.md")
 g0 = 9.81

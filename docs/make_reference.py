@@ -29,10 +29,11 @@ from fsmc_pin import threads as threads_module
 from fsmc_pin.analysis import gains as gains_module
 from fsmc_pin.control import gain_rule, registry
 from fsmc_pin.control.kernel import kernel_status
-from fsmc_pin.io import write_atomic
+from fsmc_pin.files import write_atomic
 from fsmc_pin.model import robot as robot_module
 from fsmc_pin.sim import disturbances, result, simulate, trajectories
 from fsmc_pin.studies import scenarios
+from fsmc_pin.studies.scenarios import schema
 from fsmc_pin.testing import REQUIRES, RULES
 
 if sys.version_info >= (3, 11):
@@ -1030,7 +1031,7 @@ _RULES = {">0": "> 0", ">=0": ">= 0", ">=1": ">= 1"}
 def _rule_text(full_key: str, rule: list) -> str:
     """The rule column: the schema's rule and the key's upper bound of fsmc_pin.limits."""
     parts = [code(_RULES[rule[0]])] if rule else []
-    bound = scenarios._BOUNDS.get(full_key)
+    bound = schema.BOUNDS.get(full_key)
     if bound is not None:
         name, how, _unit = bound
         size = "|x| " if how == "magnitude" else ""
@@ -1054,18 +1055,18 @@ def schema_keys() -> list[tuple[str, str, tuple]]:
     ``reference.kind`` come with the entry ``("str", True)``; the keys of each
     kind follow. A key shared by several kinds is listed once per kind.
     """
-    out = [("", k, v) for k, v in scenarios._TOP.items()]
+    out = [("", k, v) for k, v in schema.TOP.items()]
     for section in ("robot", "perturbation"):
-        out += [(section, k, v) for k, v in scenarios._TABLES[section].items()]
+        out += [(section, k, v) for k, v in schema.TABLES[section].items()]
     for section, kinds in (
-        ("disturbance", scenarios._DISTURBANCE),
-        ("reference", scenarios._REFERENCE),
+        ("disturbance", schema.DISTURBANCE),
+        ("reference", schema.REFERENCE),
     ):
         out.append((section, "kind", ("str", True)))
         for table_ in kinds.values():
             out += [(section, k, v) for k, v in table_.items()]
     for section in ("initial", "simulation"):
-        out += [(section, k, v) for k, v in scenarios._TABLES[section].items()]
+        out += [(section, k, v) for k, v in schema.TABLES[section].items()]
     return out
 
 
@@ -1179,7 +1180,7 @@ def scenarios_markdown() -> str:
         "",
         "## Top level",
         "",
-        table(_KEY_HEADERS, _key_rows("", scenarios._TOP)),
+        table(_KEY_HEADERS, _key_rows("", schema.TOP)),
         "",
         "Every table below is required: `[robot]`, `[perturbation]`, `[disturbance]`,",
         "`[reference]`, `[initial]`, `[simulation]` and at least one",
@@ -1188,23 +1189,23 @@ def scenarios_markdown() -> str:
     ]
     for section in ("robot", "perturbation"):
         out += [f"## `[{section}]`", "", _SECTION_INTRO[section], ""]
-        out += [table(_KEY_HEADERS, _key_rows(section, scenarios._TABLES[section])), ""]
+        out += [table(_KEY_HEADERS, _key_rows(section, schema.TABLES[section])), ""]
     out += _kinded_section(
         "disturbance",
-        scenarios._DISTURBANCE,
+        schema.DISTURBANCE,
         "The disturbance tau_d(t) of eq. (1); the keys after `kind` belong to the kind "
         "in parentheses.",
     )
     out += _kinded_section(
         "reference",
-        scenarios._REFERENCE,
+        schema.REFERENCE,
         "The reference qd(t) the controllers track (`fsmc_pin.sim.trajectories`); the "
         "keys after `kind` belong to the kind in parentheses. It is checked against the "
         "joint limits before the run.",
     )
     for section in ("initial", "simulation"):
         out += [f"## `[{section}]`", "", _SECTION_INTRO[section], ""]
-        out += [table(_KEY_HEADERS, _key_rows(section, scenarios._TABLES[section])), ""]
+        out += [table(_KEY_HEADERS, _key_rows(section, schema.TABLES[section])), ""]
     section = "controllers.<label>"
     ctrl_rows = []
     for key in ("controller", "<parameter>"):

@@ -4,14 +4,11 @@ The package is layered (docs/architecture.md): ``model`` (URDF -> Robot),
 ``control`` (controllers, registry, kernels), ``sim`` (simulate, Result,
 references, metrics), ``analysis`` (properties), ``viz`` (meshcat),
 ``studies`` (scenarios, sweeps, reproduction) and ``cli``. This module is the
-public front door; the module paths of the first release (``fsmc_pin.robot``,
-``fsmc_pin.controllers``, ``fsmc_pin.simulate``, ...) still work as aliases.
+public front door.
 """
 
 import importlib as _importlib
-import sys as _sys
 
-from . import _aliases
 from ._version import __version__
 from .errors import (
     FsmcError,
@@ -22,13 +19,7 @@ from .errors import (
     SimulationDiverged,
 )
 from .model.robot import Robot, example_robot_data_dir, known_robot_names, load_robot
-from .sim import simulate as _simulate_module
 from .sim.simulate import simulate
-
-_aliases.install()
-# `fsmc_pin.simulate` is the function; the old module path of the same name is
-# registered up front so that importing it never rebinds this attribute.
-_sys.modules.setdefault("fsmc_pin.simulate", _simulate_module)
 
 # The rest of the public API is imported on first use, so that `import fsmc_pin`
 # (and `fsmc-pin info`) stays quick.

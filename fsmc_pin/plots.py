@@ -13,7 +13,7 @@ Reproduction (:mod:`fsmc_pin.studies.plots`)
     :func:`joint_figure`, :func:`kr_figure`, :func:`iae_bar_chart`.
 Sweeps (:mod:`fsmc_pin.studies.plots`)
     :func:`sweep_boxplots`, :func:`sweep_histograms`.
-Comparisons (:mod:`fsmc_pin.studies.compare_report`)
+Comparisons (:mod:`fsmc_pin.studies.compare.report`)
     :func:`compare_scatter` (IAE vs chattering index, log axes),
     :func:`compare_boxplots` (IAE over the samples), from the data of
     :func:`compare_figure_data` of a ``fsmc-pin compare`` folder.
@@ -33,9 +33,9 @@ from .sim.plotting import (
     resolve_joints,
     save_figure,
 )
-from .studies.compare_report import boxplot_figure as compare_boxplots
-from .studies.compare_report import figure_data as compare_figure_data
-from .studies.compare_report import scatter_figure as compare_scatter
+from .studies.compare import boxplot_figure as compare_boxplots
+from .studies.compare import figure_data as compare_figure_data
+from .studies.compare import scatter_figure as compare_scatter
 from .studies.plots import (
     iae_bar_chart,
     joint_figure,

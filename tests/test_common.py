@@ -5,7 +5,7 @@ import stat
 
 import pytest
 
-from fsmc_pin.io import write_atomic
+from fsmc_pin.files import write_atomic
 
 
 def test_write_atomic_replaces_whole_file_with_umask_permissions(tmp_path):

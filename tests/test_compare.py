@@ -19,8 +19,7 @@ from two_link_scenario import two_link_scenario
 
 from fsmc_pin.cli import main
 from fsmc_pin.sim import metrics
-from fsmc_pin.studies.compare import compare
-from fsmc_pin.studies.compare_report import LEADERBOARD_KEYS
+from fsmc_pin.studies.compare import LEADERBOARD_KEYS, compare
 
 SHORT = two_link_scenario(
     name="compare_test",

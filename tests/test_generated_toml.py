@@ -17,7 +17,7 @@ from two_link_scenario import two_link_scenario
 from fsmc_pin.cli import main
 from fsmc_pin.cli.gains import toml_tables
 from fsmc_pin.errors import InputError
-from fsmc_pin.io import toml_key, toml_string
+from fsmc_pin.files import toml_key, toml_string
 from fsmc_pin.studies.scenarios import load_scenario
 
 if sys.version_info >= (3, 11):

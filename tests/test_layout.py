@@ -1,4 +1,4 @@
-"""The package's shape: layers (lint-imports checks the imports), sizes, the old module paths."""
+"""The package's shape: layers (lint-imports checks the imports), sizes, the front door."""
 
 import ast
 import importlib
@@ -9,7 +9,6 @@ from pathlib import Path
 import pytest
 
 import fsmc_pin
-from fsmc_pin._aliases import ALIASES
 
 PACKAGE = Path(fsmc_pin.__file__).parent
 MODULES = sorted(PACKAGE.rglob("*.py"))
@@ -47,15 +46,20 @@ def test_modules_and_functions_stay_small():
     assert not too_long, "\n".join(too_long)
 
 
-@pytest.mark.parametrize("old, new", sorted(ALIASES.items()))
-def test_first_release_module_paths_still_import(old, new):
-    assert importlib.import_module(old) is importlib.import_module(new)
+# The layout before the layers was never released (no tag, version 0.1.0): its
+# module paths are gone rather than kept as aliases for ever.
+@pytest.mark.parametrize(
+    "old", ["fsmc_pin.robot", "fsmc_pin.controllers", "fsmc_pin.sweep", "fsmc_pin.io"]
+)
+def test_the_unreleased_module_paths_are_gone(old):
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(old)
 
 
-def test_public_api_of_the_first_release():
-    from fsmc_pin.controllers import make_controller
-    from fsmc_pin.simulate import SineDisturbance
-    from fsmc_pin.trajectories import paper_two_link_reference
+def test_the_front_door():
+    from fsmc_pin.control import make_controller
+    from fsmc_pin.sim.disturbances import SineDisturbance
+    from fsmc_pin.sim.trajectories import paper_two_link_reference
 
     assert callable(fsmc_pin.simulate) and not isinstance(fsmc_pin.simulate, type(sys))
     robot = fsmc_pin.load_robot("two_link_payload")

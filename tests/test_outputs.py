@@ -20,11 +20,11 @@ from pathlib import Path
 
 import pytest
 
-import fsmc_pin.io as fio
+import fsmc_pin.files as fio
 from fsmc_pin.cli import main
 from fsmc_pin.cli.run import output_names
 from fsmc_pin.errors import InputError
-from fsmc_pin.io import TEMP_MARKER, remove_stale_temps, write_atomic, write_json
+from fsmc_pin.files import TEMP_MARKER, remove_stale_temps, write_atomic, write_json
 from fsmc_pin.sim.result import Result
 from fsmc_pin.studies.scenarios import Scenario, load_scenario
 from fsmc_pin.viz import check_animation_size
@@ -138,7 +138,7 @@ def test_stale_temps_of_the_same_target_are_removed(tmp_path):
 
 _WRITER = """
 import os, sys, time
-import fsmc_pin.io as fio
+import fsmc_pin.files as fio
 
 def slow(fd, data):
     os.write(fd, data[: len(data) // 2])

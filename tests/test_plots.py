@@ -22,8 +22,9 @@ from fsmc_pin import plots  # noqa: E402
 from fsmc_pin.cli import main  # noqa: E402
 from fsmc_pin.errors import InputError  # noqa: E402
 from fsmc_pin.sim.result import load_result  # noqa: E402
-from fsmc_pin.studies import repro_tables, sweep_report  # noqa: E402
+from fsmc_pin.studies.reproduce import tables as repro_tables  # noqa: E402
 from fsmc_pin.studies.scenarios import load_scenario  # noqa: E402
+from fsmc_pin.studies.sweep import report as sweep_report  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -521,7 +521,7 @@ def test_the_entry_point_plugin_s_fingerprint_has_its_file_and_version():
     import importlib.metadata
     import inspect
 
-    from fsmc_pin.studies.sweep_inputs import controller_fingerprint
+    from fsmc_pin.studies.sweep import controller_fingerprint
 
     if not _installed_example():
         if os.environ.get("CI"):
@@ -558,7 +558,7 @@ class PkgPD(Controller):
 
 @pytest.mark.slow
 def test_a_package_plugin_is_fingerprinted_by_the_files_it_imports(tmp_path, monkeypatch):
-    from fsmc_pin.studies.sweep_inputs import controller_changes, controller_fingerprint
+    from fsmc_pin.studies.sweep import controller_changes, controller_fingerprint
 
     pkg = tmp_path / "fp_pkg_plugin"
     pkg.mkdir()
@@ -587,7 +587,7 @@ def test_a_package_plugin_is_fingerprinted_by_the_files_it_imports(tmp_path, mon
 
 
 def test_a_file_plugin_is_fingerprinted_with_the_helper_beside_it(tmp_path, monkeypatch):
-    from fsmc_pin.studies.sweep_inputs import controller_fingerprint
+    from fsmc_pin.studies.sweep import controller_fingerprint
 
     (tmp_path / "helper.py").write_text(HELPER.format(factor=3.0))
     (tmp_path / "uses_helper.py").write_text(USES_HELPER)
@@ -603,7 +603,7 @@ def test_a_file_plugin_is_fingerprinted_with_the_helper_beside_it(tmp_path, monk
 
 
 def test_each_change_of_a_plugin_fingerprint_is_named_in_one_phrase():
-    from fsmc_pin.studies.sweep_inputs import controller_changes
+    from fsmc_pin.studies.sweep import controller_changes
 
     old = {"origin": "entry point", "file": "t.py", "files": {"t.py": "a", "u.py": "b"}}
     old |= {"distribution": "fsmc-pin-x", "version": "0.1.0"}

@@ -11,8 +11,7 @@ import pytest
 from fsmc_pin.control import make_controller
 from fsmc_pin.control.registry import available_controllers
 from fsmc_pin.sim.simulate import simulate
-from fsmc_pin.studies import scenarios
-from fsmc_pin.studies.scenarios import load_scenario
+from fsmc_pin.studies.scenarios import load_scenario, schema
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
 REGENERATE = "stale: run `python docs/make_reference.py` and commit the result"
@@ -79,15 +78,15 @@ def _check_row(text: str, shown: str, entry: tuple, where: str) -> None:
 
 
 def test_every_schema_key_is_documented_in_its_section():
-    sections = [("## Top level", scenarios._TOP)]
-    sections += [(f"## `[{s}]`", scenarios._TABLES[s]) for s in scenarios._TABLES]
+    sections = [("## Top level", schema.TOP)]
+    sections += [(f"## `[{s}]`", schema.TABLES[s]) for s in schema.TABLES]
     for heading, table in sections:
         text = _section(SCENARIOS, heading)
         for key, entry in table.items():
             _check_row(text, f"`{key}`", entry, f"{heading} {key}")
     for name, kinds in (
-        ("disturbance", scenarios._DISTURBANCE),
-        ("reference", scenarios._REFERENCE),
+        ("disturbance", schema.DISTURBANCE),
+        ("reference", schema.REFERENCE),
     ):
         text = _section(SCENARIOS, f"## `[{name}]`")
         _check_row(text, "`kind`", ("str", True), f"{name}.kind")

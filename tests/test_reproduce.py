@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from fsmc_pin.studies import reproduce as rp
+from fsmc_pin.studies.reproduce.runs import scenario_for
 
 
 def _trapz(t, y):
@@ -234,15 +235,15 @@ def test_claim_rules_on_hand_made_metrics():
 
 
 def test_variant_plants():
-    base = rp._scenario_for(rp.RunSpec("two_link", "smc"))
+    base = scenario_for(rp.RunSpec("two_link", "smc"))
     m_base = sum(base.nominal_robot().model.inertias[i].mass for i in range(1, 3))
     for mp in (0.0, 1.0):
-        sc = rp._scenario_for(rp.RunSpec("two_link", "smc", payload=mp))
+        sc = scenario_for(rp.RunSpec("two_link", "smc", payload=mp))
         m = sum(sc.nominal_robot().model.inertias[i].mass for i in range(1, 3))
         assert m - m_base == pytest.approx(mp - 0.5, abs=1e-12)
-    sc = rp._scenario_for(rp.RunSpec("scara", "smc", coulomb=1.2))
+    sc = scenario_for(rp.RunSpec("scara", "smc", coulomb=1.2))
     assert sc.plant().coulomb == pytest.approx([1.2 * 1.14] * 3)
-    sc = rp._scenario_for(rp.RunSpec("scara", "smc", plant="nominal"))
+    sc = scenario_for(rp.RunSpec("scara", "smc", plant="nominal"))
     nom, plant = sc.nominal_robot(), sc.plant()
     q = np.array([0.3, -0.2, 0.1])
     np.testing.assert_allclose(plant.mass_matrix(q), nom.mass_matrix(q), rtol=1e-14)
@@ -252,7 +253,7 @@ def test_variant_plants():
 def test_beyond_the_paper_answers_from_the_numbers(monkeypatch):
     # Synthetic summary: 'a' is model-free, smooth and better everywhere; 'b' chatters;
     # 'c' is worse on one SCARA joint; 'ctc' is model-based. Only 'a' passes.
-    from fsmc_pin.studies import repro_beyond
+    from fsmc_pin.studies.reproduce import beyond as repro_beyond
 
     def ctrl(iae, hf):
         return {"iae": iae, "hf_power_share_late": hf}

@@ -411,9 +411,9 @@ def test_pool_from_a_threaded_caller_uses_the_forkserver_and_gives_the_same_reco
     other = threading.Thread(target=stop.wait)  # as a GUI or a Dask client would hold
     other.start()
     try:
-        from fsmc_pin.studies.sweep import _pool_context
+        from fsmc_pin.studies.runner import pool_context
 
-        assert _pool_context(run_sample, params)[0].get_start_method() == "forkserver"
+        assert pool_context(params)[0].get_start_method() == "forkserver"
         pooled = run_sweep(params, tmp_path / "pooled", workers=2, progress=False)
     finally:
         stop.set()
@@ -440,7 +440,7 @@ def _error_line(capsys) -> str:
 
 
 def test_sweep_lock_reduces_the_joints_and_is_part_of_the_fingerprint(tmp_path, capsys):
-    from fsmc_pin.studies.sweep_inputs import robot_fingerprint
+    from fsmc_pin.studies.sweep import robot_fingerprint
 
     scen = _one_joint(tmp_path)
     out = tmp_path / "locked"

@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from fsmc_pin import tuning
+from fsmc_pin.studies import tuning
+from fsmc_pin.studies.tuning import smc_bl
 
 
 def _rec(iae, tv, hf, diverged=False):
@@ -121,9 +122,9 @@ def test_bundled_smc_bl_widths_follow_the_chosen_rule():
 @pytest.mark.slow
 def test_smc_bl_quick_study_writes_its_tables(tmp_path):
     study = tuning.run_smc_bl_study(tmp_path, quick=True, jobs=1, log=lambda m: None)
-    assert [p["point"]["rho"] for p in study["points"]] == list(tuning.QUICK_SMC_BL_RHOS)
-    assert study["chosen"]["rho"] in tuning.QUICK_SMC_BL_RHOS
-    assert study["previous"][0]["point"] == {"phi": tuning.SMC_BL_PREVIOUS_PHI}
+    assert [p["point"]["rho"] for p in study["points"]] == list(smc_bl.QUICK_SMC_BL_RHOS)
+    assert study["chosen"]["rho"] in smc_bl.QUICK_SMC_BL_RHOS
+    assert study["previous"][0]["point"] == {"phi": smc_bl.SMC_BL_PREVIOUS_PHI}
     # Only smc_bl and its PD reference ran: the FSMC and the SMC never do.
     assert {r["label"] for r in study["records"]} == {"smc_bl"}
     text = (tmp_path / "smc_bl.md").read_text()

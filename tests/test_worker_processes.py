@@ -20,9 +20,10 @@ import warnings
 import pytest
 from threadpoolctl import threadpool_info, threadpool_limits
 
-from fsmc_pin.studies import repro_runs, tuning_common
+from fsmc_pin.studies.reproduce import runs as repro_runs
+from fsmc_pin.studies.runner import run_local
 from fsmc_pin.studies.sweep import resolve_params, run_sweep
-from fsmc_pin.studies.sweep_runners import _run_local
+from fsmc_pin.studies.tuning import common as tuning_common
 from fsmc_pin.threads import THREAD_ENV
 
 
@@ -66,7 +67,7 @@ def _pool_report(*_args) -> dict:
 
 def test_a_sweep_worker_runs_one_thread_per_pool_and_logs_its_warnings_once(unlimited):
     params = {"samples": 2}
-    reports = list(_run_local(_pool_report, params, [0, 1], workers=2))
+    reports = list(run_local(_pool_report, params, [0, 1], workers=2))
     assert len(reports) == 2
     logged = {}
     for r in reports:
@@ -92,7 +93,7 @@ def test_a_tuning_worker_runs_one_thread_per_pool(unlimited, monkeypatch):
     if sys.platform != "linux":  # pragma: no cover
         pytest.skip("the patched task reaches the workers by fork")
     monkeypatch.setattr(tuning_common, "run_one", _pool_report)
-    reports = tuning_common._map([{}, {}], jobs=2)
+    reports = tuning_common.map_tasks([{}, {}], jobs=2)
     assert all(r["pools"] >= 1 and r["threads"] == [1] for r in reports), reports
 
 

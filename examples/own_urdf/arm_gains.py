@@ -272,7 +272,7 @@ def main(argv=None) -> int:
     if args.toml:
         import os
 
-        from fsmc_pin.io import write_atomic
+        from fsmc_pin.files import write_atomic
 
         spec = args.robot
         if os.path.isfile(spec):

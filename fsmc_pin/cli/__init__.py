@@ -38,7 +38,7 @@ import warnings
 
 from .._version import __version__
 from ..errors import FsmcError, plugin_fault
-from ..io import os_reason
+from ..files import os_reason
 from ..threads import limit_thread_pools
 from ._common import OptionRefused, Terminated, bound_numeric_options, configure_logging
 
@@ -134,7 +134,7 @@ def _install_signal_handlers() -> dict:
     if threading.current_thread() is threading.main_thread():
         previous[signal.SIGTERM] = signal.signal(signal.SIGTERM, _on_sigterm)
         if hasattr(signal, "SIGXFSZ"):
-            # Past `ulimit -f` a write then fails with EFBIG, which fsmc_pin.io turns
+            # Past `ulimit -f` a write then fails with EFBIG, which fsmc_pin.files turns
             # into a refusal naming the file; by default the signal kills the process.
             previous[signal.SIGXFSZ] = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
     return previous

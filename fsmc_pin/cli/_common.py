@@ -12,8 +12,8 @@ from .. import limits
 from ..analysis.gains import DEFAULT_BANDWIDTH_HZ
 from ..errors import InputError
 
-# Re-exported for the subcommands; the library imports them from fsmc_pin.io.
-from ..io import json_ready, write_atomic, write_json
+# Re-exported for the subcommands; the library imports them from fsmc_pin.files.
+from ..files import json_ready, write_atomic, write_json
 from ..log import PROGRESS, progress_wanted
 from ..model.robot import load_robot
 

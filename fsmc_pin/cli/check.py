@@ -19,7 +19,7 @@ import numpy as np
 
 from ..analysis.properties import check_properties, format_report
 from ..errors import InputError
-from ..io import check_output_file
+from ..files import check_output_file
 from ..studies.scenarios import load_scenario
 from ._common import (
     add_robot_arguments,

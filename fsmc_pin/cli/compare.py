@@ -14,8 +14,7 @@ import time
 
 from ..analysis.gains import DEFAULT_BANDWIDTH_HZ
 from ..log import PROGRESS
-from ..studies.compare import GAINS, compare
-from ..studies.compare_report import leaderboard_cells
+from ..studies.compare import GAINS, compare, leaderboard_cells
 from ..studies.scenarios import bundled_scenarios
 from ._common import add_lock_option, add_robot_options, format_table, json_ready, lock_items
 from .sweep import parse_perturb

@@ -22,7 +22,7 @@ from pathlib import Path
 from ..analysis.gains import checked_gains, has_gain_rule
 from ..control.registry import available_controllers, controller_parameters, resolve_controller
 from ..errors import InputError
-from ..io import escape_undecodable, toml_key, toml_string
+from ..files import escape_undecodable, toml_key, toml_string
 from ..studies.scenarios import controller_label
 from ._common import (
     add_gain_rule_options,
@@ -134,8 +134,8 @@ def toml_tables(gains: dict, header: str = "", comments: dict | None = None) -> 
     ``[controllers]`` holds (:mod:`fsmc_pin.studies.scenarios`). A relative
     ``file.py`` path is kept as given, with a comment: a scenario resolves it
     against its own folder. Every string is a TOML basic string
-    (:func:`fsmc_pin.io.toml_string`), every key bare or quoted
-    (:func:`fsmc_pin.io.toml_key`), so that the text always parses.
+    (:func:`fsmc_pin.files.toml_string`), every key bare or quoted
+    (:func:`fsmc_pin.files.toml_key`), so that the text always parses.
     ``comments`` (spec -> text) puts a comment line above a spec's table.
 
     Raises

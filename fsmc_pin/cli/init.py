@@ -19,7 +19,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from ..io import check_output_file
+from ..files import check_output_file
 from ..studies.scenarios.template import scenario_template
 from ..studies.scenarios.template_arm import SPEED_FACTOR
 from ..targets import Targets

@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import InputError
-from ..io import check_output_file
+from ..files import check_output_file
 from ..limits import MAX_DPI
 from ..plots import FIGURE_FORMATS, check_signals, plot_results, save_figure
 from ..sim.result import load_result

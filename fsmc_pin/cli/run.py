@@ -16,11 +16,11 @@ import time
 from pathlib import Path
 
 from ..errors import InputError, SimulationDiverged
-from ..io import check_output_dir, safe_name
+from ..files import check_output_dir, safe_name
 from ..sim.plotting import joint_unit
 from ..sim.recording import check_record_every, check_run_memory
-from ..studies.inputs import read_scenario_inputs
 from ..studies.scenarios import bundled_scenarios, load_scenario
+from ..studies.sweep import read_scenario_inputs
 from ..targets import Targets
 from ._common import (
     add_lock_option,
@@ -93,7 +93,7 @@ def _fmt(values) -> str:
 def output_names(scenario_name: str, labels) -> tuple[str, dict]:
     """The flat file names ``run`` writes: (summary file, {label: result file}).
 
-    Each name is built from :func:`fsmc_pin.io.safe_name` of the scenario's
+    Each name is built from :func:`fsmc_pin.files.safe_name` of the scenario's
     ``name`` and of the controller label, so it has no path separator, no
     ``..`` and no leading dot, and it stays inside ``--out``.
 

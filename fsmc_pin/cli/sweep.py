@@ -16,11 +16,10 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from ..io import check_output_dir, safe_name
+from ..files import check_output_dir, safe_name
 from ..log import PROGRESS
-from ..studies.inputs import sweep_targets
 from ..studies.scenarios import bundled_scenarios
-from ..studies.sweep import check_scheduler, params_hash, resolve_params, run_sweep
+from ..studies.sweep import check_scheduler, params_hash, resolve_params, run_sweep, sweep_targets
 from ._common import add_lock_option, add_robot_options, format_table, json_ready, lock_items
 
 NAME = "sweep"

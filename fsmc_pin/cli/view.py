@@ -24,7 +24,7 @@ import time
 import webbrowser
 
 from ..errors import InputError
-from ..io import check_output_file
+from ..files import check_output_file
 from ..sim.result import Result
 from ..studies.scenarios import load_scenario
 from ..viz import Viewer, check_animation_size, robot_for_result

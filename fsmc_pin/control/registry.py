@@ -50,7 +50,7 @@ from ..errors import (
     shown_file,
     user_code_location,
 )
-from ..io import check_regular_file
+from ..files import check_regular_file
 from .base import Controller, as_gain
 from .binding import law_status
 from .classic import PD, ComputedTorque, PDGravity

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import RobotModelError
-from ..io import check_regular_file
+from ..files import check_regular_file
 from .example_robot_data import ROBOTS, example_robot_data_dir, example_robot_data_names
 
 __all__ = [

@@ -27,7 +27,7 @@ import pinocchio as pin
 
 from .. import limits
 from ..errors import InputError, RobotModelError
-from ..io import check_regular_file
+from ..files import check_regular_file
 from .urdf_checks import UrdfInfo, validate_urdf
 
 __all__ = [

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io import write_atomic
+from ..files import write_atomic
 from ..limits import MAX_DPI, quote
 
 __all__ = [

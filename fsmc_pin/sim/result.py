@@ -39,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..io import check_regular_file, write_atomic
+from ..files import check_regular_file, write_atomic
 from .metrics import summary
 
 __all__ = ["Result", "load_result"]

@@ -2,8 +2,8 @@
 
 Every function returns a :class:`matplotlib.figure.Figure` (constrained
 layout, every axis with its x label and units) and saves nothing: the
-callers (:mod:`~fsmc_pin.studies.repro_figures`,
-:mod:`~fsmc_pin.studies.sweep_report`) write them with
+callers (:mod:`~fsmc_pin.studies.reproduce.figures`,
+:mod:`~fsmc_pin.studies.sweep.report`) write them with
 :func:`~fsmc_pin.sim.plotting.save_figure`.
 
 * :func:`joint_figure`: one joint of one robot, every controller overlaid:

@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import InputError
-from ..io import write_atomic
+from ..files import write_atomic
 from .base import BaseViewer, robot_for_result
 from .scene import DEFAULT_FPS, DEFAULT_MAX_FRAMES, _hex
 

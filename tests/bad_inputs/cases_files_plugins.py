@@ -2,7 +2,7 @@
 
 A FIFO, a socket, a device or a folder given where a file is read (a plugin
 file, a scenario, a URDF, a result file) is refused by its type bits
-(``fsmc_pin.io.check_regular_file``) before anything opens it: opening a
+(``fsmc_pin.files.check_regular_file``) before anything opens it: opening a
 FIFO for reading would block the command until a writer comes. As a guard
 against that hang coming back, every FIFO made here gets a thread that
 opens it for writing as soon as a reader appears and closes it at once: the
@@ -73,9 +73,9 @@ def _scenario_with(robot: str | None = None, controller: str | None = None):
     """Setup: a copy of paper_two_link as ``s.toml`` with its robot or a controller replaced."""
 
     def setup(work: Path) -> None:
-        from fsmc_pin.studies.scenarios import _bundled_dir
+        from fsmc_pin.studies.scenarios import bundled_dir
 
-        text = (_bundled_dir() / "paper_two_link.toml").read_text()
+        text = (bundled_dir() / "paper_two_link.toml").read_text()
         if robot is not None:
             text = text.replace('spec = "two_link_payload"', f'spec = "{robot}"', 1)
             _fifo(work / robot)

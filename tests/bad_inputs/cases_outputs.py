@@ -22,7 +22,7 @@ import numpy as np
 
 from fsmc_pin.errors import InputError
 from fsmc_pin.sim.result import Result, load_result
-from fsmc_pin.studies.scenarios import _bundled_dir, load_scenario
+from fsmc_pin.studies.scenarios import bundled_dir, load_scenario
 from fsmc_pin.viz import check_animation_size
 
 from .case import Case
@@ -34,7 +34,7 @@ QUICK = ["--controller", "pd", "--duration", "0.02"]
 
 def _scenario(work: Path, name: str = "s.toml", **subs) -> Path:
     """The bundled paper_two_link scenario with some lines replaced, written to ``work/name``."""
-    text = (_bundled_dir() / "paper_two_link.toml").read_text()
+    text = (bundled_dir() / "paper_two_link.toml").read_text()
     for pattern, line in subs.items():
         text = re.sub(pattern.replace("__", " "), line, text, count=1, flags=re.M)
     (work / name).write_text(text)
@@ -128,7 +128,7 @@ def _enospc(*_args):
 
 def _save_full_disk(work: Path):
     result = Result.load(_npz(work))
-    with mock.patch("fsmc_pin.io._write_all", _enospc):
+    with mock.patch("fsmc_pin.files._write_all", _enospc):
         result.save(work / "o" / "x.npz")
 
 

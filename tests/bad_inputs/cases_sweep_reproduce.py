@@ -3,7 +3,7 @@
 Every refusal comes before the output folder is touched: no manifest-only
 sweep folder, no reproduction folder. An unwritable ``--out`` (a chmod 0500
 folder) is not here: the tests run as root, for whom ``os.access`` (what
-``fsmc_pin.io.check_output_dir`` asks) says every folder is writable.
+``fsmc_pin.files.check_output_dir`` asks) says every folder is writable.
 """
 
 from __future__ import annotations

@@ -66,7 +66,7 @@ from ... import limits
 from ...analysis.gains import DEFAULT_BANDWIDTH_HZ, checked_gains, has_gain_rule
 from ...control.registry import available_controllers, resolve_controller
 from ...errors import InputError
-from ...io import toml_string
+from ...files import toml_string
 from ...model.robot import known_robot_names, load_robot
 from ...sim.trajectories import MultiSine
 from .template_arm import (

@@ -2,7 +2,7 @@
 
 Every key carries a comment (its unit, where its value comes from), as in
 the bundled scenarios; every string is a TOML basic string
-(:func:`fsmc_pin.io.toml_string`) and every comment free of control
+(:func:`fsmc_pin.files.toml_string`) and every comment free of control
 characters, so that the text always parses.
 """
 
@@ -15,7 +15,7 @@ import numpy as np
 
 from ..._version import __version__
 from ...control.registry import controller_parameters, resolve_controller
-from ...io import escape_undecodable, toml_key, toml_string
+from ...files import escape_undecodable, toml_key, toml_string
 from ...model.robot import known_robot_names
 from ...sim.simulate import RK4_REAL_LIMIT
 from .template_arm import (

@@ -1,0 +1,28 @@
+"""Every controller on every scenario over N perturbed plants: the leaderboard.
+
+:func:`compare` plans (:func:`compare_plan`), runs one sweep per scenario
+(:mod:`fsmc_pin.studies.sweep`) and writes the leaderboard and its figures
+(:mod:`.report`).
+"""
+
+from .report import (
+    LEADERBOARD_KEYS,
+    boxplot_figure,
+    figure_data,
+    leaderboard_cells,
+    scatter_figure,
+)
+from .study import COMPARE_LOCK, GAINS, REPORT_FILES, compare, compare_plan
+
+__all__ = [
+    "GAINS",
+    "REPORT_FILES",
+    "COMPARE_LOCK",
+    "compare",
+    "compare_plan",
+    "LEADERBOARD_KEYS",
+    "leaderboard_cells",
+    "figure_data",
+    "boxplot_figure",
+    "scatter_figure",
+]

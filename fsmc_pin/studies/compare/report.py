@@ -1,0 +1,504 @@
+"""The leaderboard of :func:`fsmc_pin.studies.compare.compare`: rows, Markdown, figures.
+
+Everything is computed from the sweep folders' records sorted by sample
+index (:func:`~.sweep.load_records`), so it does not depend on the order
+the samples finished in or on interruptions.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ...files import write_atomic, write_json
+from ...sim.metrics import AFTER_START_S, DEFAULT_CUTOFF_HZ
+from ...sim.plotting import controller_colors, is_prismatic, new_figure
+from ..markdown import md_table
+from ..scenarios import load_scenario
+from ..sweep import load_records
+
+__all__ = [
+    "LEADERBOARD_KEYS",
+    "FIGURES",
+    "leaderboard_rows",
+    "leaderboard_markdown",
+    "scatter_figure",
+    "leaderboard_cells",
+    "beyond_limits_cell",
+    "versus_smc",
+    "versus_smc_markdown",
+    "figure_data",
+    "boxplot_figure",
+    "write_leaderboard",
+]
+
+#: The keys every leaderboard row has.
+LEADERBOARD_KEYS = (
+    "scenario",
+    "controller",
+    "spec",
+    "model_based",
+    "gains",
+    "rank",
+    "samples",
+    "iae_mean",
+    "iae_p95",
+    "hf_power_share_max",
+    "chattering_index",
+    "effort",
+    "limit_excursion_max",
+    "beyond_limits",
+    "diverged",
+)
+#: The figures (file name -> what it shows).
+FIGURES = {
+    "iae_vs_chattering.png": "IAE vs chattering index per sample, log axes, one panel per scenario",
+    "iae_boxplots.png": "IAE over the samples per controller, one panel per scenario",
+}
+_HF_KEY = "hf_power_share_after_start."
+#: A run's largest excursion beyond the position limits over its joints [rad or m].
+_EXCURSION_KEY = "limit_excursion.max"
+
+
+def _series(records, label: str, key: str) -> list[float]:
+    """``key`` of ``label``'s runs that did not diverge, in sample order."""
+    out = []
+    for rec in records:
+        run = rec["runs"].get(label)
+        if run and not run["diverged"] and run["metrics"].get(key) is not None:
+            out.append(float(run["metrics"][key]))
+    return out
+
+
+def _hf_max(records, label: str):
+    vals = [
+        v
+        for rec in records
+        if (run := rec["runs"].get(label)) and not run["diverged"]
+        for k, v in run["metrics"].items()
+        if k.startswith(_HF_KEY) and v is not None
+    ]
+    return max(vals) if vals else None
+
+
+def _mean(xs):
+    return float(np.mean(xs)) if xs else None
+
+
+def _row(item: Mapping, label: str, records) -> dict:
+    params = item["params"]
+    iae = _series(records, label, "iae.total")
+    excursion = _series(records, label, _EXCURSION_KEY)  # none: a sweep of an older fsmc-pin
+    return {
+        "scenario": item["scenario"],
+        "controller": label,
+        "spec": item["specs"][label],
+        "model_based": item["model_based"][label],
+        "gains": item["gains"].get(label),
+        "samples": sum(1 for r in records if label in r["runs"]),
+        "iae_mean": _mean(iae),
+        "iae_p95": float(np.percentile(iae, 95)) if iae else None,
+        "hf_power_share_max": _hf_max(records, label),
+        "chattering_index": _mean(_series(records, label, "chattering_index.total")),
+        "effort": _mean(_series(records, label, "effort.total")),
+        "limit_excursion_max": max(excursion) if excursion else None,
+        "beyond_limits": sum(1 for x in excursion if x > 0) if excursion else None,
+        "diverged": sum(1 for r in records if r["runs"].get(label, {}).get("diverged")),
+        "params": params.get("controller_params", {}).get(label),
+    }
+
+
+def leaderboard_rows(out, plan: Sequence[Mapping]) -> list[dict]:
+    """One row per (scenario, controller), ranked per scenario by mean IAE.
+
+    ``iae_mean``/``iae_p95``: mean and 95th percentile over the samples of
+    the IAE summed over joints [rad s]; ``hf_power_share_max``: the largest
+    after-start share of torque power above 10 Hz over joints and samples;
+    ``chattering_index`` [N m/s] and ``effort`` [N^2 m^2 s]: summed over
+    joints, mean over samples; ``limit_excursion_max``: the largest
+    excursion beyond the position limits over joints and samples [rad or m]
+    (0: every run stayed inside them), ``beyond_limits``: the count of runs
+    that left them (both None for a sweep recorded without them);
+    ``diverged``: the count of diverged runs (the statistics are over the
+    others). A controller with every run diverged ranks last. The ranking
+    does not look at the limits: the table flags the runs that left them.
+    """
+    rows = []
+    for item in plan:
+        _, records = load_records(Path(out) / item["folder"])
+        block = [_row(item, label, records) for label in item["params"]["controllers"]]
+        block.sort(key=lambda r: (r["iae_mean"] is None, r["diverged"], r["iae_mean"] or 0.0))
+        for rank, r in enumerate(block, 1):
+            r["rank"] = rank
+        rows += block
+    return rows
+
+
+#: Chattering-free: the largest after-start share of torque power above 10 Hz below this.
+HF_CHATTERING_FREE = 0.05
+
+
+def _joint_iae_means(records, label: str) -> dict:
+    """Per joint name, the mean over the samples of ``label``'s IAE [rad s or m s]."""
+    keys = []
+    for rec in records:
+        run = rec["runs"].get(label)
+        if run and not run["diverged"]:
+            keys = [k for k in run["metrics"] if k.startswith("iae.") and k != "iae.total"]
+            break
+    return {k[4:]: _mean(_series(records, label, k)) for k in keys}
+
+
+def versus_smc(out, plan: Sequence[Mapping], rows: Sequence[Mapping]) -> dict:
+    """Which model-free, chattering-free controllers beat the model-based ``smc`` on every joint.
+
+    Per scenario that runs ``smc``: for every other controller, whether it is
+    model-based, its largest after-start high-frequency share (chattering-free
+    below :data:`HF_CHATTERING_FREE`), and its mean IAE over the samples per
+    joint divided by SMC's (below 1 on every joint: better everywhere).
+    ``everywhere`` lists the controllers that pass all three tests on every
+    such scenario.
+    """
+    hf = {(r["scenario"], r["controller"]): r["hf_power_share_max"] for r in rows}
+    per, passing = {}, None
+    for item in plan:
+        labels = item["params"]["controllers"]
+        if "smc" not in labels:
+            continue
+        _, records = load_records(Path(out) / item["folder"])
+        ref = _joint_iae_means(records, "smc")
+        entries = []
+        for label in labels:
+            mine = _joint_iae_means(records, label)
+            if label == "smc" or not mine or any(v is None for v in mine.values()):
+                continue
+            ratio = {j: mine[j] / ref[j] for j in ref if ref[j]}
+            share = hf[(item["scenario"], label)]
+            smooth = share is not None and share < HF_CHATTERING_FREE
+            mb = bool(item["model_based"][label])
+            better = bool(ratio) and max(ratio.values()) < 1.0
+            entries.append(
+                {
+                    "controller": label,
+                    "model_based": mb,
+                    "hf_power_share_max": share,
+                    "chattering_free": smooth,
+                    "iae_ratio_to_smc": ratio,
+                    "better_on_every_joint": better,
+                    "passes": (not mb) and smooth and better,
+                }
+            )
+        per[item["scenario"]] = entries
+        ok = {e["controller"] for e in entries if e["passes"]}
+        passing = ok if passing is None else passing & ok
+    order = [e["controller"] for entries in per.values() for e in entries]
+    everywhere = sorted(passing or (), key=order.index)
+    return {"scenarios": per, "everywhere": everywhere}
+
+
+def versus_smc_markdown(result: Mapping) -> str:
+    """:func:`versus_smc` as a Markdown table per scenario and the answer."""
+    if not result["scenarios"]:
+        return ""
+    parts = [
+        "Model-free, chattering-free (share of torque power above 10 Hz after "
+        f"{AFTER_START_S:g} s below {HF_CHATTERING_FREE:g} on every joint and sample) and "
+        "better than the model-based `smc` on every joint (mean IAE over the samples, "
+        "per joint, divided by SMC's: below 1 is better)?\n"
+    ]
+    for scenario, entries in result["scenarios"].items():
+        body = [
+            [
+                e["controller"],
+                "yes" if e["model_based"] else "no",
+                "-" if e["hf_power_share_max"] is None else f"{e['hf_power_share_max']:.3g}",
+                " / ".join(f"{x:.2f}" for x in e["iae_ratio_to_smc"].values()),
+                "**yes**" if e["passes"] else "no",
+            ]
+            for e in entries
+        ]
+        head = ["controller", "model-based", "HF share max [-]", "IAE / SMC's per joint [-]"]
+        parts += [f"**{scenario}**\n", md_table([*head, "passes"], body) + "\n"]
+    names = result["everywhere"]
+    parts.append(
+        (
+            f"On every scenario above: {', '.join(f'`{n}`' for n in names)} "
+            f"{'passes' if len(names) == 1 else 'pass'} all three tests.\n"
+        )
+        if names
+        else "On every scenario above: no controller passes all three tests.\n"
+    )
+    return "\n".join(parts)
+
+
+def _g(x) -> str:
+    return "-" if x is None else f"{x:.4g}"
+
+
+def beyond_limits_cell(r: Mapping) -> str:
+    """The limits cell of a row: ``ok``, or the largest excursion and how often, flagged.
+
+    ``0.012 in 3/20 (!)``: 3 of the 20 runs left the position limits, the
+    farthest by 0.012 rad (or m); ``-`` when the sweep did not record it.
+    """
+    worst = r.get("limit_excursion_max")
+    if worst is None:
+        return "-"
+    if not r.get("beyond_limits"):
+        return "ok"
+    return f"{worst:.3g} in {r['beyond_limits']}/{r['samples']} (!)"
+
+
+def leaderboard_cells(r: Mapping, *, hf_format: str = "{:.4g}") -> list:
+    """The cells of one leaderboard row, in the column order of every leaderboard table."""
+    hf = r["hf_power_share_max"]
+    return [
+        r["scenario"],
+        r["rank"],
+        r["controller"],
+        "yes" if r["model_based"] else "no",
+        r["gains"],
+        _g(r["iae_mean"]),
+        _g(r["iae_p95"]),
+        "-" if hf is None else hf_format.format(hf),
+        _g(r["chattering_index"]),
+        _g(r["effort"]),
+        beyond_limits_cell(r),
+        f"{r['diverged']}/{r['samples']}",
+    ]
+
+
+def leaderboard_markdown(rows: Sequence[Mapping], meta: Mapping) -> str:
+    """The leaderboard as one Markdown table (cells escaped by :func:`md_table`)."""
+    head = [
+        "scenario",
+        "rank",
+        "controller",
+        "model-based",
+        "gains",
+        "IAE mean [rad s]",
+        "IAE p95",
+        f"HF share max (> {DEFAULT_CUTOFF_HZ:g} Hz, t > {AFTER_START_S:g} s)",
+        "chattering [N m/s]",
+        "effort [N^2 m^2 s]",
+        "beyond limits [rad or m]",
+        "diverged",
+    ]
+    body = [leaderboard_cells(r, hf_format="{:.2f}") for r in rows]
+    gains = "the rule's (suggest_gains)" if meta["gains"] == "auto" else "the scenarios' tables"
+    intro = (
+        f"{meta['samples']} perturbed plants per scenario (seed {meta['seed']}); gains: {gains}"
+        + (f", bandwidth {meta['bandwidth_hz']:g} Hz" if meta["gains"] == "auto" else "")
+        + (f"; joints locked on every arm: {', '.join(meta['lock'])}" if meta.get("lock") else "")
+        + ". IAE and chattering index summed over joints, means over the samples that did "
+        "not diverge; ranked per scenario by mean IAE."
+        + (
+            " (!): runs that left the joint position limits (the largest excursion, in how "
+            "many runs)."
+            if any(r.get("beyond_limits") for r in rows)
+            else ""
+        )
+    )
+    return intro + "\n\n" + md_table(head, body) + "\n"
+
+
+def _panels(n: int):
+    # A plain Figure, not registered with pyplot: the caller saves or shows it.
+    ncol = min(2, n)
+    nrow = math.ceil(n / ncol)
+    fig = new_figure((6.0 * ncol + 2.5, 4.6 * nrow))
+    axes = fig.subplots(nrow, ncol, squeeze=False)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    return fig, list(axes.flat)[:n]
+
+
+def _iae_label(prismatic: bool) -> str:
+    unit = "rad s, m s for a prismatic joint" if prismatic else "rad s"
+    return f"IAE, summed over joints [{unit}]"
+
+
+def _chattering_label(prismatic: bool) -> str:
+    unit = "N m/s, N/s for a prismatic joint" if prismatic else "N m/s"
+    return f"chattering index, summed over joints [{unit}]"
+
+
+def scatter_figure(data: Mapping[str, Mapping]):
+    """IAE vs chattering index, log axes, one panel per scenario; returns the Figure.
+
+    ``data``: scenario -> ``{"controllers": {label: (IAE per sample, chattering
+    per sample)}, "model_based": {label: bool}, "prismatic": bool}``. Small
+    dots are the samples, the large marker their mean: a circle for a
+    model-free controller, a square for a model-based one; one colour per
+    controller in every panel (:func:`fsmc_pin.sim.plotting.controller_colors`).
+    """
+    fig, axes = _panels(len(data))
+    labels = [lab for entry in data.values() for lab in entry["controllers"]]
+    colors = controller_colors(labels)
+    handles = {}
+    for ax, (scenario, entry) in zip(axes, data.items()):
+        for label, (iae, chat) in entry["controllers"].items():
+            if not iae:
+                continue
+            marker = "s" if entry["model_based"].get(label) else "o"
+            ax.scatter(chat, iae, s=8, alpha=0.35, color=colors[label], marker=marker)
+            handles[label] = ax.scatter(
+                [np.mean(chat)], [np.mean(iae)], s=60, color=colors[label], ec="k", marker=marker
+            )
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(_chattering_label(entry["prismatic"]))
+        ax.set_ylabel(_iae_label(entry["prismatic"]))
+        ax.set_title(scenario)
+        ax.grid(True, which="both", alpha=0.3)
+    fig.legend(
+        list(handles.values()),
+        [f"{lab} ({'model-based' if _any_model_based(data, lab) else 'model-free'})"
+         for lab in handles],
+        loc="outside right center",
+        fontsize=8,
+    )  # fmt: skip
+    return fig
+
+
+def _any_model_based(data, label: str) -> bool:
+    return any(entry["model_based"].get(label) for entry in data.values())
+
+
+def boxplot_figure(data: Mapping[str, Mapping]):
+    """Box plots of the IAE over the samples per controller, one panel per scenario."""
+    fig, axes = _panels(len(data))
+    for ax, (scenario, entry) in zip(axes, data.items()):
+        ctrls = entry["controllers"]
+        labels = list(ctrls)
+        series = [ctrls[n][0] if ctrls[n][0] else [np.nan] for n in labels]
+        ax.boxplot(series, tick_labels=labels)
+        ax.set_yscale("log")
+        ax.set_ylabel(_iae_label(entry["prismatic"]))
+        ax.set_xlabel("controller")
+        ax.set_title(scenario)
+        ax.tick_params(axis="x", labelrotation=45)
+        ax.grid(True, axis="y", which="both", alpha=0.3)
+    return fig
+
+
+def _save_figure(fig, path: Path) -> None:
+    """Write ``fig`` as a 200 dpi PNG atomically."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=200)
+    write_atomic(path, buf.getvalue())
+
+
+def figure_data(out, plan=None, rows=None) -> dict:
+    """The data of :func:`scatter_figure` and :func:`boxplot_figure` from a compare folder ``out``.
+
+    ``plan`` and ``rows`` default to those of its ``leaderboard.json`` and
+    ``compare.json`` (what :func:`write_leaderboard` wrote).
+    """
+    out = Path(out)
+    if rows is None:
+        rows = json.loads((out / "leaderboard.json").read_text())
+    if plan is None:
+        plan = json.loads((out / "compare.json").read_text())["plan"]
+    model_based = {(r["scenario"], r["controller"]): r["model_based"] for r in rows}
+    data = {}
+    for item in plan:
+        _, records = load_records(Path(out) / item["folder"])
+        labels = item["params"]["controllers"]
+        sc = load_scenario(item.get("spec", item["scenario"]))
+        sc.lock(item["params"].get("lock", []))
+        types = sc.nominal_robot().joint_types
+        data[item["scenario"]] = {
+            "controllers": {
+                label: (
+                    _series(records, label, "iae.total"),
+                    _series(records, label, "chattering_index.total"),
+                )
+                for label in labels
+            },
+            "model_based": {lab: bool(model_based.get((item["scenario"], lab))) for lab in labels},
+            "prismatic": any(is_prismatic(t) for t in types),
+        }
+    return data
+
+
+def _command(plan: Sequence[Mapping], meta: Mapping, doc: Path) -> str:
+    """A ``fsmc-pin compare`` command line that redoes this comparison (the doc's path
+    relative to the working directory when it is below it)."""
+    words = ["fsmc-pin compare", *(item.get("spec", item["scenario"]) for item in plan)]
+    words += ["--samples", str(meta["samples"]), "--seed", str(meta["seed"])]
+    if meta["gains"] == "auto":
+        words += ["--gains", "auto", "--bandwidth", f"{meta['bandwidth_hz']:g}"]
+    duration = plan[0]["params"].get("duration") if plan else None
+    if duration is not None:
+        words += ["--duration", f"{duration:g}"]
+    for item in meta.get("lock", ()):
+        words += ["--lock", item]
+    try:
+        where = Path(doc).resolve().relative_to(Path.cwd())
+    except ValueError:
+        where = Path(Path(doc).name)
+    return " ".join(words + ["--out", "DIR", "--doc", where.as_posix()])
+
+
+def _write_doc(doc: Path, out: Path, md: str, meta: Mapping, figures: bool, plan) -> None:
+    """The leaderboard as a Markdown report, its figures copied to ``img/<stem>_*.png``."""
+    img = doc.parent / "img"
+    parts = [
+        "# Benchmark: every controller on every scenario",
+        "",
+        "Generated by `fsmc-pin compare` (fsmc_pin/studies/compare/):",
+        "",
+        f"    {_command(plan, meta, doc)}",
+        "",
+        "Rerun it to regenerate this page (a DIR that holds the finished samples reuses "
+        "them). The controllers, their gains and parameters per scenario are in "
+        "`DIR/leaderboard.json`.",
+        "",
+        md,
+    ]
+    if figures:
+        img.mkdir(parents=True, exist_ok=True)
+        for name, what in FIGURES.items():
+            target = img / f"{doc.stem}_{name}"
+            shutil.copyfile(out / name, target)
+            parts += [f"![{what}](img/{target.name})", ""]
+    write_atomic(doc, "\n".join(parts))
+
+
+def write_leaderboard(out, plan, meta: Mapping, *, figures: bool = True, doc=None) -> dict:
+    """Write leaderboard.json, leaderboard.md, the figures and the optional ``doc``; returns it."""
+    out = Path(out)
+    rows = leaderboard_rows(out, plan)
+    board = {
+        **meta,
+        "scenarios": [item["scenario"] for item in plan],
+        "folders": {item["scenario"]: item["folder"] for item in plan},
+        "rows": rows,
+    }
+    versus = versus_smc(out, plan, rows)
+    board["versus_smc"] = versus
+    write_json(out / "leaderboard.json", rows)
+    # What figure_data needs to redraw the figures later (fsmc_pin.plots), and the answer.
+    write_json(
+        out / "compare.json",
+        {**meta, "plan": [dict(item) for item in plan], "versus_smc": versus},
+    )
+    md = leaderboard_markdown(rows, meta)
+    extra = versus_smc_markdown(versus)
+    if extra:
+        md += "\n## Against the model-based SMC\n\n" + extra
+    write_atomic(out / "leaderboard.md", md)
+    if figures:
+        data = figure_data(out, plan, rows)
+        _save_figure(scatter_figure(data), out / "iae_vs_chattering.png")
+        _save_figure(boxplot_figure(data), out / "iae_boxplots.png")
+    if doc is not None:
+        _write_doc(Path(doc), out, md, meta, figures, plan)
+    return board

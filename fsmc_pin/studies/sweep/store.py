@@ -1,0 +1,375 @@
+"""The durable store of a sweep: manifest, append-only samples.jsonl, exclusive lock.
+
+One folder per sweep. ``manifest.json`` holds the parameters and their hash
+(written atomically before the first sample); ``samples.jsonl`` one fsync'd
+line per finished sample, appended only by the process holding the
+``flock`` on ``.lock``. A torn last line (a killed writer) counts as not done.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import weakref
+from collections.abc import Mapping
+from pathlib import Path
+
+from ...errors import InputError
+from ...files import check_output_dir, os_reason, write_atomic
+from .inputs import controller_changes
+from .params import params_hash
+
+__all__ = [
+    "MANIFEST",
+    "SAMPLES",
+    "LOCK",
+    "SweepStore",
+    "FolderLock",
+    "open_store",
+    "check_store",
+    "load_records",
+]
+
+#: The files of a sweep folder (see the module docstring).
+MANIFEST = "manifest.json"
+SAMPLES = "samples.jsonl"
+LOCK = ".lock"
+
+
+#: The locks held and the stores open in this process: a forked child closes the
+#: locks and drops the stores' files (:func:`_forget_locks`).
+_LOCKS: weakref.WeakSet = weakref.WeakSet()
+_STORES: weakref.WeakSet = weakref.WeakSet()
+
+#: How a changed input fingerprint (``params["inputs"]``, :mod:`.inputs`) reads.
+_INPUTS = {
+    "urdf": "the robot's URDF file",
+    "meshes": "the mesh files the robot's URDF references",
+    "robot": "the resolved robot model (masses, inertias, placements, limits, friction)",
+}
+
+
+def _forget_locks() -> None:
+    """In a forked child: close the inherited lock fds, so that only the parent holds them.
+
+    An ``flock`` is held as long as any process keeps a descriptor of it
+    open: a pool worker that kept one would keep the folder locked after
+    its parent was killed.
+    """
+    for lock in list(_LOCKS):
+        if lock._lock_fd is not None:
+            try:
+                os.close(lock._lock_fd)
+            except OSError:  # pragma: no cover - already closed
+                pass
+            lock._lock_fd = None
+    for store in list(_STORES):
+        store._fh = None  # the parent's file object: never flushed or closed here
+
+
+if hasattr(os, "register_at_fork"):  # POSIX
+    os.register_at_fork(after_in_child=_forget_locks)
+
+
+def _diff_inputs(old, new) -> list[str]:
+    """The inputs (URDF, meshes, robot model, controller files) whose fingerprint changed."""
+    old, new = old or {}, new or {}
+    if not old:
+        return ["the folder was made by an older fsmc-pin that did not fingerprint the robot"]
+    out = []
+    order = ("urdf", "meshes", "robot", "controller_files")
+    keys = [k for k in order if k in old or k in new]
+    for key in keys + sorted((set(old) | set(new)) - set(order)):
+        a, b = old.get(key), new.get(key)
+        if a == b:
+            continue
+        if key == "controller_files":
+            for label in sorted(set(a or {}) | set(b or {})):
+                out += controller_changes(label, (a or {}).get(label), (b or {}).get(label))
+            continue
+        last = b or a
+        name = (last.get("file") or last.get("name")) if isinstance(last, dict) else None
+        what = _INPUTS.get(key, key)
+        out.append(f"{what}{f' {name}' if name else ''} changed")
+    return out
+
+
+def _diff(old: Mapping, new: Mapping) -> list[str]:
+    """What differs between two parameter dicts, one phrase per key, for the refusal message."""
+    out = []
+    for key in sorted(set(old) | set(new)):
+        a, b = old.get(key, "<absent>"), new.get(key, "<absent>")
+        if a != b:
+            if key == "scenario_digest":
+                out.append("the scenario file's content changed")
+            elif key == "inputs":
+                out += _diff_inputs(old.get(key), new.get(key))
+            elif key == "lock":
+                shown = [", ".join(x) if isinstance(x, list) and x else "none" for x in (a, b)]
+                out.append(f"--lock: {shown[0]} in DIR, {shown[1]} now")
+            else:
+                out.append(f"{key}: {json.dumps(a)} in DIR, {json.dumps(b)} now")
+    return out
+
+
+class SweepStore:
+    """The folder of one sweep: its manifest and its append-only sample log.
+
+    Build it with :func:`open_store`; use it as a context manager so that the
+    exclusive lock is released.
+    """
+
+    def __init__(self, path: Path, params: Mapping, lock: FolderLock | None):
+        self.path = Path(path)
+        self.params = dict(params)
+        self._lock = lock
+        self._fh = None
+        if lock is not None:
+            _STORES.add(self)
+
+    @property
+    def samples_path(self) -> Path:
+        """The append-only log ``samples.jsonl``."""
+        return self.path / SAMPLES
+
+    def records(self, *, repair: bool = True) -> dict[int, dict]:
+        """Finished samples by index, from the log (first occurrence wins).
+
+        A last line without its newline is a write the kill interrupted: that
+        sample counts as not done, and with ``repair`` (only for the owner of
+        the lock) it is cut off the file so that the next append starts on a
+        fresh line.
+        """
+        path = self.samples_path
+        if not path.exists():
+            return {}
+        data = path.read_bytes()
+        end = data.rfind(b"\n") + 1
+        if end < len(data) and repair:
+            with open(path, "r+b") as fh:
+                fh.truncate(end)
+                fh.flush()
+                os.fsync(fh.fileno())
+        data = data[:end]
+        out: dict[int, dict] = {}
+        n = self.params["samples"]
+        for lineno, line in enumerate(data.splitlines(), 1):
+            if not line.strip():
+                continue
+            try:
+                rec = json.loads(line)
+                idx = int(rec["index"])
+            except (ValueError, KeyError, TypeError):
+                raise InputError(
+                    f"{path}: line {lineno} is not a sample record; the store is damaged "
+                    "(remove the line or the folder)"
+                ) from None
+            if not 0 <= idx < n:
+                raise InputError(f"{path}: line {lineno} has index {idx}, outside 0..{n - 1}")
+            out.setdefault(idx, rec)
+        return out
+
+    def append(self, record: Mapping) -> None:
+        """Append one record as one line and fsync it before returning."""
+        if self._fh is None:
+            self._fh = open(self.samples_path, "ab")
+        self._fh.write((json.dumps(record, sort_keys=True, allow_nan=False) + "\n").encode())
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        """Close the log and release the lock (idempotent)."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class FolderLock:
+    """An exclusive ``flock`` on ``folder/name``, held by this process (not by its forked workers).
+
+    The folder and the lock file are created if missing; :meth:`release`
+    with ``undo=True`` removes what was created, so that a command refused
+    after taking the lock leaves the folder as it found it. A second
+    process asking for the same lock is refused at once with ``busy``.
+
+    Parameters
+    ----------
+    folder : path
+        The folder to lock (checked writable by the caller).
+    name : str
+        The lock file's name inside it (hidden, e.g. ``.compare.lock``).
+    busy : str
+        The refusal when another process holds the lock.
+    """
+
+    def __init__(self, folder, name: str, busy: str):
+        import fcntl
+
+        self.path = Path(folder)
+        self._lock_path = self.path / name
+        self._new_dir = not self.path.exists()
+        self._new_lock = not self._lock_path.exists()
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self._lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            where = exc.filename or self._lock_path
+            raise InputError(f"{where}: {os_reason(exc)}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise InputError(busy) from None
+        self._lock_fd = fd
+        _LOCKS.add(self)  # a forked worker closes its copy (_forget_locks)
+
+    def release(self, *, undo: bool = False) -> None:
+        """Release the lock (idempotent); with ``undo``, remove the lock file and folder made."""
+        if self._lock_fd is None:
+            return
+        if undo and self._new_lock:
+            self._lock_path.unlink(missing_ok=True)  # while still locked: no one else holds it
+        os.close(self._lock_fd)
+        self._lock_fd = None
+        if undo and self._new_dir:
+            try:
+                self.path.rmdir()
+            except OSError:  # something else appeared in it: keep it
+                pass
+
+
+def open_store(path, params: Mapping) -> SweepStore:
+    """Open (or create) the sweep folder ``path`` for ``params``.
+
+    Raises
+    ------
+    InputError
+        If the folder holds a sweep with other parameters (naming each
+        difference), is not a sweep folder, or another process is writing to
+        it.
+    """
+    path = check_output_dir(path)
+    lock = FolderLock(path, LOCK, f"--out {path}: another sweep is writing to this folder")
+    try:
+        old_params = _check_manifest(path, params)
+        if old_params is None:
+            doc = {"params": dict(params), "hash": params_hash(params)}
+            write_atomic(path / MANIFEST, json.dumps(doc, indent=2, sort_keys=True) + "\n")
+        else:
+            # The folder's own spelling of an equal sweep (e.g. './a.toml' for 'a.toml').
+            params = old_params
+    except BaseException:
+        # A refusal leaves the folder as it was: what this call created, it removes.
+        lock.release(undo=True)
+        raise
+    return SweepStore(path, params, lock)
+
+
+def _scenario_key(spec):
+    """A scenario spec as compared on resume: a bundled name as is, a file by its resolved path.
+
+    ``./a.toml``, ``a.toml`` and ``sub/../a.toml`` are one scenario; the
+    scenario's content is compared separately (``scenario_digest``).
+    """
+    if not isinstance(spec, str) or "/" not in spec and not spec.endswith(".toml"):
+        return spec
+    try:
+        return str(Path(spec).expanduser().resolve())
+    except (OSError, RuntimeError):
+        return spec
+
+
+def _same_sweep(old: Mapping, new: Mapping) -> bool:
+    old, new = dict(old), dict(new)
+    if old == new:
+        return True
+    if "scenario" in old and "scenario" in new:
+        old["scenario"], new["scenario"] = (
+            _scenario_key(old["scenario"]),
+            _scenario_key(new["scenario"]),
+        )
+    return old == new
+
+
+def _check_manifest(path: Path, params: Mapping) -> dict | None:
+    """The parameters of the sweep in ``path`` if they are ``params``'s, None if it has none.
+
+    Raises
+    ------
+    InputError
+        If the folder holds a different sweep (naming each difference), a
+        damaged manifest, or samples without a manifest.
+    """
+    manifest = path / MANIFEST
+    if not manifest.exists():
+        if (path / SAMPLES).exists():
+            raise InputError(f"--out {path}: has {SAMPLES} but no {MANIFEST}")
+        return None
+    try:
+        old_params = json.loads(manifest.read_text())["params"]
+    except (OSError, ValueError, KeyError, TypeError):
+        raise InputError(f"{manifest}: not a sweep manifest") from None
+    if not isinstance(old_params, dict):
+        raise InputError(f"{manifest}: not a sweep manifest")
+    if not _same_sweep(old_params, params):
+        diffs = _diff(old_params, params)
+        raise InputError(
+            f"--out {path} holds a different sweep ({'; '.join(diffs)}): "
+            "use another --out folder, or repeat the original command to resume"
+        )
+    return old_params
+
+
+def check_store(path, params: Mapping) -> None:
+    """Refuse now what :func:`open_store` would refuse later; reads only, creates nothing.
+
+    For a command that opens several sweep folders (``compare``): every one
+    is checked before the first sample of the first runs.
+
+    Raises
+    ------
+    InputError
+        If the folder holds a different sweep or another process is writing to it.
+    """
+    import fcntl
+
+    path = check_output_dir(path)
+    if not path.is_dir():
+        return
+    _check_manifest(path, params)
+    lock = path / LOCK
+    if lock.exists():
+        try:
+            fd = os.open(lock, os.O_RDWR)
+        except OSError:
+            return  # open_store will say why it cannot
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise InputError(f"--out {path}: another sweep is writing to this folder") from None
+        finally:
+            os.close(fd)  # releases the lock taken for the test
+
+
+def load_records(path) -> tuple[dict, list[dict]]:
+    """(params, records sorted by index) of a sweep folder, read-only.
+
+    Safe while a sweep is writing to the folder: a line being written is
+    skipped, never cut.
+    """
+    path = Path(path)
+    try:
+        params = json.loads((path / MANIFEST).read_text())["params"]
+    except (OSError, ValueError, KeyError) as exc:
+        raise InputError(f"{path}: not a sweep folder ({exc})") from None
+    store = SweepStore(path, params, None)
+    return params, [r for _, r in sorted(store.records(repair=False).items())]
