@@ -9,11 +9,13 @@ that ``plt.show()`` opens. matplotlib is imported only when a figure is drawn
 Results (:mod:`fsmc_pin.sim.plotting`)
     :func:`plot_result` (also ``Result.plot``), :func:`plot_results` (several
     results overlaid, or ``layout="panels"``).
-Reproduction (:mod:`fsmc_pin.studies.plots`)
+Reproduction (:mod:`fsmc_pin.studies.reproduce.figures`)
     :func:`joint_figure`, :func:`kr_figure`, :func:`iae_bar_chart`.
-Sweeps (:mod:`fsmc_pin.studies.plots`)
+Sweeps (:mod:`fsmc_pin.studies.sweep.figures`)
     :func:`sweep_boxplots`, :func:`sweep_histograms`.
-Comparisons (:mod:`fsmc_pin.studies.compare.report`)
+Tuning (:mod:`fsmc_pin.studies.tuning.figures`)
+    :func:`tuning_figure` (normalized IAE vs chattering ratio per arm).
+Comparisons (:mod:`fsmc_pin.studies.compare.figures`)
     :func:`compare_scatter` (IAE vs chattering index, log axes),
     :func:`compare_boxplots` (IAE over the samples), from the data of
     :func:`compare_figure_data` of a ``fsmc-pin compare`` folder.
@@ -36,13 +38,9 @@ from .sim.plotting import (
 from .studies.compare import boxplot_figure as compare_boxplots
 from .studies.compare import figure_data as compare_figure_data
 from .studies.compare import scatter_figure as compare_scatter
-from .studies.plots import (
-    iae_bar_chart,
-    joint_figure,
-    kr_figure,
-    sweep_boxplots,
-    sweep_histograms,
-)
+from .studies.reproduce.figures import iae_bar_chart, joint_figure, kr_figure
+from .studies.sweep.figures import sweep_boxplots, sweep_histograms
+from .studies.tuning.figures import tuning_figure
 
 __all__ = [
     "plot_result",
@@ -52,6 +50,7 @@ __all__ = [
     "iae_bar_chart",
     "sweep_boxplots",
     "sweep_histograms",
+    "tuning_figure",
     "compare_scatter",
     "compare_boxplots",
     "compare_figure_data",

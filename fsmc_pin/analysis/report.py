@@ -135,7 +135,7 @@ def _jsonable(x):
     return x
 
 
-def _g(x) -> str:
+def _sig4(x) -> str:
     return "-" if x is None else f"{x:.4g}"
 
 
@@ -148,8 +148,8 @@ def format_report(report: PropertyReport) -> str:
             [
                 r.name.replace("linear_parameterization", "lin_param"),
                 r.summary,
-                _g(r.max_error),
-                _g(r.tolerance),
+                _sig4(r.max_error),
+                _sig4(r.tolerance),
                 r.samples,
                 result,
             ]

@@ -26,7 +26,7 @@ robot. What the paper leaves open is a named parameter:
   0; ``ds_init="difference"`` sets its state to the first difference (second
   call), which avoids the filter's lag on the first samples.
 
-The defaults come from the tuning study (docs/tuning.md, ``python -m fsmc_pin.studies.tuning``).
+The defaults come from the tuning study (docs/tuning.md, ``fsmc-pin tune``).
 The controller must be called once per sample period ``dt`` (the simulator
 does): the difference uses ``dt``, not the spacing of the times it is given.
 """
@@ -52,7 +52,7 @@ __all__ = [
     "DEFAULT_DS_CUTOFF_HZ",
 ]
 
-# Defaults, chosen by the tuning study (docs/tuning.md, `python -m fsmc_pin.studies.tuning`):
+# Defaults, chosen by the tuning study (docs/tuning.md, `fsmc-pin tune`):
 # the normalizations are relative to the gains, so that they carry over from
 # one arm to another (k differs by 10x between the paper's two arms and no
 # single SI value suits both). With u_eq = kd s, s_scale = 0.2 k / kd means

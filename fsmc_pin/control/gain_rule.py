@@ -43,7 +43,7 @@ __all__ = [
 ]
 
 #: The default closed-loop bandwidth [Hz], chosen by the study of
-#: ``python -m fsmc_pin.studies.tuning.gain_rule_study`` (docs/tuning.md): the largest
+#: ``fsmc-pin tune --stage gain_rule`` (docs/tuning.md): the largest
 #: bandwidth of its grid that is well resolved at 1 kHz and keeps the PD's and
 #: the computed torque's torque within the effort limits of the paper's arms
 #: and the ur5.

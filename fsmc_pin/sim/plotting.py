@@ -36,6 +36,8 @@ from ..files import write_atomic
 from ..limits import MAX_DPI, quote
 
 __all__ = [
+    "DECADES",
+    "spans_decades",
     "PALETTE",
     "controller_colors",
     "is_prismatic",
@@ -254,6 +256,18 @@ def new_figure(figsize, fig=None):
         return Figure(figsize=figsize, layout="constrained")
     fig.set_layout_engine("constrained")
     return fig
+
+
+#: A metric is drawn on a log scale when its largest positive value exceeds
+#: its smallest by more than this factor.
+DECADES = 100.0
+
+
+def spans_decades(values, factor: float = DECADES) -> bool:
+    """True if the finite ``values`` are all > 0 and max/min exceeds ``factor``."""
+    arr = np.asarray([v for v in np.ravel(values) if v is not None], dtype=float)
+    arr = arr[np.isfinite(arr)]
+    return arr.size > 1 and bool(np.all(arr > 0)) and arr.max() > factor * arr.min()
 
 
 def _joint_types(result) -> list:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterable, Sequence
 
-__all__ = ["md_cell", "md_row", "md_table"]
+__all__ = ["md_cell", "md_row", "md_table", "md_number"]
 
 # A run of backslashes right before a pipe: each backslash is doubled so that
 # the pipe's own escape is not consumed by a literal backslash (``a\|b``).
@@ -76,3 +76,8 @@ def md_table(headers: Sequence, rows: Iterable[Sequence]) -> str:
             raise ValueError(f"table row has {len(row)} cells, the header {n}: {row!r}")
         lines.append(md_row(row + [""] * (n - len(row))))
     return "\n".join(lines)
+
+
+def md_number(x) -> str:
+    """A statistic for a table: 4 significant digits, ``-`` for None."""
+    return "-" if x is None else f"{x:.4g}"

@@ -7,9 +7,6 @@ the samples finished in or on interruptions.
 
 from __future__ import annotations
 
-import io
-import json
-import math
 import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -18,10 +15,10 @@ import numpy as np
 
 from ...files import write_atomic, write_json
 from ...sim.metrics import AFTER_START_S, DEFAULT_CUTOFF_HZ
-from ...sim.plotting import controller_colors, is_prismatic, new_figure
-from ..markdown import md_table
-from ..scenarios import load_scenario
-from ..sweep import load_records
+from ...sim.plotting import save_figure
+from ..markdown import md_number, md_table
+from ..sweep import load_records, metric_series
+from .figures import boxplot_figure, figure_data, scatter_figure
 
 __all__ = [
     "LEADERBOARD_KEYS",
@@ -66,16 +63,6 @@ _HF_KEY = "hf_power_share_after_start."
 _EXCURSION_KEY = "limit_excursion.max"
 
 
-def _series(records, label: str, key: str) -> list[float]:
-    """``key`` of ``label``'s runs that did not diverge, in sample order."""
-    out = []
-    for rec in records:
-        run = rec["runs"].get(label)
-        if run and not run["diverged"] and run["metrics"].get(key) is not None:
-            out.append(float(run["metrics"][key]))
-    return out
-
-
 def _hf_max(records, label: str):
     vals = [
         v
@@ -93,8 +80,8 @@ def _mean(xs):
 
 def _row(item: Mapping, label: str, records) -> dict:
     params = item["params"]
-    iae = _series(records, label, "iae.total")
-    excursion = _series(records, label, _EXCURSION_KEY)  # none: a sweep of an older fsmc-pin
+    iae = metric_series(records, label, "iae.total")
+    excursion = metric_series(records, label, _EXCURSION_KEY)  # none: a sweep of an older fsmc-pin
     return {
         "scenario": item["scenario"],
         "controller": label,
@@ -105,8 +92,8 @@ def _row(item: Mapping, label: str, records) -> dict:
         "iae_mean": _mean(iae),
         "iae_p95": float(np.percentile(iae, 95)) if iae else None,
         "hf_power_share_max": _hf_max(records, label),
-        "chattering_index": _mean(_series(records, label, "chattering_index.total")),
-        "effort": _mean(_series(records, label, "effort.total")),
+        "chattering_index": _mean(metric_series(records, label, "chattering_index.total")),
+        "effort": _mean(metric_series(records, label, "effort.total")),
         "limit_excursion_max": max(excursion) if excursion else None,
         "beyond_limits": sum(1 for x in excursion if x > 0) if excursion else None,
         "diverged": sum(1 for r in records if r["runs"].get(label, {}).get("diverged")),
@@ -152,7 +139,7 @@ def _joint_iae_means(records, label: str) -> dict:
         if run and not run["diverged"]:
             keys = [k for k in run["metrics"] if k.startswith("iae.") and k != "iae.total"]
             break
-    return {k[4:]: _mean(_series(records, label, k)) for k in keys}
+    return {k[4:]: _mean(metric_series(records, label, k)) for k in keys}
 
 
 def versus_smc(out, plan: Sequence[Mapping], rows: Sequence[Mapping]) -> dict:
@@ -237,10 +224,6 @@ def versus_smc_markdown(result: Mapping) -> str:
     return "\n".join(parts)
 
 
-def _g(x) -> str:
-    return "-" if x is None else f"{x:.4g}"
-
-
 def beyond_limits_cell(r: Mapping) -> str:
     """The limits cell of a row: ``ok``, or the largest excursion and how often, flagged.
 
@@ -264,11 +247,11 @@ def leaderboard_cells(r: Mapping, *, hf_format: str = "{:.4g}") -> list:
         r["controller"],
         "yes" if r["model_based"] else "no",
         r["gains"],
-        _g(r["iae_mean"]),
-        _g(r["iae_p95"]),
+        md_number(r["iae_mean"]),
+        md_number(r["iae_p95"]),
         "-" if hf is None else hf_format.format(hf),
-        _g(r["chattering_index"]),
-        _g(r["effort"]),
+        md_number(r["chattering_index"]),
+        md_number(r["effort"]),
         beyond_limits_cell(r),
         f"{r['diverged']}/{r['samples']}",
     ]
@@ -306,126 +289,6 @@ def leaderboard_markdown(rows: Sequence[Mapping], meta: Mapping) -> str:
         )
     )
     return intro + "\n\n" + md_table(head, body) + "\n"
-
-
-def _panels(n: int):
-    # A plain Figure, not registered with pyplot: the caller saves or shows it.
-    ncol = min(2, n)
-    nrow = math.ceil(n / ncol)
-    fig = new_figure((6.0 * ncol + 2.5, 4.6 * nrow))
-    axes = fig.subplots(nrow, ncol, squeeze=False)
-    for ax in list(axes.flat)[n:]:
-        ax.set_visible(False)
-    return fig, list(axes.flat)[:n]
-
-
-def _iae_label(prismatic: bool) -> str:
-    unit = "rad s, m s for a prismatic joint" if prismatic else "rad s"
-    return f"IAE, summed over joints [{unit}]"
-
-
-def _chattering_label(prismatic: bool) -> str:
-    unit = "N m/s, N/s for a prismatic joint" if prismatic else "N m/s"
-    return f"chattering index, summed over joints [{unit}]"
-
-
-def scatter_figure(data: Mapping[str, Mapping]):
-    """IAE vs chattering index, log axes, one panel per scenario; returns the Figure.
-
-    ``data``: scenario -> ``{"controllers": {label: (IAE per sample, chattering
-    per sample)}, "model_based": {label: bool}, "prismatic": bool}``. Small
-    dots are the samples, the large marker their mean: a circle for a
-    model-free controller, a square for a model-based one; one colour per
-    controller in every panel (:func:`fsmc_pin.sim.plotting.controller_colors`).
-    """
-    fig, axes = _panels(len(data))
-    labels = [lab for entry in data.values() for lab in entry["controllers"]]
-    colors = controller_colors(labels)
-    handles = {}
-    for ax, (scenario, entry) in zip(axes, data.items()):
-        for label, (iae, chat) in entry["controllers"].items():
-            if not iae:
-                continue
-            marker = "s" if entry["model_based"].get(label) else "o"
-            ax.scatter(chat, iae, s=8, alpha=0.35, color=colors[label], marker=marker)
-            handles[label] = ax.scatter(
-                [np.mean(chat)], [np.mean(iae)], s=60, color=colors[label], ec="k", marker=marker
-            )
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel(_chattering_label(entry["prismatic"]))
-        ax.set_ylabel(_iae_label(entry["prismatic"]))
-        ax.set_title(scenario)
-        ax.grid(True, which="both", alpha=0.3)
-    fig.legend(
-        list(handles.values()),
-        [f"{lab} ({'model-based' if _any_model_based(data, lab) else 'model-free'})"
-         for lab in handles],
-        loc="outside right center",
-        fontsize=8,
-    )  # fmt: skip
-    return fig
-
-
-def _any_model_based(data, label: str) -> bool:
-    return any(entry["model_based"].get(label) for entry in data.values())
-
-
-def boxplot_figure(data: Mapping[str, Mapping]):
-    """Box plots of the IAE over the samples per controller, one panel per scenario."""
-    fig, axes = _panels(len(data))
-    for ax, (scenario, entry) in zip(axes, data.items()):
-        ctrls = entry["controllers"]
-        labels = list(ctrls)
-        series = [ctrls[n][0] if ctrls[n][0] else [np.nan] for n in labels]
-        ax.boxplot(series, tick_labels=labels)
-        ax.set_yscale("log")
-        ax.set_ylabel(_iae_label(entry["prismatic"]))
-        ax.set_xlabel("controller")
-        ax.set_title(scenario)
-        ax.tick_params(axis="x", labelrotation=45)
-        ax.grid(True, axis="y", which="both", alpha=0.3)
-    return fig
-
-
-def _save_figure(fig, path: Path) -> None:
-    """Write ``fig`` as a 200 dpi PNG atomically."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=200)
-    write_atomic(path, buf.getvalue())
-
-
-def figure_data(out, plan=None, rows=None) -> dict:
-    """The data of :func:`scatter_figure` and :func:`boxplot_figure` from a compare folder ``out``.
-
-    ``plan`` and ``rows`` default to those of its ``leaderboard.json`` and
-    ``compare.json`` (what :func:`write_leaderboard` wrote).
-    """
-    out = Path(out)
-    if rows is None:
-        rows = json.loads((out / "leaderboard.json").read_text())
-    if plan is None:
-        plan = json.loads((out / "compare.json").read_text())["plan"]
-    model_based = {(r["scenario"], r["controller"]): r["model_based"] for r in rows}
-    data = {}
-    for item in plan:
-        _, records = load_records(Path(out) / item["folder"])
-        labels = item["params"]["controllers"]
-        sc = load_scenario(item.get("spec", item["scenario"]))
-        sc.lock(item["params"].get("lock", []))
-        types = sc.nominal_robot().joint_types
-        data[item["scenario"]] = {
-            "controllers": {
-                label: (
-                    _series(records, label, "iae.total"),
-                    _series(records, label, "chattering_index.total"),
-                )
-                for label in labels
-            },
-            "model_based": {lab: bool(model_based.get((item["scenario"], lab))) for lab in labels},
-            "prismatic": any(is_prismatic(t) for t in types),
-        }
-    return data
 
 
 def _command(plan: Sequence[Mapping], meta: Mapping, doc: Path) -> str:
@@ -497,8 +360,8 @@ def write_leaderboard(out, plan, meta: Mapping, *, figures: bool = True, doc=Non
     write_atomic(out / "leaderboard.md", md)
     if figures:
         data = figure_data(out, plan, rows)
-        _save_figure(scatter_figure(data), out / "iae_vs_chattering.png")
-        _save_figure(boxplot_figure(data), out / "iae_boxplots.png")
+        save_figure(scatter_figure(data), out / "iae_vs_chattering.png")
+        save_figure(boxplot_figure(data), out / "iae_boxplots.png")
     if doc is not None:
         _write_doc(Path(doc), out, md, meta, figures, plan)
     return board

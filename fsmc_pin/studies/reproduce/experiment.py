@@ -1,7 +1,7 @@
 """What the reproduction of Sec. 5 runs: robots, controllers, claims, thresholds, variants.
 
 The constants shared by the study's modules and by nobody else's
-(:mod:`fsmc_pin.studies.plots` takes what it draws as arguments), the
+(:mod:`fsmc_pin.studies.reproduce.figures` takes what it draws as arguments), the
 sensitivity variants (what the paper does not print, varied one at a time)
 and :func:`plan_runs`, the list of every closed-loop run as :class:`RunSpec`.
 """

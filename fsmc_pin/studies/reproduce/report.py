@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .. import plots
 from ..markdown import md_table
 from .beyond import render_beyond
 from .experiment import (
@@ -24,6 +23,7 @@ from .experiment import (
     fast_variant_name,
     short_title,
 )
+from .figures import figure_captions
 from .tables import fmt_joints, yes_no
 
 __all__ = ["render_report", "discussion"]
@@ -72,7 +72,7 @@ def _header(summary, for_doc: bool) -> list[str]:
 def _figure_parts(summary, fig_dir: str, for_doc: bool) -> list[str]:
     """The figures with their captions, then where the animations are."""
     parts = ["## Figures\n"]
-    for name, caption in plots.figure_captions(summary):
+    for name, caption in figure_captions(summary):
         parts.append(f"![{caption}]({fig_dir}{name})\n\n*{caption}*\n")
     if summary["figures"]["html"] and not for_doc:
         parts.append(

@@ -10,6 +10,7 @@ Markdown, figures). The pool itself is :mod:`fsmc_pin.studies.runner`.
 """
 
 from ..runner import check_scheduler
+from .figures import sweep_boxplots, sweep_histograms
 from .inputs import controller_changes, controller_fingerprint, robot_fingerprint
 from .params import (
     DEFAULT_PERTURB,
@@ -33,6 +34,7 @@ from .store import (
     SweepStore,
     check_store,
     load_records,
+    metric_series,
     open_store,
 )
 from .targets import read_scenario_inputs, scenario_inputs, sweep_targets
@@ -53,7 +55,10 @@ __all__ = [
     "summarize",
     "summary_markdown",
     "write_reports",
+    "sweep_boxplots",
+    "sweep_histograms",
     "load_records",
+    "metric_series",
     "check_workers",
     "check_scheduler",
     "MAX_WORKERS_PER_CORE",

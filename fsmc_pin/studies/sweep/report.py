@@ -4,8 +4,8 @@ Computed from the records sorted by sample index, so they do not depend on
 the order the samples finished in or on interruptions. Every metric carries
 its unit (``summary["units"]``, from the scenario's joint types: N, not N m,
 for a prismatic joint), shown in the Markdown table and on the figures'
-axes (:func:`~fsmc_pin.studies.plots.sweep_boxplots`,
-:func:`~fsmc_pin.studies.plots.sweep_histograms`).
+axes (:func:`~fsmc_pin.studies.sweep_boxplots`,
+:func:`~fsmc_pin.studies.sweep_histograms`).
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ import numpy as np
 from ...errors import FsmcError
 from ...files import write_atomic, write_json
 from ...sim.plotting import joint_unit, save_figure
-from .. import plots
-from ..markdown import md_table
+from ..markdown import md_number, md_table
 from ..scenarios import load_scenario
+from .figures import sweep_boxplots, sweep_histograms
 from .params import params_hash
 
 __all__ = ["REPORT_FILES", "summarize", "summary_markdown", "write_reports", "metric_unit"]
@@ -122,17 +122,12 @@ def summarize(records: Sequence[Mapping], params: Mapping) -> dict:
     return out
 
 
-def _g(x) -> str:
-    """A statistic for the Markdown table: 4 significant digits, ``-`` for None."""
-    return "-" if x is None else f"{x:.4g}"
-
-
 _SUMMARY_HEAD = ("metric", "mean", "std", "p5", "p50", "p95", "worst", "worst sample")
 
 
 def _summary_row(key: str, s: Mapping, unit: str) -> list[str]:
     """One metric's row of a controller's table (cells under :data:`_SUMMARY_HEAD`)."""
-    stats = [_g(s[k]) for k in ("mean", "std", "p5", "p50", "p95", "worst")]
+    stats = [md_number(s[k]) for k in ("mean", "std", "p5", "p50", "p95", "worst")]
     return [f"{key} [{unit}]" if unit else key, *stats, str(s["worst_index"])]
 
 
@@ -195,12 +190,12 @@ def _figures(out: Path, summary: Mapping, records: Sequence[Mapping]) -> None:
     """Write ``boxplots.png`` and ``histograms.png`` (totals and scalar indices) into ``out``."""
     keys = _plot_keys(summary)[:6]
     for name, draw in (
-        ("boxplots.png", plots.sweep_boxplots),
-        ("histograms.png", plots.sweep_histograms),
+        ("boxplots.png", sweep_boxplots),
+        ("histograms.png", sweep_histograms),
     ):
         fig = draw(summary, records, keys)
         if fig is not None:
-            save_figure(fig, out / name, dpi=plots.DPI)
+            save_figure(fig, out / name)
 
 
 def write_reports(out, summary: Mapping, records: Sequence[Mapping], *, figures: bool = True):

@@ -20,6 +20,7 @@ from .inputs import controller_changes
 from .params import params_hash
 
 __all__ = [
+    "metric_series",
     "MANIFEST",
     "SAMPLES",
     "LOCK",
@@ -373,3 +374,17 @@ def load_records(path) -> tuple[dict, list[dict]]:
         raise InputError(f"{path}: not a sweep folder ({exc})") from None
     store = SweepStore(path, params, None)
     return params, [r for _, r in sorted(store.records(repair=False).items())]
+
+
+def metric_series(records, label: str, key: str) -> list[float]:
+    """Metric ``key`` of controller ``label``'s runs that did not diverge, in sample order.
+
+    ``records`` are a store's sample records (:func:`load_records`); a run
+    without the metric (a sweep of an older fsmc-pin) is skipped.
+    """
+    out = []
+    for rec in records:
+        run = rec["runs"].get(label)
+        if run and not run["diverged"] and run["metrics"].get(key) is not None:
+            out.append(float(run["metrics"][key]))
+    return out

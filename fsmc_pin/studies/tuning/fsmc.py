@@ -17,6 +17,7 @@ import numpy as np
 
 from ...errors import InputError
 from ...files import write_atomic, write_json
+from ...sim.plotting import save_figure
 from ..scenarios import load_scenario
 from .common import (
     ARMS,
@@ -35,7 +36,8 @@ from .common import (
     round3,
     stderr_log,
 )
-from .report import figure_png, markdown_report
+from .figures import DPI, tuning_figure
+from .report import markdown_report
 
 __all__ = [
     "GRID",
@@ -273,4 +275,4 @@ def write_study(study: dict, out, *, figure=None) -> None:
     write_json(out / "tuning.json", study)
     write_atomic(out / "tuning.md", markdown_report(study))
     fig = Path(figure) if figure is not None else out / "tuning_iae_vs_chattering.png"
-    write_atomic(fig, figure_png(study))
+    save_figure(tuning_figure(study), fig, dpi=DPI)

@@ -18,15 +18,12 @@ blind gain rule"), never of which controller tracks best:
    rule's gains, on a grid of bandwidths (:data:`BANDWIDTHS_HZ`).
 
 The default bandwidth is the largest of the grid that passes both on every
-arm. Rerun: ``python -m fsmc_pin.studies.tuning.gain_rule_study --out results/gain_rule``.
+arm. Rerun: ``fsmc-pin tune --stage gain_rule --out results/gain_rule``.
 """
 
 from __future__ import annotations
 
-import argparse
-import logging
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -37,7 +34,6 @@ from ...control.gain_rule import OMEGA_DT_MAX
 from ...control.registry import make_controller
 from ...errors import SimulationDiverged
 from ...files import write_atomic, write_json
-from ...log import PROGRESS
 from ...sim.simulate import simulate
 from ..markdown import md_table
 from ..scenarios import load_scenario
@@ -49,10 +45,10 @@ __all__ = [
     "sampled_deviation",
     "omega_dt_bound",
     "effort_ratio",
-    "run_study",
+    "run_gain_rule_study",
     "choose",
     "study_markdown",
-    "main",
+    "write_gain_rule_study",
 ]
 
 #: The arms of the effort check: the paper's two and the ur5 (bundled scenarios).
@@ -115,7 +111,7 @@ def effort_ratio(scenario, controller: str, bandwidth_hz: float, scales=None) ->
     return {"ratio": float(per_joint.max()), "per_joint": per_joint.tolist(), "diverged": False}
 
 
-def run_study(arms=ARMS, bandwidths=BANDWIDTHS_HZ) -> dict:
+def run_gain_rule_study(arms=ARMS, bandwidths=BANDWIDTHS_HZ) -> dict:
     """Every (arm, controller, bandwidth) effort ratio and the resolution bound; JSON-ready."""
     t0 = time.perf_counter()
     rows = []
@@ -204,22 +200,14 @@ def study_markdown(study: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv=None) -> int:
-    """``python -m fsmc_pin.studies.tuning.gain_rule_study [--out DIR]``: run, print, write."""
-    ap = argparse.ArgumentParser(prog="python -m fsmc_pin.studies.tuning.gain_rule_study")
-    ap.add_argument("--out", default="results/gain_rule", metavar="DIR")
-    args = ap.parse_args(argv)
-    logging.basicConfig(level=logging.INFO, format="%(message)s")  # the study's progress
-    study = run_study()
-    out = Path(args.out)
+def write_gain_rule_study(study: dict, out) -> str:
+    """Write ``gain_rule_study.json`` and ``.md`` into ``out`` (created), each atomically.
+
+    Returns the Markdown.
+    """
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "gain_rule_study.json", study)
     md = study_markdown(study)
     write_atomic(out / "gain_rule_study.md", md)
-    sys.stdout.write(md + "\n")
-    PROGRESS.info("written to %s/ in %.1f s", out, study["wall_s"])
-    return 0
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    return md
