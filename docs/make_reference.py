@@ -654,8 +654,7 @@ def _result() -> list[str]:
 
 
 def _metric_keys() -> list[str]:
-    src = inspect.getsource(sys.modules["fsmc_pin.sim.metrics"].summary)
-    return [k for k in re.findall(r'"(\w+)":', src) if k != "cutoff_hz"]
+    return [m.name for m in sys.modules["fsmc_pin.sim.metrics"].available_metrics("built-in")]
 
 
 def _scenarios() -> list[str]:

@@ -24,15 +24,35 @@ Definitions, for the error e(t) = qd(t) - q(t) of one joint on [t0, tf]:
   [t0 + 1 s, tf] (:data:`AFTER_START_S`; half the run if it is shorter than
   2 s): a step of the initial error is broadband and would otherwise count
   as chattering.
+
+Each metric is registered once (:mod:`fsmc_pin.sim.metric_registry`): its
+name, unit, description, its whole-run function (below) and its streaming
+reducer. :func:`summary` and :class:`SummaryAccumulator` both iterate the
+registry, so a metric added with :func:`register_metric` appears in both.
 """
 
 from __future__ import annotations
 
-import tempfile
-
 import numpy as np
 
 from ..errors import InputError
+from .metric_registry import (
+    METRIC_ENTRY_POINT_GROUP,
+    METRICS,
+    ColumnStore,
+    Metric,
+    Reducer,
+    RunSpan,
+    Samples,
+    _builtin,
+    available_metrics,
+    register_metric,
+    resolve_metric,
+    running_max,
+    total_variation,
+    trapezoid,
+    whole_columns,
+)
 
 __all__ = [
     "integrate",
@@ -51,6 +71,19 @@ __all__ = [
     "SummaryAccumulator",
     "DEFAULT_CUTOFF_HZ",
     "AFTER_START_S",
+    "METRICS",
+    "METRIC_ENTRY_POINT_GROUP",
+    "Metric",
+    "Samples",
+    "RunSpan",
+    "Reducer",
+    "register_metric",
+    "resolve_metric",
+    "available_metrics",
+    "trapezoid",
+    "running_max",
+    "total_variation",
+    "whole_columns",
 ]
 
 #: Cut-off frequency [Hz] above which torque power counts as chattering.
@@ -183,28 +216,6 @@ def after_start_share(t, tau, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> np.ndarra
     return high_frequency_share(t[i0:], np.asarray(tau, dtype=float)[i0:], cutoff_hz)
 
 
-def summary(result, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
-    """Every metric of a :class:`~fsmc_pin.sim.result.Result`, JSON-ready, per joint lists."""
-    t = result.t
-    e = result.qd - result.q
-    tau = result.tau
-    limits = _limits_of(result)
-    excursion = None if limits is None else limit_excursion(result.q, *limits).tolist()
-    return {
-        "iae": iae(t, e).tolist(),
-        "ise": ise(t, e).tolist(),
-        "itae": itae(t, e).tolist(),
-        "rms": rms(t, e).tolist(),
-        "max_abs_error": max_abs(e).tolist(),
-        "effort": effort(t, tau).tolist(),
-        "chattering_index": chattering_index(t, tau).tolist(),
-        "hf_power_share": high_frequency_share(t, tau, cutoff_hz).tolist(),
-        "hf_power_share_after_start": after_start_share(t, tau, cutoff_hz).tolist(),
-        "limit_excursion": excursion,
-        "cutoff_hz": float(cutoff_hz),
-    }
-
-
 def _hf_share_uniform(dt: float, y: np.ndarray, cutoff_hz: float) -> float:
     """:func:`high_frequency_share` of one joint sampled every ``dt`` [s] (the one computation).
 
@@ -232,92 +243,146 @@ def _hf_share_uniform(dt: float, y: np.ndarray, cutoff_hz: float) -> float:
     return float(high / total)
 
 
+# -- the built-in metrics, in summary order ---------------------------------------
+
+
+def _rms_of_ise(total, run: RunSpan):
+    return np.sqrt(total / run.duration)
+
+
+def _per_second(total, run: RunSpan):
+    return total / run.duration
+
+
+def _hf_column(column, run: RunSpan):
+    return _hf_share_uniform(run.dt, column, run.cutoff_hz)
+
+
+def _hf_after_start_column(column, run: RunSpan):
+    return _hf_share_uniform(run.dt, column[_after_start_index(run.n, run.dt) :], run.cutoff_hz)
+
+
+def _excursion(s: Samples):
+    return None if s.limits is None else limit_excursion(s.q, *s.limits)
+
+
+def _excursion_rows(c: Samples):
+    if c.q is None or c.limits is None:
+        return None
+    return limit_excursion(c.q, *c.limits)[None]
+
+
+def _only_with_limits(best, run: RunSpan):
+    return None if run.limits is None else best
+
+
+for _metric in (
+    Metric("iae", "rad s or m s", "integral of |e| dt (eq. 32)",
+           lambda s: iae(s.t, s.e), trapezoid(lambda c: np.abs(c.e))),
+    Metric("ise", "rad^2 s or m^2 s", "integral of e^2 dt",
+           lambda s: ise(s.t, s.e), trapezoid(lambda c: np.square(c.e))),
+    Metric("itae", "rad s^2 or m s^2", "integral of (t - t0) |e| dt",
+           lambda s: itae(s.t, s.e), trapezoid(lambda c: (c.t - c.t0)[:, None] * np.abs(c.e))),
+    Metric("rms", "rad or m", "sqrt(ISE / duration)",
+           lambda s: rms(s.t, s.e), trapezoid(lambda c: np.square(c.e), _rms_of_ise)),
+    Metric("max_abs_error", "rad or m", "largest |e| over the run",
+           lambda s: max_abs(s.e), running_max(lambda c: np.abs(c.e), initial=0.0)),
+    Metric("effort", "N^2 m^2 s or N^2 s", "control effort: integral of tau^2 dt",
+           lambda s: effort(s.t, s.tau), trapezoid(lambda c: np.square(c.tau))),
+    Metric("chattering_index", "N m/s or N/s",
+           "total variation of the applied torque per second",
+           lambda s: chattering_index(s.t, s.tau), total_variation(lambda c: c.tau, _per_second)),
+    Metric("hf_power_share", "1",
+           "share of the detrended torque's power above cutoff_hz",
+           lambda s: high_frequency_share(s.t, s.tau, s.cutoff_hz),
+           whole_columns("tau", _hf_column)),
+    Metric("hf_power_share_after_start", "1",
+           "hf_power_share over [t0 + AFTER_START_S, tf]",
+           lambda s: after_start_share(s.t, s.tau, s.cutoff_hz),
+           whole_columns("tau", _hf_after_start_column)),
+    Metric("limit_excursion", "rad or m",
+           "how far beyond its position limits each joint went (None: limits not recorded)",
+           _excursion, running_max(_excursion_rows, _only_with_limits, initial=0.0)),
+):  # fmt: skip
+    _builtin(_metric)
+del _metric
+
+
+def _json(values):
+    """A metric's values as JSON: a list of floats per joint, or None."""
+    return None if values is None else np.asarray(values, dtype=float).tolist()
+
+
+def summary(result, *, cutoff_hz: float = DEFAULT_CUTOFF_HZ) -> dict:
+    """Every registered metric of a :class:`~fsmc_pin.sim.result.Result`, JSON-ready.
+
+    One per-joint list per metric, in registry order (:func:`available_metrics`),
+    then ``cutoff_hz``.
+    """
+    t = result.t
+    samples = Samples(
+        t=t, e=result.qd - result.q, tau=result.tau, q=result.q, limits=_limits_of(result),
+        cutoff_hz=cutoff_hz, t0=float(np.ravel(t)[0]) if np.size(t) else float("nan"),
+    )  # fmt: skip
+    out = {m.name: _json(m.whole(samples)) for m in available_metrics()}
+    out["cutoff_hz"] = float(cutoff_hz)
+    return out
+
+
 class SummaryAccumulator:
     """:func:`summary` computed chunk by chunk, on every sample of a run.
 
     Feed consecutive, non-overlapping chunks of ``(t, e, tau)`` with
-    :meth:`add`; the trapezoid sums bridge the chunk boundaries, the torque
-    is kept whole (the high-frequency share needs its FFT, computed one
-    joint at a time; it waits in temporary files). :meth:`summary` then
-    equals :func:`summary` of the full record to rounding, whatever is
-    recorded.
+    :meth:`add`; each registered metric's streaming reducer takes them (the
+    trapezoid sums bridge the chunk boundaries; a series a metric needs whole,
+    the torque for the high-frequency share's FFT, waits in temporary files and
+    is read back one joint at a time). :meth:`summary` then equals
+    :func:`summary` of the full record to rounding, whatever is recorded.
 
     Parameters
     ----------
     n_samples : int
-        Samples the run will have (the torque buffer's length).
+        Samples the run will have.
     nv : int
         Joints.
     cutoff_hz : float
         Cut-off of the high-frequency share [Hz].
+    limits : (ndarray, ndarray), optional
+        The plant's (lower, upper) position limits [rad or m]; None: no
+        ``limit_excursion`` (it is None in the summary).
     """
 
     def __init__(self, n_samples: int, nv: int, cutoff_hz: float = DEFAULT_CUTOFF_HZ, limits=None):
+        self.n_samples, self.nv = n_samples, nv
         self.cutoff_hz = float(cutoff_hz)
-        self.limits = limits  # (lower, upper) [rad or m], or None: no excursion kept
-        self.excursion = np.zeros(nv)
-        # The torque of every sample, one column per joint, in unnamed temporary
-        # files (deleted on close): it is read back one joint at a time for the FFT,
-        # so the run's memory holds one column, not all of them.
-        self.tau = [tempfile.TemporaryFile() for _ in range(nv)]
+        self.limits = limits
+        self.reducers = {m.name: m.reducer(nv) for m in available_metrics()}
+        keeps = {s for r in self.reducers.values() for s in getattr(r, "keeps", ())}
+        self.columns = ColumnStore(sorted(keeps), nv)
         self.t0 = self.t_last = None
         self.filled = 0
-        self.sums = {k: np.zeros(nv) for k in ("iae", "ise", "itae", "effort", "tv")}
-        self.max_abs = np.zeros(nv)
-        self.last = None  # (t, |e|, e^2, tau) of the previous chunk's last sample
 
     def add(self, t, e, tau, q=None) -> None:
         """The next chunk: times [s] (k,), errors (k, nv), applied torques (k, nv), q (k, nv)."""
-        if q is not None and self.limits is not None:
-            self.excursion = np.maximum(self.excursion, limit_excursion(q, *self.limits))
         t, e, tau = (np.asarray(x, dtype=float) for x in (t, e, tau))
-        n = t.size
         if self.t0 is None:
             self.t0 = float(t[0])
         self.t_last = float(t[-1])
-        for i, fh in enumerate(self.tau):
-            np.ascontiguousarray(tau[:, i], dtype=np.float64).tofile(fh)
-        self.filled += n
-        ae = np.abs(e)
-        if self.last is not None:
-            t = np.concatenate([[self.last[0]], t])
-            ae = np.vstack([self.last[1], ae])
-            tau = np.vstack([self.last[2], tau])
-        self.last = (t[-1], ae[-1].copy(), tau[-1].copy())
-        self.max_abs = np.maximum(self.max_abs, np.max(np.abs(e), axis=0))
-        if t.size < 2:
-            return
-        dt = np.diff(t)[:, None]
-        w = (t - self.t0)[:, None]
-        for key, y in (("iae", ae), ("ise", ae * ae), ("itae", w * ae), ("effort", tau * tau)):
-            self.sums[key] += np.sum(0.5 * (y[1:] + y[:-1]) * dt, axis=0)
-        self.sums["tv"] += np.sum(np.abs(np.diff(tau, axis=0)), axis=0)
+        self.filled += t.size
+        chunk = Samples(t, e, tau, q, self.limits, self.cutoff_hz, self.t0)
+        self.columns.add(chunk)
+        for reducer in self.reducers.values():
+            reducer.add(chunk)
 
     def summary(self) -> dict:
-        """The dict of :func:`summary`, from every sample added (once: it frees the torque)."""
-        span = self.t_last - self.t0
-        dt = span / (self.filled - 1)  # the simulator's grid is uniform
-        hf, hf_after = [], []
-        i0 = _after_start_index(self.filled, dt)
-        while self.tau:
-            fh = self.tau.pop(0)
-            fh.seek(0)
-            column = np.fromfile(fh, dtype=np.float64)
-            fh.close()
-            hf.append(_hf_share_uniform(dt, column, self.cutoff_hz))
-            hf_after.append(_hf_share_uniform(dt, column[i0:], self.cutoff_hz))
-            del column
-        s = self.sums
-        return {
-            "iae": s["iae"].tolist(),
-            "ise": s["ise"].tolist(),
-            "itae": s["itae"].tolist(),
-            "rms": np.sqrt(s["ise"] / span).tolist(),
-            "max_abs_error": self.max_abs.tolist(),
-            "effort": s["effort"].tolist(),
-            "chattering_index": (s["tv"] / span).tolist(),
-            "hf_power_share": [float(x) for x in hf],
-            "hf_power_share_after_start": [float(x) for x in hf_after],
-            "limit_excursion": None if self.limits is None else self.excursion.tolist(),
-            "cutoff_hz": self.cutoff_hz,
-        }
+        """The dict of :func:`summary`, from every sample added (once: it frees what it kept)."""
+        run = RunSpan(
+            self.t0, self.t_last, self.filled, self.nv, self.limits, self.cutoff_hz,
+            self.columns.files,
+        )  # fmt: skip
+        try:
+            out = {name: _json(r.result(run)) for name, r in self.reducers.items()}
+        finally:
+            self.columns.close()
+        out["cutoff_hz"] = self.cutoff_hz
+        return out

@@ -35,9 +35,18 @@ from .._version import __version__
 from ..errors import InputError, SimulationDiverged
 from . import recording as _recording
 from .disturbances import SineDisturbance, as_disturbance, noise_levels
+from .engines import (
+    ENGINES,
+    Engine,
+    EngineRefused,
+    EngineRun,
+    available_engines,
+    choose_engine,
+    register_engine,
+)
 from .initial import initial_state, position_bounds
 from .metrics import SummaryAccumulator
-from .python_loop import LoopInputs, run_python_loop
+from .python_loop import LoopInputs
 from .recording import (
     NoiseStream,
     Recording,
@@ -49,8 +58,18 @@ from .recording import (
 from .result import Result
 from .trajectories import as_reference, check_limits
 
-# SineDisturbance and as_disturbance are re-exported: this was their module.
-__all__ = ["simulate", "SineDisturbance", "as_disturbance"]
+# SineDisturbance and as_disturbance are re-exported: this was their module; the
+# engines registry's names are re-exported beside the engine option they serve.
+__all__ = [
+    "simulate",
+    "SineDisturbance",
+    "as_disturbance",
+    "ENGINES",
+    "Engine",
+    "EngineRun",
+    "register_engine",
+    "available_engines",
+]
 
 # Speed bound used when a joint has no velocity limit in its URDF [rad/s or m/s].
 _FALLBACK_SPEED = 1e3
@@ -123,7 +142,7 @@ def simulate(
         ``"controller_label"`` (a scenario's ``[controllers.LABEL]``, which
         :meth:`Scenario.run <fsmc_pin.studies.scenarios.Scenario.run>` gives)
         is the name errors of the controller's own code give it.
-    engine : {"auto", "python", "compiled", "debug"}
+    engine : {"auto", "python", "compiled", "debug"} or a registered name
         "python": :mod:`~fsmc_pin.sim.python_loop`, the reference (a
         controller's law runs compiled and bounds-checked there). "debug":
         the Python loop with the law run as plain Python (pdb and ``print``
@@ -133,6 +152,9 @@ def simulate(
         continuous or prismatic joints under any controller with a kernel,
         :mod:`fsmc_pin.control.kernel`), an InputError saying why if the
         case is not supported. "auto": compiled when supported, else Python.
+        Any other name is an engine of the registry
+        (:func:`~fsmc_pin.sim.engines.register_engine`,
+        :func:`~fsmc_pin.sim.engines.available_engines`).
         The engine used is recorded in ``metadata["simulate"]["engine"]``.
     record_every : int
         Keep every ``record_every``-th sample (k = 0, N, 2N, ...) in the
@@ -178,25 +200,16 @@ def simulate(
     if check_reference:
         check_limits(ref, plant, duration, dt=dt)
     bounds = _plant_bounds(plant, saturate, divergence_factor)
-    plan, fallback = _compiled_plan(engine, plant, controller)
-    if plan is not None:
-        from . import compiled  # deferred on purpose: it imports numba (~0.4 s)
-
-        compiled.warm_up()  # compile (or load) once per process, outside the timing
+    used, plan, fallback = choose_engine(engine, plant, controller)  # prepared: untimed
     run = _Run(plant, controller, ref, dist, levels, seed, dt, substeps, n_steps, bounds)
     run.label = _label(metadata)  # the name the controller's own errors give it
     wall0 = _time.perf_counter()
-    if engine == "debug":
-        controller._law_mode = "python"  # the instance's own, removed below
     try:
-        rec, sat, acc = run.execute(plan, record_every, theta, v)
-    except _KernelRefused:  # the kernel refused an input: rerun in Python for its own error
-        plan, fallback = None, "the kernel refused an input (rerun in Python)"
+        rec, sat, acc = run.execute(used, plan, record_every, theta, v)
+    except EngineRefused as exc:  # e.g. the kernel refused an input: Python says why
+        used, plan, fallback = ENGINES["python"], None, str(exc)
         wall0 = _time.perf_counter()
-        rec, sat, acc = run.execute(None, record_every, theta, v)
-    finally:
-        if engine == "debug":
-            vars(controller).pop("_law_mode", None)
+        rec, sat, acc = run.execute(used, None, record_every, theta, v)
     wall = _time.perf_counter() - wall0
     a = rec.arrays
     options = {
@@ -206,8 +219,7 @@ def simulate(
         "disturbance": None if dist is None else dist.describe(),
         "reference": ref.describe() if hasattr(ref, "describe") else None,
         "divergence_factor": divergence_factor, "record_every": record_every,
-        "engine": engine if engine == "debug" else ("python" if plan is None else "compiled"),
-        "engine_fallback": fallback,
+        "engine": used.name, "engine_fallback": fallback,
     }  # fmt: skip
     meta = _metadata(plant, controller, scenario, options, sat.report(), wall, run.label)
     if acc is not None:
@@ -221,12 +233,8 @@ def simulate(
     )  # fmt: skip
 
 
-class _KernelRefused(Exception):
-    """The compiled kernel refused an input (status 2): the run is redone in Python."""
-
-
 class _Run:
-    """One simulation, run chunk by chunk (:mod:`~fsmc_pin.sim.recording`) by either engine."""
+    """One simulation, run chunk by chunk (:mod:`~fsmc_pin.sim.recording`) by an engine."""
 
     def __init__(self, plant, controller, ref, dist, levels, seed, dt, substeps, n_steps, bounds):
         self.plant, self.controller, self.ref, self.dist = plant, controller, ref, dist
@@ -234,7 +242,7 @@ class _Run:
         self.dt, self.substeps, self.n_steps = dt, substeps, n_steps
         self.label = None  # the controller's label (None: its plugin's, else its name)
 
-    def execute(self, plan, record_every, theta, v):
+    def execute(self, engine: Engine, plan, record_every, theta, v):
         """(Recording, SaturationCount, SummaryAccumulator or None) of the whole run."""
         plant, controller, n_steps = self.plant, self.controller, self.n_steps
         controller.reset()
@@ -250,14 +258,13 @@ class _Run:
         for chunk in chunks(n_steps, record_every, _chunk_size(self.substeps)):
             li = self._inputs(chunk, noise)
             Q, V, TAU, TAU_CMD = rec.buffers(chunk, plant.nv)
-            if plan is not None:
-                theta, v, sigs = self._compiled_chunk(plan, li, chunk, theta, v, Q, V, TAU, TAU_CMD)
-            else:
-                k, q, theta, v, sigs = run_python_loop(
-                    plant, controller, li, q, theta, v, Q, V, TAU, TAU_CMD, label=self.label
-                )
-                if k is not None:
-                    raise self._diverged(chunk.k0 + k + 1, theta, v, li)
+            out = engine.run(
+                EngineRun(plant, controller, li, q, theta, v, Q, V, TAU, TAU_CMD, chunk.k0,
+                          self.label, plan)
+            )  # fmt: skip
+            q, theta, v, sigs = out.q, out.theta, out.v, out.signals
+            if out.diverged is not None:
+                raise self._diverged(chunk.k0 + out.diverged + 1, theta, v, li)
             _check_torque(li.T, TAU_CMD, plant, controller)
             sat.add(li.T, TAU, TAU_CMD)
             series = {"q": Q, "v": V, "qd": li.QD, "vd": li.VD, "ad": li.AD}
@@ -265,21 +272,6 @@ class _Run:
             if acc is not None:
                 acc.add(li.T, li.QD - Q, TAU, Q)
         return rec, sat, acc
-
-    def _compiled_chunk(self, plan, li, chunk, theta, v, Q, V, TAU, TAU_CMD):
-        status, k, theta_end, v_end, sigs = plan.run(
-            theta=theta, v=v, T=li.T, QD=li.QD, VD=li.VD, AD=li.AD, D=li.D, NQ=li.NQ,
-            NV=li.NV, Q=Q, V=V, TAU=TAU, TAU_CMD=TAU_CMD, fv=li.fv, fc=li.fc,
-            cscale=li.cscale, has_coulomb=li.has_coulomb, limit=li.limit, sat_on=li.sat_on,
-            center=li.center, inv_halfwidth=li.inv_halfwidth, inv_vbound=li.inv_vbound,
-            euclidean=li.euclidean, n_steps=li.n_steps, final=li.final,
-            substeps=li.substeps, h=li.h,
-        )  # fmt: skip
-        if status == 1:
-            raise self._diverged(chunk.k0 + k + 1, theta_end, v_end, li)
-        if status == 2:
-            raise _KernelRefused
-        return theta_end, v_end, sigs
 
     def _inputs(self, chunk, noise) -> LoopInputs:
         """The chunk's grids: reference, disturbance at the RK4 stage times, noise."""
@@ -437,26 +429,6 @@ def _plant_bounds(plant, saturate, divergence_factor) -> dict:
         inv_halfwidth=np.where(finite, 1.0 / (1.5 * (hi_f - lo_f)), 0.0),
         vbound=vbound, inv_vbound=1.0 / vbound, euclidean=plant.nq == plant.nv,
     )  # fmt: skip
-
-
-_ENGINES = ("auto", "python", "compiled", "debug")
-
-
-def _compiled_plan(engine, plant, controller):
-    """(plan of the compiled loop or None, why not) for the engine option."""
-    if engine not in _ENGINES:
-        raise InputError(f"engine={engine!r}: must be one of " + ", ".join(_ENGINES))
-    if engine in ("python", "debug"):
-        return None, None
-    try:
-        from . import compiled  # deferred on purpose: it imports numba (~0.4 s)
-    except ImportError as exc:  # pragma: no cover - numba is a dependency
-        plan, why = None, f"numba cannot be imported ({exc})"
-    else:
-        plan, why = compiled.plan(plant, controller)
-    if plan is None and engine == "compiled":
-        raise InputError(f"engine='compiled' cannot run this case: {why}")
-    return plan, why
 
 
 def _check_torque(T, TAU_CMD, plant, controller):

@@ -74,15 +74,18 @@ class Plan:
             b.controller.tau_applied[:] = saved[1]
         self._probed = True
 
-    def run(self, *, theta, v, T, QD, VD, AD, D, NQ, NV, Q, V, TAU, TAU_CMD, **plant):
-        """Run the loop, filling Q, V, TAU, TAU_CMD in place.
+    def run(self, chunk):
+        """Run the loop over one chunk, filling its Q, V, TAU, TAU_CMD in place.
 
-        ``plant`` holds fv, fc, cscale, has_coulomb, limit, sat_on, center,
-        inv_halfwidth, inv_vbound, euclidean, n_steps, final, substeps, h as
-        :func:`~fsmc_pin.sim.simulate.simulate` computes them. The first run
-        of a plan sends its first sample through the bounds-checked law first
-        (an index outside the law's arrays is a one-line error there); after
-        every run the guard cells around the law's arrays are checked.
+        ``chunk`` is the :class:`~fsmc_pin.sim.engines.EngineRun` that
+        :func:`~fsmc_pin.sim.simulate.simulate` built: the state ``theta, v``,
+        the output arrays and ``inputs`` (the grids T, QD, VD, AD, D, NQ, NV and
+        the plant's fv, fc, cscale, has_coulomb, limit, sat_on, center,
+        inv_halfwidth, inv_vbound, euclidean, n_steps, final, substeps, h). The
+        first run of a plan sends its first sample through the bounds-checked
+        law first (an index outside the law's arrays is a one-line error
+        there); after every run the guard cells around the law's arrays are
+        checked.
 
         Returns
         -------
@@ -95,6 +98,9 @@ class Plan:
         signals : list of (name, ndarray)
             The controller's signals, (samples, nv) each.
         """
+        p = chunk.inputs
+        T, QD, VD, AD, D, NQ, NV = p.T, p.QD, p.VD, p.AD, p.D, p.NQ, p.NV
+        theta, v = chunk.theta, chunk.v
         n = theta.size
         c = self.controller
         if not self._probed:
@@ -107,20 +113,19 @@ class Plan:
         v = _vec(v).copy()
         SIG = np.zeros((T.size, len(self.signal_names), n))
         dummy = np.zeros((1, n))
-        p = plant
         try:
             status, k = _loop()(
                 self.step, mem, self.tau_off, self.sig_off, tau_last, self.needs,
                 self.nominal.dyn_args, self.nfv, self.nfc, self.ncscale,
-                self.arrays.args, _vec(p["fv"]), _vec(p["fc"]), float(p["cscale"]),
-                bool(p["has_coulomb"]), _vec(p["limit"]), bool(p["sat_on"]), _vec(p["center"]),
-                _vec(p["inv_halfwidth"]), _vec(p["inv_vbound"]), bool(p["euclidean"]),
-                int(p["n_steps"]), bool(p["final"]), int(p["substeps"]), float(p["h"]),
+                self.arrays.args, _vec(p.fv), _vec(p.fc), float(p.cscale),
+                bool(p.has_coulomb), _vec(p.limit), bool(p.sat_on), _vec(p.center),
+                _vec(p.inv_halfwidth), _vec(p.inv_vbound), bool(p.euclidean),
+                int(p.n_steps), bool(p.final), int(p.substeps), float(p.h),
                 _vec(T), _vec(QD), _vec(VD), _vec(AD),
                 D is not None, dummy if D is None else _vec(D),
                 NQ is not None, dummy if NQ is None else _vec(NQ),
                 dummy if NV is None else _vec(NV),
-                theta, v, Q, V, TAU, TAU_CMD, SIG,
+                theta, v, chunk.Q, chunk.V, chunk.TAU, chunk.TAU_CMD, SIG,
             )  # fmt: skip
         except IndexError:  # the bounds-checked law: redone in Python, which names the sample
             return 2, 0, theta, v, []
