@@ -8,12 +8,12 @@ locked), on the same random states (q, q', tau ~ U(-2, 2)):
   old   the ABA as it was before the speed-up, copied below (_old_aba_into:
         full 6x6 articulated inertias, generic 6x6 transform products, a
         copy IA = I per body per call, ~50 atomic refcount operations per call);
-  new   fsmc_pin.sim.compiled.aba._aba_into;
+  new   fsmc_pin.sim.compiled.aba.aba_into;
   pin   pinocchio.aba called in a Python loop (a second, independent baseline).
 
 "old" and "new" run through the same compiled driver here (row copies into
 1-D buffers, as the closed loop passes its state), so the ratio is that of
-the two _aba_into alone; "api" is fsmc_pin.sim.compiled.aba.aba (its own
+the two aba_into alone; "api" is fsmc_pin.sim.compiled.aba.aba (its own
 batch driver) against the old module's driver (a view per row), the
 measure of the brief. Each figure is the best of --repeat rounds with the
 candidates interleaved in each round (the machine is shared). Also prints
@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 import fsmc_pin
-from fsmc_pin.sim.compiled.model_arrays import _REVOLUTE, model_arrays
+from fsmc_pin.sim.compiled.model_arrays import REVOLUTE, model_arrays
 
 ROBOTS = {
     "scara3": {},
@@ -152,7 +152,7 @@ def _old_joint_placement(i, kind, axis, rot, trans, qi, R, p):
     ax0 = axis[i, 0]
     ax1 = axis[i, 1]
     ax2 = axis[i, 2]
-    if kind[i] == _REVOLUTE:
+    if kind[i] == REVOLUTE:
         # Rodrigues: cos 1 + sin a^ + (1 - cos) a a^T
         c = math.cos(qi)
         s = math.sin(qi)
@@ -196,7 +196,7 @@ def _old_aba_into(mdl, q, v, tau, out, ws):
         px = Pw[i, 0]
         py = Pw[i, 1]
         pz = Pw[i, 2]
-        if kind[i] == _REVOLUTE:
+        if kind[i] == REVOLUTE:
             j0 = 0.0
             j1 = 0.0
             j2 = 0.0
@@ -265,7 +265,7 @@ def _old_aba_into(mdl, q, v, tau, out, ws):
 
     # -- pass 2: articulated inertias and bias forces, leaves to root ----------
     for i in range(n - 1, -1, -1):
-        off = 3 if kind[i] == _REVOLUTE else 0  # S = (0, a) revolute, (a, 0) prismatic
+        off = 3 if kind[i] == REVOLUTE else 0  # S = (0, a) revolute, (a, 0) prismatic
         ax0 = axis[i, 0]
         ax1 = axis[i, 1]
         ax2 = axis[i, 2]
@@ -350,7 +350,7 @@ def _old_aba_into(mdl, q, v, tau, out, ws):
             + Uw[i, 5] * a5
         )
         qdd = (uw[i] - acc) / Dw[i]
-        if kind[i] == _REVOLUTE:
+        if kind[i] == REVOLUTE:
             a3 += axis[i, 0] * qdd
             a4 += axis[i, 1] * qdd
             a5 += axis[i, 2] * qdd
@@ -419,7 +419,7 @@ def bench_robot(name, kw, rows, pin_rows, repeat, rng):
     out_old, out_new = np.empty_like(Q), np.empty_like(Q)
     cases = {
         "old": (_drive, _old_aba_into, _old_workspace, mdl, Q, V, TAU, out_old),
-        "new": (_drive, aba_mod._aba_into, aba_mod._workspace, mdl, Q, V, TAU, out_new),
+        "new": (_drive, aba_mod.aba_into, aba_mod.aba_workspace, mdl, Q, V, TAU, out_new),
         "api old": (_old_aba_batch, mdl, Q, V, TAU, np.empty_like(Q)),
         "api new": (aba_mod._aba_batch, mdl, Q, V, TAU, np.empty_like(Q)),
     }

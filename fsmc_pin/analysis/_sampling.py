@@ -118,13 +118,13 @@ def sample_states(dyn, samples: int, rng: np.random.Generator) -> Samples:
     TH = rng.uniform(lo, hi, (S, nv))
     V = rng.uniform(-vl, vl, (S, nv))
     A = rng.uniform(-vl, vl, (S, nv))  # test accelerations for the regressor identities
-    smp = Samples(TH, V, A, fd_step=FD_STEP, **_model_terms(dyn, TH, V, FD_STEP))
+    smp = Samples(TH, V, A, fd_step=FD_STEP, **model_terms(dyn, TH, V, FD_STEP))
     if dyn.kind == "robot":
         _add_robot_terms(dyn, smp)
     return smp
 
 
-def _model_terms(dyn, TH, V, h) -> dict:
+def model_terms(dyn, TH, V, h) -> dict:
     """M, N, N at the velocity-box vertex, G, M' and the Euler-Lagrange vector per state."""
     S, nv = TH.shape
     vl = dyn.vlim

@@ -62,7 +62,7 @@ from ._dynamics import ClosedFormDynamics as _ClosedFormDynamics
 from ._dynamics import RobotDynamics as _RobotDynamics
 from ._numerics import FD_STEP, REFINE_STARTS
 from ._regressor import check_linear_parameterization
-from ._sampling import _model_terms, available_memory, sample_bytes, sample_states
+from ._sampling import available_memory, model_terms, sample_bytes, sample_states
 from .closed_form import DEFAULT_VELOCITY, ClosedFormModel
 from .reaching import KF_MIN, check_reaching_gain, reaching_gain_margin
 from .report import PropertyReport, PropertyResult, format_report
@@ -205,7 +205,7 @@ def _check_cost(dyn, samples: int) -> None:
     best = math.inf
     for _ in range(2):
         t0 = time.perf_counter()
-        _model_terms(dyn, th, v, FD_STEP)
+        model_terms(dyn, th, v, FD_STEP)
         best = min(best, time.perf_counter() - t0)
     per_sample = best * (_ROBOT_TERMS_FACTOR if dyn.kind == "robot" else 1.0)
     if samples * per_sample > MAX_CHECK_SECONDS:

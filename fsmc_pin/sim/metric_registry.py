@@ -268,7 +268,7 @@ def register_metric(
     return _add(metric, "register_metric", replace)
 
 
-def _builtin(metric: Metric) -> Metric:
+def builtin_metric(metric: Metric) -> Metric:
     """Register a built-in metric (for :mod:`fsmc_pin.sim.metrics`)."""
     return _add(dataclasses.replace(metric, origin="built-in"), "built-in metric")
 

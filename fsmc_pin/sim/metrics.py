@@ -44,8 +44,8 @@ from .metric_registry import (
     Reducer,
     RunSpan,
     Samples,
-    _builtin,
     available_metrics,
+    builtin_metric,
     register_metric,
     resolve_metric,
     running_max,
@@ -304,7 +304,7 @@ for _metric in (
            "how far beyond its position limits each joint went (None: limits not recorded)",
            _excursion, running_max(_excursion_rows, _only_with_limits, initial=0.0)),
 ):  # fmt: skip
-    _builtin(_metric)
+    builtin_metric(_metric)
 del _metric
 
 

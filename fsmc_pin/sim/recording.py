@@ -26,7 +26,7 @@ import numpy as np
 from ..errors import InputError
 from ..limits import is_whole, quote
 from .plotting import signal_unit
-from .result import _ARRAYS as _RESULT_ARRAYS
+from .result import RESULT_ARRAYS
 
 __all__ = [
     "CHUNK_SAMPLES",
@@ -321,6 +321,6 @@ def thinned(result, every: int):
     sim = dict(metadata.get("simulate", {}))
     sim["record_every"] = int(sim.get("record_every", 1)) * every
     metadata["simulate"] = sim
-    arrays = {k: getattr(result, k)[::every].copy() for k in _RESULT_ARRAYS}
+    arrays = {k: getattr(result, k)[::every].copy() for k in RESULT_ARRAYS}
     signals = {k: v[::every].copy() for k, v in result.signals.items()}
     return type(result)(**arrays, signals=signals, metadata=metadata)

@@ -44,7 +44,7 @@ from .metrics import summary
 
 __all__ = ["Result", "load_result"]
 
-_ARRAYS = ("t", "q", "v", "qd", "vd", "ad", "tau", "tau_cmd")
+RESULT_ARRAYS = ("t", "q", "v", "qd", "vd", "ad", "tau", "tau_cmd")
 _SIGNAL_PREFIX = "signal__"
 
 
@@ -163,7 +163,7 @@ class Result:
 
     # -- files ---------------------------------------------------------------
     def _arrays(self) -> dict:
-        out = {k: getattr(self, k) for k in _ARRAYS}
+        out = {k: getattr(self, k) for k in RESULT_ARRAYS}
         for name, arr in self.signals.items():
             out[_SIGNAL_PREFIX + name] = arr
         return out
@@ -258,7 +258,7 @@ def _read_npz(path: Path):
             names = {n[: -len(".npy")] if n.endswith(".npy") else n for n in zf.namelist()}
     except (zipfile.BadZipFile, zlib.error, EOFError, ValueError, OSError) as exc:
         raise bad(f"not a complete .npz (zip) file ({_one_line(exc)})") from None
-    missing = [k for k in (*_ARRAYS, "metadata_json") if k not in names]
+    missing = [k for k in (*RESULT_ARRAYS, "metadata_json") if k not in names]
     if missing:
         raise bad(f"missing {', '.join(missing)}")
     with np.load(path, allow_pickle=False) as z:
@@ -268,7 +268,7 @@ def _read_npz(path: Path):
                 entries[key] = z[key]
             except Exception as exc:  # numpy raises ValueError, zlib.error, EOFError, ...
                 raise bad(f"entry {key} cannot be read ({_one_line(exc)})") from None
-    arrays = {k: _float_array(entries[k], k, bad) for k in _ARRAYS}
+    arrays = {k: _float_array(entries[k], k, bad) for k in RESULT_ARRAYS}
     signals = {
         k[len(_SIGNAL_PREFIX) :]: _float_array(v, k, bad)
         for k, v in entries.items()
@@ -297,7 +297,7 @@ def _check_shapes(arrays: dict, signals: dict, bad) -> None:
         raise bad("the sample times t are not finite and strictly increasing")
     if q.ndim != 2 or q.shape[0] != t.size or q.shape[1] < 1:
         raise bad(f"q has shape {q.shape}, expected ({t.size}, nv) to match t")
-    for key in _ARRAYS[2:]:
+    for key in RESULT_ARRAYS[2:]:
         if arrays[key].shape != q.shape:
             raise bad(f"{key} has shape {arrays[key].shape}, expected {q.shape} like q")
     for name, arr in signals.items():

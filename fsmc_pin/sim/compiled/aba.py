@@ -13,11 +13,11 @@ import math
 import numba
 import numpy as np
 
-from .model_arrays import _REVOLUTE, ModelArrays
+from .model_arrays import REVOLUTE, ModelArrays
 
 __all__ = ["aba"]
 
-# Numba increfs each array argument and tuple member on entry (~26 in _aba_into)
+# Numba increfs each array argument and tuple member on entry (~26 in aba_into)
 # and decrefs it after its last use, atomic operations that cost about a third
 # of a call on scara3 unless its refcount pruning can pair them up. It can here
 # because nothing can exit early: error_model="numpy" (a zero D gives inf/nan,
@@ -39,7 +39,7 @@ _inline = numba.njit(nogil=True, error_model="numpy", inline="always")
 
 
 @_jit
-def _workspace(n):
+def aba_workspace(n):
     """Scratch arrays of the ABA for n joints (allocated once per run)."""
     return (
         np.empty((n, 3, 3)),  # 0  R of joint i in its parent's frame
@@ -155,7 +155,7 @@ def _placement(i, kind, axis, rot, trans, qi):
     a00, a01, a02 = rot[i, 0, 0], rot[i, 0, 1], rot[i, 0, 2]
     a10, a11, a12 = rot[i, 1, 0], rot[i, 1, 1], rot[i, 1, 2]
     a20, a21, a22 = rot[i, 2, 0], rot[i, 2, 1], rot[i, 2, 2]
-    if kind[i] != _REVOLUTE:
+    if kind[i] != REVOLUTE:
         return (
             a00, a01, a02, a10, a11, a12, a20, a21, a22,
             trans[i, 0] + qi * (a00 * ax0 + a01 * ax1 + a02 * ax2),
@@ -198,7 +198,7 @@ def _aba_placement(i, kind, axis, rot, trans, qi):
     Equal to _placement up to rounding (J22 = c + (1 - c) is taken as 1); kept
     out of _placement so that the model terms (terms.py) stay as they were.
     """
-    if kind[i] != _REVOLUTE or axis[i, 0] != 0.0 or axis[i, 1] != 0.0:
+    if kind[i] != REVOLUTE or axis[i, 0] != 0.0 or axis[i, 1] != 0.0:
         return _placement(i, kind, axis, rot, trans, qi)
     c = math.cos(qi)
     s = math.sin(qi) * axis[i, 2]
@@ -214,7 +214,7 @@ def _aba_placement(i, kind, axis, rot, trans, qi):
 
 
 @_jit
-def _joint_placement(i, kind, axis, rot, trans, qi, R, p):
+def joint_placement(i, kind, axis, rot, trans, qi, R, p):
     """R (3x3), p (3) = placement of joint i's frame in its parent's frame at coordinate qi.
 
     Revolute: R = rot Rodrigues(axis, qi), p = trans; prismatic: R = rot,
@@ -229,11 +229,11 @@ def _joint_placement(i, kind, axis, rot, trans, qi, R, p):
 
 @_jit
 def _hold(*arrays):
-    """Nothing; a last use of the arrays passed (see _aba_into)."""
+    """Nothing; a last use of the arrays passed (see aba_into)."""
 
 
 @_jit
-def _aba_into(mdl, q, v, tau, out, ws):
+def aba_into(mdl, q, v, tau, out, ws):
     """out = q'' of M(q) q'' + C(q, q') q' + G(q) = tau (ABA; q: joint coordinates)."""
     parent, kind, axis, rot, trans, inertia, armature, gravity = mdl
     Rw, Pw, Vw, Cw, IA, PA, Uw, Dw, uw, Aw, Ia, pa, T, has = ws
@@ -251,7 +251,7 @@ def _aba_into(mdl, q, v, tau, out, ws):
         Rw[i, 2, 0], Rw[i, 2, 1], Rw[i, 2, 2] = r20, r21, r22
         Pw[i, 0], Pw[i, 1], Pw[i, 2] = px, py, pz
         vi = v[i]
-        if kind[i] == _REVOLUTE:
+        if kind[i] == REVOLUTE:
             j0, j1, j2, j3, j4, j5 = 0.0, 0.0, 0.0, ax0 * vi, ax1 * vi, ax2 * vi
         else:
             j0, j1, j2, j3, j4, j5 = ax0 * vi, ax1 * vi, ax2 * vi, 0.0, 0.0, 0.0
@@ -305,7 +305,7 @@ def _aba_into(mdl, q, v, tau, out, ws):
 
     # -- pass 2: articulated inertias and bias forces, leaves to root ----------
     for i in range(n - 1, -1, -1):
-        off = 3 if kind[i] == _REVOLUTE else 0  # S = (0, a) revolute, (a, 0) prismatic
+        off = 3 if kind[i] == REVOLUTE else 0  # S = (0, a) revolute, (a, 0) prismatic
         ax0 = axis[i, 0]
         ax1 = axis[i, 1]
         ax2 = axis[i, 2]
@@ -398,7 +398,7 @@ def _aba_into(mdl, q, v, tau, out, ws):
             + Uw[i, 5] * a5
         )
         qdd = (uw[i] - acc) / Dw[i]
-        if kind[i] == _REVOLUTE:
+        if kind[i] == REVOLUTE:
             a3 += axis[i, 0] * qdd
             a4 += axis[i, 1] * qdd
             a5 += axis[i, 2] * qdd
@@ -423,7 +423,7 @@ def _aba_into(mdl, q, v, tau, out, ws):
 @_jit
 def _aba_batch(mdl, Q, V, TAU, OUT):
     n = Q.shape[1]
-    ws = _workspace(n)
+    ws = aba_workspace(n)
     q, v, tau, out = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     # Rows copied, not passed as views: a view costs atomic refcounting per row.
     for k in range(Q.shape[0]):
@@ -431,7 +431,7 @@ def _aba_batch(mdl, Q, V, TAU, OUT):
             q[j] = Q[k, j]
             v[j] = V[k, j]
             tau[j] = TAU[k, j]
-        _aba_into(mdl, q, v, tau, out, ws)
+        aba_into(mdl, q, v, tau, out, ws)
         for j in range(n):
             OUT[k, j] = out[j]
 

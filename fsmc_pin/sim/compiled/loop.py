@@ -27,8 +27,8 @@ from numba import types as nt
 
 from ...control.binding import adapter_signature
 from ...jit import cached_njit
-from .aba import _aba_into, _workspace
-from .terms import _coriolis_into, _dyn_workspace, _gravity_into, _mass_into, _world_kinematics
+from .aba import aba_into, aba_workspace
+from .terms import coriolis_into, dyn_workspace, gravity_into, mass_into, world_kinematics
 
 __all__ = ["closed_loop", "loop_function", "loop_signature"]
 
@@ -69,7 +69,7 @@ def closed_loop(
     """
     n = theta.size
     model_terms = needs[0] != 0 or needs[1] != 0 or needs[2] != 0
-    dws = _dyn_workspace(n) if model_terms else _dyn_workspace(1)
+    dws = dyn_workspace(n) if model_terms else dyn_workspace(1)
     M = dws[12] if model_terms else np.zeros((n, n))
     N = dws[13] if model_terms else np.zeros((n, n))
     G = dws[14] if model_terms else np.zeros(n)
@@ -77,7 +77,7 @@ def closed_loop(
     tau = np.empty(n)
     qm = np.empty(n)
     vm = np.empty(n)
-    ws = _workspace(n)
+    ws = aba_workspace(n)
     fr, f0, fm, f1, net = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     a1, a2, a3, a4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     v2, v3, v4 = np.empty(n), np.empty(n), np.empty(n)
@@ -92,13 +92,13 @@ def closed_loop(
             qm[i] = theta[i] + NQ[k, i] if has_noise else theta[i]
             vm[i] = v[i] + NV[k, i] if has_noise else v[i]
         if model_terms:
-            _world_kinematics(dm, qm, vm, dws, needs[1] != 0)
+            world_kinematics(dm, qm, vm, dws, needs[1] != 0)
             if needs[0] != 0:
-                _mass_into(dm, dws, M)
+                mass_into(dm, dws, M)
             if needs[1] != 0:
-                _coriolis_into(dm, dws, N)
+                coriolis_into(dm, dws, N)
             if needs[2] != 0:
-                _gravity_into(dm, dws, G)
+                gravity_into(dm, dws, G)
         if needs[3] != 0:
             _friction_into(vm, nfv, nfc, ncscale, True, H)
         status = step(T[k], qm, vm, QD[k], VD[k], AD[k], M, N, G, H, tau_last, mem)
@@ -139,28 +139,28 @@ def closed_loop(
             _friction_into(v, fv, fc, cscale, has_coulomb, fr)
             for i in range(n):
                 net[i] = f0[i] - fr[i]
-            _aba_into(mdl, theta, v, net, a1, ws)
+            aba_into(mdl, theta, v, net, a1, ws)
             for i in range(n):
                 v2[i] = v[i] + h2 * a1[i]
                 q2[i] = theta[i] + h2 * v[i]
             _friction_into(v2, fv, fc, cscale, has_coulomb, fr)
             for i in range(n):
                 net[i] = fm[i] - fr[i]
-            _aba_into(mdl, q2, v2, net, a2, ws)
+            aba_into(mdl, q2, v2, net, a2, ws)
             for i in range(n):
                 v3[i] = v[i] + h2 * a2[i]
                 q3[i] = theta[i] + h2 * v2[i]
             _friction_into(v3, fv, fc, cscale, has_coulomb, fr)
             for i in range(n):
                 net[i] = fm[i] - fr[i]
-            _aba_into(mdl, q3, v3, net, a3, ws)
+            aba_into(mdl, q3, v3, net, a3, ws)
             for i in range(n):
                 v4[i] = v[i] + h * a3[i]
                 q4[i] = theta[i] + h * v3[i]
             _friction_into(v4, fv, fc, cscale, has_coulomb, fr)
             for i in range(n):
                 net[i] = f1[i] - fr[i]
-            _aba_into(mdl, q4, v4, net, a4, ws)
+            aba_into(mdl, q4, v4, net, a4, ws)
             for i in range(n):
                 dq = h6 * (v[i] + 2.0 * (v2[i] + v3[i]) + v4[i])
                 theta[i] = theta[i] + dq

@@ -9,18 +9,17 @@ __all__ = ["Unsupported", "ModelArrays", "model_arrays", "REVOLUTE", "PRISMATIC"
 # Joint kinds of the kernels.
 REVOLUTE = 0
 PRISMATIC = 1
-_REVOLUTE = REVOLUTE
 _PRISMATIC = PRISMATIC
 
 _FAMILIES = {
-    "JointModelRX": (_REVOLUTE, False),
-    "JointModelRY": (_REVOLUTE, False),
-    "JointModelRZ": (_REVOLUTE, False),
-    "JointModelRevoluteUnaligned": (_REVOLUTE, False),
-    "JointModelRUBX": (_REVOLUTE, True),
-    "JointModelRUBY": (_REVOLUTE, True),
-    "JointModelRUBZ": (_REVOLUTE, True),
-    "JointModelRevoluteUnboundedUnaligned": (_REVOLUTE, True),
+    "JointModelRX": (REVOLUTE, False),
+    "JointModelRY": (REVOLUTE, False),
+    "JointModelRZ": (REVOLUTE, False),
+    "JointModelRevoluteUnaligned": (REVOLUTE, False),
+    "JointModelRUBX": (REVOLUTE, True),
+    "JointModelRUBY": (REVOLUTE, True),
+    "JointModelRUBZ": (REVOLUTE, True),
+    "JointModelRevoluteUnboundedUnaligned": (REVOLUTE, True),
     "JointModelPX": (_PRISMATIC, False),
     "JointModelPY": (_PRISMATIC, False),
     "JointModelPZ": (_PRISMATIC, False),
@@ -89,8 +88,8 @@ class ModelArrays:
             q_neutral = np.array([1.0, 0.0]) if continuous else np.zeros(1)
             jm.calc(jd, q_neutral)
             S = np.asarray(jd.S, dtype=float).reshape(6)
-            a = S[3:] if kind == _REVOLUTE else S[:3]
-            other = S[:3] if kind == _REVOLUTE else S[3:]
+            a = S[3:] if kind == REVOLUTE else S[:3]
+            other = S[:3] if kind == REVOLUTE else S[3:]
             if np.any(other != 0) or abs(np.linalg.norm(a) - 1.0) > 1e-12:
                 raise Unsupported(
                     f"joint '{name}': motion subspace {S.tolist()} is not a unit axis"

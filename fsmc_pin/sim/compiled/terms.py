@@ -11,8 +11,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from .aba import _joint_placement
-from .model_arrays import _REVOLUTE, ModelArrays
+from .aba import joint_placement
+from .model_arrays import REVOLUTE, ModelArrays
 
 __all__ = ["dynamics_terms"]
 
@@ -39,7 +39,7 @@ _jit = numba.njit(cache=True, nogil=True)
 
 
 @_jit
-def _dyn_workspace(n):
+def dyn_workspace(n):
     """Scratch arrays of the world-frame kernels for n joints (allocated once per run)."""
     return (
         np.empty((n, 3, 3)),  # 0  oR: joint frame orientation in the world
@@ -73,7 +73,7 @@ def _add_hat(X, r0, c0, f, x0, x1, x2):
 
 
 @_jit
-def _world_kinematics(dm, q, v, dws, with_bias):
+def world_kinematics(dm, q, v, dws, with_bias):
     """Fill oR, op, J, ov, dJ, Yb, Yc (and Bc if with_bias) at (q, q'); q: joint coordinates."""
     parent, kind, axis, rot, trans, mass, lever, rot_inertia, armature, gravity = dm
     oR, op, J, ov, dJ, Yb, Yc, Bc = dws[:8]
@@ -86,7 +86,7 @@ def _world_kinematics(dm, q, v, dws, with_bias):
         ax2 = axis[i, 2]
         par = parent[i]
         # Local placement (R, p) of the joint frame in its parent's frame.
-        _joint_placement(i, kind, axis, rot, trans, q[i], X, w6)
+        joint_placement(i, kind, axis, rot, trans, q[i], X, w6)
         # World placement: oR = oR_par R, op = op_par + oR_par p.
         if par < 0:
             for r in range(3):
@@ -108,7 +108,7 @@ def _world_kinematics(dm, q, v, dws, with_bias):
         u0 = oR[i, 0, 0] * ax0 + oR[i, 0, 1] * ax1 + oR[i, 0, 2] * ax2
         u1 = oR[i, 1, 0] * ax0 + oR[i, 1, 1] * ax1 + oR[i, 1, 2] * ax2
         u2 = oR[i, 2, 0] * ax0 + oR[i, 2, 1] * ax1 + oR[i, 2, 2] * ax2
-        if kind[i] == _REVOLUTE:
+        if kind[i] == REVOLUTE:
             p0 = op[i, 0]
             p1 = op[i, 1]
             p2 = op[i, 2]
@@ -237,8 +237,8 @@ def _world_kinematics(dm, q, v, dws, with_bias):
 
 
 @_jit
-def _mass_into(dm, dws, M):
-    """M(q) (symmetric, armature on the diagonal) after _world_kinematics."""
+def mass_into(dm, dws, M):
+    """M(q) (symmetric, armature on the diagonal) after world_kinematics."""
     parent = dm[0]
     armature = dm[8]
     J = dws[2]
@@ -266,8 +266,8 @@ def _mass_into(dm, dws, M):
 
 
 @_jit
-def _coriolis_into(dm, dws, N):
-    """Pinocchio's Coriolis matrix N(q, q') after _world_kinematics(with_bias=True)."""
+def coriolis_into(dm, dws, N):
+    """Pinocchio's Coriolis matrix N(q, q') after world_kinematics(with_bias=True)."""
     parent = dm[0]
     J, dJ, Yc, Bc, F, ya, bt = dws[2], dws[4], dws[6], dws[7], dws[8], dws[11], dws[15]
     n = parent.size
@@ -310,8 +310,8 @@ def _coriolis_into(dm, dws, N):
 
 
 @_jit
-def _gravity_into(dm, dws, G):
-    """G(q) = J_i . Yc_i (-gravity) after _world_kinematics."""
+def gravity_into(dm, dws, G):
+    """G(q) = J_i . Yc_i (-gravity) after world_kinematics."""
     parent = dm[0]
     gravity = dm[9]
     J = dws[2]
@@ -328,7 +328,7 @@ def _gravity_into(dm, dws, G):
 
 @_jit
 def _rnea_into(dm, v, a, dws, out):
-    """tau = M a + N q' + G (Pinocchio's rnea, armature included) after _world_kinematics."""
+    """tau = M a + N q' + G (Pinocchio's rnea, armature included) after world_kinematics."""
     parent = dm[0]
     armature = dm[8]
     gravity = dm[9]
@@ -371,12 +371,12 @@ def _rnea_into(dm, v, a, dws, out):
 
 @_jit
 def _terms_batch(dm, Q, V, A, M, N, G, TAU):
-    dws = _dyn_workspace(Q.shape[1])
+    dws = dyn_workspace(Q.shape[1])
     for k in range(Q.shape[0]):
-        _world_kinematics(dm, Q[k], V[k], dws, True)
-        _mass_into(dm, dws, M[k])
-        _coriolis_into(dm, dws, N[k])
-        _gravity_into(dm, dws, G[k])
+        world_kinematics(dm, Q[k], V[k], dws, True)
+        mass_into(dm, dws, M[k])
+        coriolis_into(dm, dws, N[k])
+        gravity_into(dm, dws, G[k])
         _rnea_into(dm, V[k], A[k], dws, TAU[k])
 
 
