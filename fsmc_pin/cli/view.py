@@ -15,6 +15,13 @@ of the same name). A mesh that cannot be found is drawn as a
 simple shape, with one warning naming it. ``--max-frames`` caps the key
 frames of each run (default 1800): a longer animation gets a lower
 key-frame rate, which bounds the size of an HTML file.
+
+``--viewer NAME`` picks the backend from :mod:`fsmc_pin.viz.registry`
+(default ``meshcat``: the live server, or ``--html`` files; ``html``:
+``--html`` files only; or one a package registers in the entry-point group
+``fsmc_pin.viewers``). The name, and whether the backend can do what the
+other options ask (``--html``, a live view), are checked before anything is
+simulated.
 """
 
 from __future__ import annotations
@@ -22,12 +29,13 @@ from __future__ import annotations
 import math
 import time
 import webbrowser
+from pathlib import Path
 
 from ..errors import InputError
 from ..io import check_output_file
 from ..sim.result import Result
 from ..studies.scenarios import load_scenario
-from ..viz import Viewer, check_animation_size, robot_for_result
+from ..viz import DEFAULT_VIEWER, check_animation_size, resolve_viewer, robot_for_result
 from ..viz.scene import DEFAULT_MAX_FRAMES
 from ..viz.server import check_host, is_loopback
 from ._common import Terminated, add_lock_option, add_robot_options, lock_items
@@ -96,6 +104,13 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument(
         "--no-ghost", action="store_true", help="do not draw the desired pose as a ghost"
+    )
+    parser.add_argument(
+        "--viewer",
+        default=DEFAULT_VIEWER,
+        metavar="NAME",
+        help=f"viewer backend (default {DEFAULT_VIEWER}: live server or --html; html: --html "
+        "files only; or one installed in the entry-point group fsmc_pin.viewers)",
     )
 
 
@@ -168,10 +183,21 @@ def _results(args):
     return results, scenario.nominal_robot()
 
 
+def _make_viewer(args):
+    """(backend, a new viewer) of ``--viewer``, checked to do what the options ask."""
+    backend = resolve_viewer(args.viewer)
+    viewer = backend.create(max_frames=args.max_frames)
+    if args.html and not callable(getattr(viewer, "write_html", None)):
+        raise InputError(f"--html: viewer '{backend.name}' does not write HTML files")
+    if not args.html and not getattr(viewer, "live", False):
+        raise InputError(f"viewer '{backend.name}' has no live view: give --html FILE")
+    return backend, viewer
+
+
 def run(args) -> int:
     _check_options(args)
+    backend, viewer = _make_viewer(args)
     results, robot = _results(args)
-    viewer = Viewer(max_frames=args.max_frames)
     robots = {}
     for result in results:
         key = repr(result.metadata.get("robot"))
@@ -179,15 +205,17 @@ def run(args) -> int:
             robots[key] = robot_for_result(
                 result, package_dirs=args.package_dir, repairs=args.repair
             )
-        viewer.add_result(result, robot=robot or robots[key], ghost=not args.no_ghost)
+        with backend.guarded("add_result"):
+            viewer.add_result(result, robot=robot or robots[key], ghost=not args.no_ghost)
     if args.html:
-        path = viewer.write_html(args.html, fps=args.fps, speed=args.speed)
+        with backend.guarded("write_html"):
+            path = Path(viewer.write_html(args.html, fps=args.fps, speed=args.speed))
         size = path.stat().st_size
         print(f"wrote {path} ({size / 1e6:.1f} MB, {viewer.duration:g} s at {_rate(viewer, args)})")
         if args.open:
             webbrowser.open(path.resolve().as_uri())
         return 0
-    return _serve(viewer, args)
+    return _serve(backend, viewer, args)
 
 
 def _rate(viewer, args) -> str:
@@ -198,16 +226,22 @@ def _rate(viewer, args) -> str:
     return f"{rate:g} fps"
 
 
-def _serve(viewer, args) -> int:
+def _serve(backend, viewer, args) -> int:
     """Play the scene on a live server until Ctrl-C (status 0) or SIGTERM (status 143).
 
     SIGTERM raises :class:`~fsmc_pin.cli._common.Terminated` (the handler of
     :func:`fsmc_pin.cli.main`): the ``with`` block stops the server, and
-    ``main`` exits 143 as every command does.
+    ``main`` exits 143 as every command does. A backend whose ``play``
+    returns None has shown the runs itself: the command ends there.
     """
     with viewer:
-        url = viewer.play(fps=args.fps, speed=args.speed, host=args.host, port=args.port)
-        print(f"meshcat viewer: {url}", flush=True)
+        with backend.guarded("play"):
+            url = viewer.play(fps=args.fps, speed=args.speed, host=args.host, port=args.port)
+        if url is None:  # the backend has shown the runs itself
+            shown = ", ".join(viewer.labels)
+            print(f"{backend.name} viewer: showed {shown} ({viewer.duration:g} s)")
+            return 0
+        print(f"{backend.name} viewer: {url}", flush=True)
         print(
             "runs: " + ", ".join(viewer.labels) + " (ghost and dark line: desired); "
             f"{viewer.duration:g} s at {_rate(viewer, args)}"

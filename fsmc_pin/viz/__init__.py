@@ -7,14 +7,26 @@ Modules, in the manner of Pinocchio's ``pinocchio.visualize``:
 * :mod:`~fsmc_pin.viz.live`: the live meshcat server backend;
 * :mod:`~fsmc_pin.viz.static`: the static, self-contained HTML backend;
 * :mod:`~fsmc_pin.viz.viewer`: :class:`Viewer`, live and exporting HTML;
+* :mod:`~fsmc_pin.viz.registry`: the backends by name (``meshcat``, ``html``,
+  registered ones, the ``fsmc_pin.viewers`` entry points): :func:`make_viewer`;
 * :mod:`~fsmc_pin.viz.geometry`: what the arms look like (link geometry, meshes);
 * :mod:`~fsmc_pin.viz.scene`: layout, key frames and animation times;
 * :mod:`~fsmc_pin.viz.animation`: key frames recorded from Pinocchio, as compact tracks;
 * :mod:`~fsmc_pin.viz.server`: the meshcat server process.
 """
 
-from .base import robot_for_result
+from .base import BaseViewer, robot_for_result
 from .geometry import end_effector_frame, link_geometry
+from .live import LiveViewer
+from .registry import (
+    DEFAULT_VIEWER,
+    VIEWERS,
+    ViewerBackend,
+    available_viewers,
+    make_viewer,
+    register_viewer,
+    resolve_viewer,
+)
 from .scene import (
     DEFAULT_FPS,
     DEFAULT_MAX_FRAMES,
@@ -23,11 +35,21 @@ from .scene import (
     key_frame_rate,
 )
 from .server import DEFAULT_HOST, start_server
-from .static import write_html
+from .static import HtmlViewer, write_html
 from .viewer import Viewer
 
 __all__ = [
     "Viewer",
+    "BaseViewer",
+    "LiveViewer",
+    "HtmlViewer",
+    "ViewerBackend",
+    "VIEWERS",
+    "DEFAULT_VIEWER",
+    "available_viewers",
+    "make_viewer",
+    "register_viewer",
+    "resolve_viewer",
     "write_html",
     "link_geometry",
     "end_effector_frame",

@@ -12,7 +12,10 @@ In the manner of Pinocchio's ``pinocchio.visualize.BaseVisualizer``,
 A backend says where the scene goes (:meth:`BaseViewer._scene`) and how it is
 played (:meth:`BaseViewer.play`): a live meshcat server
 (:class:`~fsmc_pin.viz.live.LiveViewer`) or a static, self-contained HTML page
-(:class:`~fsmc_pin.viz.static.HtmlViewer`).
+(:class:`~fsmc_pin.viz.static.HtmlViewer`). A backend that draws the runs
+without meshcat (another program, a window, a file format) reads
+:attr:`BaseViewer.runs` in its :meth:`~BaseViewer.play` instead; backends are
+named in :mod:`fsmc_pin.viz.registry`.
 """
 
 from __future__ import annotations
@@ -56,7 +59,14 @@ class BaseViewer(abc.ABC):
     key_frame_rate : float or None
         The key frames per second of the scene last shown (``fps``, or less
         if ``max_frames`` capped it); None before.
+    live : bool
+        Class attribute: True if :meth:`play` shows the runs itself (a server,
+        a window) and takes ``host`` and ``port``, so that ``fsmc-pin view``
+        without ``--html`` can use the backend; False (the default) for one
+        that only makes a page or a file.
     """
+
+    live = False
 
     def __init__(self, *, spacing: float | None = None, max_frames=DEFAULT_MAX_FRAMES):
         self._runs: list[_Run] = []
@@ -153,6 +163,16 @@ class BaseViewer(abc.ABC):
         return [r.label for r in self._runs]
 
     @property
+    def runs(self) -> list:
+        """The runs added, in order: each has ``robot``, ``t`` [s], ``q``, ``qd``, ``label``, ...
+
+        ``qd`` (desired coordinates) is None for a run added without them;
+        ``color`` is (r, g, b) in [0, 1]; ``ghost`` and ``path`` say what to draw.
+        A copy of the list: adding goes through :meth:`add`.
+        """
+        return list(self._runs)
+
+    @property
     def duration(self) -> float:
         """The longest run's duration [s]."""
         if not self._runs:
@@ -166,9 +186,12 @@ class BaseViewer(abc.ABC):
         return other
 
     # -- the backend -----------------------------------------------------------
-    @abc.abstractmethod
     def _scene(self):
-        """The backend's meshcat Visualizer, emptied, ready for :meth:`_show`."""
+        """The backend's meshcat Visualizer, emptied, ready for :meth:`_show`.
+
+        Only backends that draw with meshcat (and so call :meth:`_show`) need it.
+        """
+        raise NotImplementedError(f"{type(self).__name__} draws no meshcat scene")
 
     def _show(self, fps: float, speed: float):
         """Send the scene and its animation to the backend; returns its meshcat Visualizer."""
@@ -179,8 +202,23 @@ class BaseViewer(abc.ABC):
         return vis
 
     @abc.abstractmethod
-    def play(self, *, fps: float = DEFAULT_FPS, speed: float = 1.0, **kwargs) -> str:
-        """Show the scene and play its animation; returns where to watch it (backend-specific)."""
+    def play(self, *, fps: float = DEFAULT_FPS, speed: float = 1.0, **kwargs) -> str | None:
+        """Show the scene and play its animation; returns where to watch it (backend-specific).
+
+        A :attr:`live` backend is called as ``play(fps=, speed=, host=, port=)``
+        and returns the URL to watch (the command line then keeps the process
+        running until Ctrl-C), or None when it has shown the runs already.
+        """
+
+    def close(self) -> None:
+        """Release what :meth:`play` started (a server, a window); here, nothing."""
+        return None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
 def robot_for_result(result, *, package_dirs=None, repairs=()):

@@ -32,6 +32,8 @@ class LiveViewer(BaseViewer):
         The key frames per second of the scene last shown; None before.
     """
 
+    live = True
+
     def __init__(self, *, spacing: float | None = None, max_frames=DEFAULT_MAX_FRAMES):
         super().__init__(spacing=spacing, max_frames=max_frames)
         self._proc = None
@@ -82,12 +84,6 @@ class LiveViewer(BaseViewer):
         self._proc = None
         self._vis = None
         self.url = None
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
     def __del__(self):
         with contextlib.suppress(Exception):
