@@ -11,7 +11,7 @@ import pytest
 
 from fsmc_pin import load_robot
 from fsmc_pin.errors import RobotModelError
-from fsmc_pin.io import check_regular_file
+from fsmc_pin.files import check_regular_file
 from fsmc_pin.model import sources
 from fsmc_pin.model.example_robot_data import ROBOTS, example_robot_data_dir
 from fsmc_pin.model.sources import (

@@ -29,12 +29,12 @@ import numpy as np
 from ..errors import FsmcError, InputError
 from ..model.robot import load_robot
 from .scene import (
-    _PALETTE,
     DEFAULT_FPS,
     DEFAULT_MAX_FRAMES,
-    _positive,
-    _Run,
+    RUN_COLORS,
+    SceneRun,
     build_scene,
+    check_positive,
     key_frame_rate,
 )
 
@@ -69,8 +69,8 @@ class BaseViewer(abc.ABC):
     live = False
 
     def __init__(self, *, spacing: float | None = None, max_frames=DEFAULT_MAX_FRAMES):
-        self._runs: list[_Run] = []
-        self._spacing = None if spacing is None else _positive(spacing, "spacing")
+        self._runs: list[SceneRun] = []
+        self._spacing = None if spacing is None else check_positive(spacing, "spacing")
         key_frame_rate(1.0, DEFAULT_FPS, 1.0, max_frames)  # refuses a bad max_frames now
         self._max_frames = max_frames
         self.key_frame_rate: float | None = None
@@ -121,11 +121,11 @@ class BaseViewer(abc.ABC):
         while name in taken:
             name, k = f"{base}_{k}", k + 1
         if color is None:
-            color = _PALETTE[len(self._runs) % len(_PALETTE)]
+            color = RUN_COLORS[len(self._runs) % len(RUN_COLORS)]
         color = tuple(float(c) for c in color)
         if len(color) != 3 or not all(0 <= c <= 1 for c in color):
             raise InputError(f"color={color}: expected (r, g, b) in [0, 1]")
-        self._runs.append(_Run(robot, t, q, qd, name, color, ghost, path))
+        self._runs.append(SceneRun(robot, t, q, qd, name, color, ghost, path))
         return name
 
     @staticmethod

@@ -8,7 +8,7 @@ payload.
 
 The arms are drawn with Pinocchio's :class:`pinocchio.visualize.MeshcatVisualizer`
 (one instance per arm and per ghost), subclassed so that meshes are sent as
-compact binary triangles (:func:`_pin_visualizer_class`).
+compact binary triangles (:func:`pin_visualizer_class`).
 """
 
 from __future__ import annotations
@@ -315,7 +315,7 @@ def _indexed_mesh(geometry_object, cache: dict | None = None):
     return mesh
 
 
-def _pin_visualizer_class():
+def pin_visualizer_class():
     """A fresh visualizer class: its mesh cache lives as long as the scene being built."""
     # Deferred: pinocchio.visualize imports meshcat and takes about a second.
     from pinocchio.visualize import MeshcatVisualizer
@@ -332,7 +332,7 @@ def _pin_visualizer_class():
     return _Visualizer
 
 
-def _visual_models(robot):
+def visual_models(robot):
     """(visual model, ghost model): meshes when the URDF has them, else link geometry.
 
     The ghost uses the collision meshes when they exist (they are coarse, so
@@ -359,7 +359,7 @@ def _visual_models(robot):
     return visual, ghost
 
 
-def _load(viz, **kwargs) -> None:
+def load_geometry(viz, **kwargs) -> None:
     """``viz.loadViewerModel(**kwargs)``, failing where Pinocchio only warns.
 
     Pinocchio turns a geometry it cannot load into a warning and leaves the

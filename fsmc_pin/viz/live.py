@@ -7,7 +7,7 @@ import contextlib
 from ..errors import InputError
 from .base import BaseViewer
 from .scene import DEFAULT_FPS, DEFAULT_MAX_FRAMES
-from .server import DEFAULT_HOST, _connect, _stop, start_server
+from .server import DEFAULT_HOST, connect_server, start_server, stop_server
 
 __all__ = ["LiveViewer"]
 
@@ -67,7 +67,7 @@ class LiveViewer(BaseViewer):
         if self._vis is None:
             if zmq_url is None:
                 self._proc, zmq_url, _ = start_server(host, port)
-            self._vis = _connect(zmq_url)
+            self._vis = connect_server(zmq_url)
             self.url = self._vis.window.web_url
         try:
             self._show(fps, speed)
@@ -80,7 +80,7 @@ class LiveViewer(BaseViewer):
         if self._vis is not None:
             with contextlib.suppress(Exception):
                 self._vis.window.zmq_socket.close(linger=0)
-        _stop(self._proc)
+        stop_server(self._proc)
         self._proc = None
         self._vis = None
         self.url = None

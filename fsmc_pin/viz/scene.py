@@ -26,7 +26,7 @@ import pinocchio as pin
 
 from ..errors import InputError
 from .animation import CompactAnimation, Recorder
-from .geometry import _load, _pin_visualizer_class, _visual_models, end_effector_frame
+from .geometry import end_effector_frame, load_geometry, pin_visualizer_class, visual_models
 
 __all__ = [
     "DEFAULT_FPS",
@@ -52,7 +52,7 @@ DEFAULT_MAX_FRAMES = 1800
 FRAME_BYTES = 20_000
 
 # Colours of the runs (matplotlib's tab10, so the figures and the scene agree).
-_PALETTE = [
+RUN_COLORS = [
     (0.122, 0.467, 0.706),
     (1.000, 0.498, 0.055),
     (0.173, 0.627, 0.173),
@@ -66,13 +66,13 @@ _GHOST_RGBA = (0.55, 0.55, 0.55, 0.35)
 _DESIRED_PATH_RGB = (0.15, 0.15, 0.15)
 
 
-def _hex(rgb) -> int:
+def hex_color(rgb) -> int:
     """``0xRRGGBB`` of an (r, g, b) colour with components in [0, 1]."""
     r, g, b = (int(round(255 * float(c))) for c in rgb[:3])
     return (r << 16) + (g << 8) + b
 
 
-def _positive(x, name: str) -> float:
+def check_positive(x, name: str) -> float:
     """``x`` as a finite float > 0, or an InputError naming the option."""
     try:
         value = float(x)
@@ -135,8 +135,8 @@ def check_animation_size(
         memory (``frames * runs * FRAME_BYTES``) than is available; the
         message gives the estimate and the fix.
     """
-    fps = _positive(fps, "fps")
-    speed = _positive(speed, "speed")
+    fps = check_positive(fps, "fps")
+    speed = check_positive(speed, "speed")
     duration = float(duration)
     if not (math.isfinite(duration) and duration >= 0):
         raise InputError(f"duration={duration}: must be a finite number >= 0 [s]")
@@ -181,7 +181,7 @@ def animation_times(duration: float, fps: float = DEFAULT_FPS, speed: float = 1.
     return frames, np.minimum(frames / fps * speed, duration)
 
 
-class _Run:
+class SceneRun:
     """One run of the scene: a robot, sample times [s], actual and desired coordinates."""
 
     def __init__(self, robot, t, q, q_desired, label, color, ghost, path):
@@ -283,19 +283,19 @@ def _aim_camera(vis, target: np.ndarray, eye: np.ndarray) -> None:
 # ---------------------------------------------------------------------------
 
 
-def _add_arms(vis, run: _Run, cls, models: dict) -> list:
+def _add_arms(vis, run: SceneRun, cls, models: dict) -> list:
     """Load the run's arm (and ghost) below its node; returns [(visualizer, is_ghost)].
 
     ``models`` caches each robot's geometry for the scene: runs of one robot
     load (and warn about) its meshes once.
     """
     if id(run.robot) not in models:
-        models[id(run.robot)] = (run.robot, _visual_models(run.robot))
+        models[id(run.robot)] = (run.robot, visual_models(run.robot))
     visual, ghost_model = models[id(run.robot)][1]
     arms = []
     arm = cls(run.robot.model, None, visual)
     arm.initViewer(viewer=vis)
-    _load(
+    load_geometry(
         arm,
         rootNodeName=f"{run.label}/arm",
         visual_color=None if visual is ghost_model else [*run.color, 1.0],
@@ -308,12 +308,12 @@ def _add_arms(vis, run: _Run, cls, models: dict) -> list:
     if run.ghost:
         ghost = cls(run.robot.model, None, ghost_model)
         ghost.initViewer(viewer=vis)
-        _load(ghost, rootNodeName=f"{run.label}/ghost", visual_color=_GHOST_RGBA)
+        load_geometry(ghost, rootNodeName=f"{run.label}/ghost", visual_color=_GHOST_RGBA)
         arms.append((ghost, True))
     return arms
 
 
-def _add_paths(root, run: _Run) -> None:
+def _add_paths(root, run: SceneRun) -> None:
     """End-effector paths of the run as lines (at most 100 points per simulated second)."""
     # Deferred: meshcat pulls in zmq, tornado and IPython; only a scene needs it.
     import meshcat.geometry as mg
@@ -327,7 +327,7 @@ def _add_paths(root, run: _Run) -> None:
     root["path_actual"].set_object(
         mg.Line(
             mg.PointsGeometry(ee.T.astype(np.float32)),
-            mg.LineBasicMaterial(color=_hex(run.color), linewidth=2),
+            mg.LineBasicMaterial(color=hex_color(run.color), linewidth=2),
         )
     )
     if run.qd is not None:
@@ -335,12 +335,12 @@ def _add_paths(root, run: _Run) -> None:
         root["path_desired"].set_object(
             mg.Line(
                 mg.PointsGeometry(eed.T.astype(np.float32)),
-                mg.LineBasicMaterial(color=_hex(_DESIRED_PATH_RGB), linewidth=2),
+                mg.LineBasicMaterial(color=hex_color(_DESIRED_PATH_RGB), linewidth=2),
             )
         )
 
 
-def _record(vis, anim: CompactAnimation, run: _Run, arms, frames, ts) -> None:
+def _record(vis, anim: CompactAnimation, run: SceneRun, arms, frames, ts) -> None:
     """Pose the arms at the first sample and record their key frames into ``anim``."""
     q_act = run.joint_coordinates_at(run.t[0] + ts)
     q_des = run.joint_coordinates_at(run.t[0] + ts, desired=True) if run.ghost else None
@@ -384,8 +384,8 @@ def key_frame_rate(
         linearly between key frames, so a lower rate plays as smoothly and
         only follows the fastest motions less closely.
     """
-    fps = _positive(fps, "fps")
-    speed = _positive(speed, "speed")
+    fps = check_positive(fps, "fps")
+    speed = check_positive(speed, "speed")
     if max_frames is None:
         return fps
     whole = isinstance(max_frames, numbers.Integral) and not isinstance(max_frames, bool)
@@ -409,7 +409,7 @@ def build_scene(
     ----------
     vis : meshcat.Visualizer
         The scene to fill (a live server's or an offline one).
-    runs : list of _Run
+    runs : list of SceneRun
         The runs, placed side by side in this order.
     spacing : float or None
         Distance [m] between neighbouring runs; None for automatic.
@@ -431,7 +431,7 @@ def build_scene(
     # even if max_frames then records fewer.
     check_animation_size(duration, fps, speed, len(runs))
     fps = key_frame_rate(duration, fps, speed, max_frames)
-    cls = _pin_visualizer_class()
+    cls = pin_visualizer_class()
     frame_sets = [animation_times(r.t[-1] - r.t[0], fps, speed) for r in runs]
     offsets, target, eye = _layout(
         runs, [r.t[0] + ts for r, (_, ts) in zip(runs, frame_sets)], spacing

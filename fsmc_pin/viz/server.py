@@ -143,7 +143,7 @@ def start_server(host: str = DEFAULT_HOST, port: int | None = None, *, timeout: 
     try:
         urls = _read_urls(proc, host, timeout)
     except BaseException:
-        _stop(proc)
+        stop_server(proc)
         raise
     return proc, urls["zmq_url"], urls["web_url"]
 
@@ -175,14 +175,14 @@ def _read_urls(proc: subprocess.Popen, host: str, timeout: float) -> dict[str, s
     return urls
 
 
-def _stop(proc) -> None:
+def stop_server(proc) -> None:
     """Kill the server process ``proc`` (None or already ended: nothing to do)."""
     if proc is not None and proc.poll() is None:
         proc.kill()
         proc.wait(timeout=10)
 
 
-def _connect(zmq_url: str):
+def connect_server(zmq_url: str):
     """A meshcat Visualizer talking to the running server at ``zmq_url``."""
     # Deferred: meshcat and zmq are only needed for a live scene.
     import meshcat

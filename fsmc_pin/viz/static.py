@@ -29,7 +29,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..files import write_atomic
 from .base import BaseViewer, robot_for_result
-from .scene import DEFAULT_FPS, DEFAULT_MAX_FRAMES, _hex
+from .scene import DEFAULT_FPS, DEFAULT_MAX_FRAMES, hex_color
 
 __all__ = ["HtmlViewer", "write_html"]
 
@@ -229,7 +229,7 @@ class HtmlViewer(BaseViewer):
         rows = []
         for run in self._runs:
             rows.append(
-                f'<div><span style="color:#{_hex(run.color):06x}">&#9632;</span> '
+                f'<div><span style="color:#{hex_color(run.color):06x}">&#9632;</span> '
                 f"{_escape(run.label)} ({_escape(run.robot.name)})</div>"
             )
         rows.append(
