@@ -322,3 +322,15 @@ def test_entry_point_sources(entry_points, workdir, registered):
     assert str(info.value).endswith(
         "z1, or mylab:..., eperr:..., eplab:..., listed:..., missing:..."
     )
+
+
+def test_init_keeps_a_registered_sources_spec_as_given(workdir, registered, cli):
+    # A source that does not list its names: init must not take "mylab:arm7" for a
+    # relative path and rewrite it against the --out folder.
+    register_robot_source("mylab", lambda spec: workdir / "my_arm.urdf")
+    out = workdir / "elsewhere" / "arm7.toml"
+    (workdir / "elsewhere").mkdir()
+    code, _, err = cli("init", "mylab:arm7", "--out", out)
+    assert code == 0, err
+    text = out.read_text()
+    assert 'spec = "mylab:arm7"' in text and "robot source 'mylab'" in text

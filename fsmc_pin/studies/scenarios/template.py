@@ -67,7 +67,8 @@ from ...analysis.gains import DEFAULT_BANDWIDTH_HZ, checked_gains, has_gain_rule
 from ...control.registry import available_controllers, resolve_controller
 from ...errors import InputError
 from ...files import toml_string
-from ...model.robot import known_robot_names, load_robot
+from ...model.robot import load_robot
+from ...model.sources import resolve_robot_source
 from ...sim.trajectories import MultiSine
 from .template_arm import (
     CANDIDATE_POSES,
@@ -389,7 +390,7 @@ def scenario_plan(
     check_effort(robot, ref, dist, duration)
     substeps, lam = stable_substeps(robot, ref, dt, duration)
     spec = os.fspath(robot_spec)
-    if spec not in known_robot_names():
+    if resolve_robot_source(spec).name == "urdf":  # a path: relative to the scenario file
         spec = _relocated(spec, out_dir)
     return ScenarioPlan(
         spec=spec,

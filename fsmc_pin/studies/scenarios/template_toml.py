@@ -17,6 +17,7 @@ from ..._version import __version__
 from ...control.registry import controller_parameters, resolve_controller
 from ...files import escape_undecodable, toml_key, toml_string
 from ...model.robot import known_robot_names
+from ...model.sources import resolve_robot_source
 from ...sim.simulate import RK4_REAL_LIMIT
 from .template_arm import (
     CANDIDATE_POSES,
@@ -137,11 +138,12 @@ def _header(plan, name: str, command: str) -> list[str]:
 
 def _robot_table(plan) -> list[str]:
     r = plan.robot
-    where = (
-        "a bundled or example-robot-data name"
-        if plan.spec in known_robot_names()
-        else "the URDF (a relative path is read from this file's folder)"
-    )
+    if plan.spec in known_robot_names():
+        where = "a bundled or example-robot-data name"
+    elif (source := resolve_robot_source(plan.spec).name) != "urdf":
+        where = f"a spec of the robot source {source!r}"
+    else:
+        where = "the URDF (a relative path is read from this file's folder)"
     pct = 100 * MODEL_ERROR
     locks = "joints removed, held at 0 or at NAME=VALUE [rad or m]"
     if plan.mimic_locks:
