@@ -26,7 +26,7 @@ from pathlib import Path
 from fsmc_pin import limits, testing
 from fsmc_pin import log as log_module
 from fsmc_pin import threads as threads_module
-from fsmc_pin.analysis import gains as gains_module
+from fsmc_pin.analysis.gains import rule as gains_module
 from fsmc_pin.control import gain_rule, registry
 from fsmc_pin.control.kernel import kernel_status
 from fsmc_pin.files import write_atomic

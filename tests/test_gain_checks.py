@@ -11,17 +11,19 @@ import numpy as np
 import pytest
 
 from fsmc_pin import load_robot, simulate
-from fsmc_pin.analysis.gain_checks import (
+from fsmc_pin.analysis.gains import (
     GAIN_MARGIN,
     ArmProbe,
     GainRiskWarning,
+    checked_gains,
     floor_bandwidth,
+    gain_scales,
     pd_loop_stable,
+    suggest_gains,
     tdc_stable_interval,
     zoh_pd_polynomial,
     zoh_tdc_polynomial,
 )
-from fsmc_pin.analysis.gains import checked_gains, gain_scales, suggest_gains
 from fsmc_pin.cli import main
 from fsmc_pin.control import make_controller
 from fsmc_pin.control.gain_rule import MODEL_ERROR

@@ -149,7 +149,7 @@ class TimeDelayController(Controller):
         if scales.coupling_range is not None:
             lo, hi = scales.coupling_range
             e = float(scales.model_error)
-            # The sampled loop's own bound, 4 / (2 + kd dt) (gain_checks.tdc_stable_interval),
+            # The sampled loop's own bound, 4 / (2 + kd dt) (gains.checks.tdc_stable_interval),
             # not the contraction's 2: on an arm whose lambda_min is near 0 the minimax puts
             # the lighter plant's largest mu at 2 - c lambda_min / (1 + e), past it.
             bound = 4.0 / (2.0 + float(np.max(kd)) * float(scales.dt))

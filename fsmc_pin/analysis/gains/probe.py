@@ -3,7 +3,7 @@
 The draws of :func:`~fsmc_pin.analysis.gains.gain_scales` (the same seed),
 the neutral pose, and a compass search from the most extreme draws: the
 extremes of ``M(q)^-1 D`` (a diagonal D: Kd, Mbar, F_v) and of gravity's
-stiffness relative to Kp that :mod:`fsmc_pin.analysis.gain_checks` needs.
+stiffness relative to Kp that :mod:`fsmc_pin.analysis.gains.checks` needs.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from ._dynamics import RobotDynamics
+from .._dynamics import RobotDynamics
 
 __all__ = ["ArmProbe"]
 

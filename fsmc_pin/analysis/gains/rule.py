@@ -9,9 +9,9 @@ diagonal inertia, and the largest |G|, |H| and |N q'| per joint.
 default bandwidth are in docs/tuning.md ("The blind gain rule").
 :func:`checked_gains` (``fsmc-pin gains``) runs the rule for several
 controllers and checks each gain set at the sample time and against the
-effort limits (:mod:`fsmc_pin.analysis.gain_checks`), lowering a
+effort limits (:mod:`fsmc_pin.analysis.gains.checks`), lowering a
 controller's default bandwidth where a check demands it and warning
-(:class:`~fsmc_pin.analysis.gain_checks.GainRiskWarning`) of what remains.
+(:class:`~fsmc_pin.analysis.gains.checks.GainRiskWarning`) of what remains.
 """
 
 from __future__ import annotations
@@ -23,31 +23,20 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..control.gain_rule import DEFAULT_BANDWIDTH_HZ, GainScales
-from ..control.registry import available_controllers, resolve_controller
-from ..errors import FsmcError, GainError, PluginError, exit_call, user_code_location
-from .arm_scales import DEFAULT_SAMPLES, gain_scales, searched_coupling
-from .gain_checks import (
+from ...control.gain_rule import DEFAULT_BANDWIDTH_HZ, GainScales
+from ...control.registry import available_controllers, resolve_controller
+from ...errors import FsmcError, GainError, PluginError, exit_call, user_code_location
+from .checks import (
     ArmProbe,
-    GainCheck,
     GainRiskWarning,
     arm_checks,
     compromise_bandwidth,
     controller_checks,
     gravity_share,
 )
+from .scales import DEFAULT_SAMPLES, gain_scales, searched_coupling
 
-__all__ = [
-    "DEFAULT_BANDWIDTH_HZ",
-    "gain_scales",
-    "suggest_gains",
-    "has_gain_rule",
-    "checked_gains",
-    "GainRuleResult",
-    "RuleGains",
-    "GainCheck",
-    "GainRiskWarning",
-]
+__all__ = ["suggest_gains", "has_gain_rule", "checked_gains", "GainRuleResult", "RuleGains"]
 
 
 def has_gain_rule(controller) -> bool:
@@ -323,7 +312,7 @@ def _rule_gains(robot, spec, scales: GainScales, probe, asked: float, explicit: 
     raising it; if the upper bounds forbid it, no bandwidth serves both and
     the hint says so; for gravity the bandwidth is then the one at which the
     most sampled poses pass both
-    (:func:`~fsmc_pin.analysis.gain_checks.compromise_bandwidth`).
+    (:func:`~fsmc_pin.analysis.gains.checks.compromise_bandwidth`).
     """
     info = resolve_controller(spec)
     cls, label = info.cls, spec if isinstance(spec, str) else info.name
@@ -388,15 +377,15 @@ def checked_gains(
     """The blind gain rule for several controllers, each gain set checked (``fsmc-pin gains``).
 
     Every controller's gains come from :func:`suggest_gains` on one
-    :func:`gain_scales`; then :mod:`~fsmc_pin.analysis.gain_checks` checks
-    them at the sample time dt (the sampled loops over the sampled and
+    :func:`gain_scales`; then the gain checks (:mod:`fsmc_pin.analysis.gains.checks`)
+    test them at the sample time dt (the sampled loops over the sampled and
     searched poses, the time-delay controller's contraction) and against
     the effort limits (docs/tuning.md, "Checks at the sample time"). If a
     check fails and a lower bandwidth passes it, that controller's gains are
     derived again at the largest such bandwidth (2 significant digits,
     rounded down), unless ``bandwidth`` was given: then the gains stay and
     the failure is a risk. Each risk left is warned of once
-    (:class:`~fsmc_pin.analysis.gain_checks.GainRiskWarning`) and listed in
+    (:class:`~fsmc_pin.analysis.gains.checks.GainRiskWarning`) and listed in
     :attr:`GainRuleResult.risks`.
 
     Parameters

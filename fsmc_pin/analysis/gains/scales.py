@@ -14,12 +14,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from .. import limits
-from ..control.gain_rule import DEFAULT_BANDWIDTH_HZ, GainScales
-from ..errors import InputError
-from ._dynamics import RobotDynamics
-from .closed_form import DEFAULT_VELOCITY
-from .gain_probe import ArmProbe
+from ... import limits
+from ...control.gain_rule import DEFAULT_BANDWIDTH_HZ, GainScales
+from ...errors import InputError
+from .._dynamics import RobotDynamics
+from ..closed_form import DEFAULT_VELOCITY
+from .probe import ArmProbe
 
 __all__ = ["DEFAULT_SAMPLES", "gain_scales", "searched_coupling"]
 

@@ -39,7 +39,7 @@ polynomials are closed forms (docs/tuning.md, "Checks at the sample time"):
   ``|G| + k`` for a model-based law (it adds its nominal gravity), ``k``
   for a model-free one (its reaching term holds gravity itself).
 
-The poses (:class:`~fsmc_pin.analysis.gain_probe.ArmProbe`) are the draws
+The poses (:class:`~fsmc_pin.analysis.gains.probe.ArmProbe`) are the draws
 of :func:`~fsmc_pin.analysis.gains.gain_scales` (the same seed), the neutral
 pose, and a compass search from the three most extreme draws: the extremes
 are at least the sampled ones, still lower estimates of the suprema.
@@ -52,9 +52,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..control.gain_rule import OMEGA_DT_MAX
-from ..control.registry import resolve_controller
-from .gain_probe import ArmProbe
+from ...control.gain_rule import OMEGA_DT_MAX
+from ...control.registry import resolve_controller
+from .probe import ArmProbe
 
 __all__ = [
     "GAIN_MARGIN",
@@ -66,7 +66,6 @@ __all__ = [
     "tdc_stable_interval",
     "floor_bandwidth",
     "compromise_bandwidth",
-    "ArmProbe",
     "loop_family",
     "gravity_share",
     "controller_checks",
