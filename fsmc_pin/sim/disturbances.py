@@ -38,6 +38,24 @@ class SineDisturbance:
         if not (np.all(np.isfinite(self.amplitude)) and math.isfinite(self.omega)):
             raise InputError("disturbance: amplitude and omega must be finite")
 
+    def bound(self, n: int) -> np.ndarray:
+        """The largest |tau_d| per joint over all time, shape (n,) [N m or N].
+
+        What a switching gain must cover (``disturbance_bound`` of the gain rule).
+        """
+        return np.abs(self._amplitudes(n))
+
+    def _amplitudes(self, n: int) -> np.ndarray:
+        amp = np.broadcast_to(self.amplitude, (n,)).copy()
+        if self.joints is not None:
+            mask = np.zeros(n, dtype=bool)
+            for j in self.joints:
+                if not 0 <= j < n:
+                    raise InputError(f"disturbance: joint index {j} not in 0..{n - 1}")
+                mask[j] = True
+            amp[~mask] = 0.0
+        return amp
+
     def sample(self, t, n: int) -> np.ndarray:
         """tau_d at the times t [s], shape (len(t), n) [N m or N].
 
@@ -49,14 +67,7 @@ class SineDisturbance:
             Joint count.
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        amp = np.broadcast_to(self.amplitude, (n,)).copy()
-        if self.joints is not None:
-            mask = np.zeros(n, dtype=bool)
-            for j in self.joints:
-                if not 0 <= j < n:
-                    raise InputError(f"disturbance: joint index {j} not in 0..{n - 1}")
-                mask[j] = True
-            amp[~mask] = 0.0
+        amp = self._amplitudes(n)
         return np.sin(self.omega * t + self.phase)[:, None] * amp[None, :]
 
     def __call__(self, t: float) -> np.ndarray:

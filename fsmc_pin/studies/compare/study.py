@@ -104,7 +104,15 @@ def _gains_for(sc, names, gains: str, bandwidth: float) -> tuple[dict, dict, dic
             source[name] = "scenario" if entry is not None else "defaults"
             continue
         if scales is None:  # one sampling of the arm for every controller
-            scales = gain_scales(nominal, bandwidth=bandwidth, dt=float(sc.simulation["dt"]))
+            # The switching gains cover the scenario's own disturbance, as init's do.
+            dist = sc.make_disturbance()
+            bound = None if dist is None else dist.bound(nominal.nv)
+            scales = gain_scales(
+                nominal,
+                bandwidth=bandwidth,
+                dt=float(sc.simulation["dt"]),
+                disturbance_bound=bound,
+            )
         params[name] = suggest_gains(nominal, cls, scales=scales)
         source[name] = "auto"
     return params, source, classes
