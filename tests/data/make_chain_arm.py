@@ -1,6 +1,6 @@
 """Write a synthetic N-joint arm with mesh links, and a viewer scenario for it.
 
-The viewer's size checks (tests/test_viz.py) and docs/viewer.md use it as a
+The viewer's size checks (tests/viz/test_meshes.py) and docs/viewer.md use it as a
 stand-in for a long modular arm: a chain of ``--joints`` revolute joints
 (axes alternating y, x), 0.1 m apart, each link drawn by the same mesh file
 (an ellipsoid of ``20 * 4**subdivisions`` triangles) for its visual and its

@@ -1,0 +1,1 @@
+"""Tests of fsmc_pin.analysis: the gain rule, its sampled-loop checks, the properties."""

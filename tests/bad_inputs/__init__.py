@@ -1,1 +1,0 @@
-"""The catalogue of hostile inputs and faults of tests/test_bad_inputs.py, one module per area."""

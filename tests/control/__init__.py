@@ -1,0 +1,1 @@
+"""Tests of fsmc_pin.control: controllers, laws and kernels, fuzzy engine, plugins."""

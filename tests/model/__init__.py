@@ -1,0 +1,1 @@
+"""Tests of fsmc_pin.model: loading URDFs, Robot, repairs, validation, the paper's arms."""

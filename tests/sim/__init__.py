@@ -1,0 +1,1 @@
+"""Tests of fsmc_pin.sim: simulate, the compiled engine, recording, metrics, references, plots."""

@@ -1,0 +1,1 @@
+"""Tests of fsmc_pin.testing: the public controller contract check."""
