@@ -10,7 +10,7 @@ underscore (not a dunder) imported from another module of the package, at any
 depth of the importing file: the count issue 21 wants at 0. A private module
 (``_common.py``) imported from outside its own package is counted beside it.
 The largest function skips the compiled (numba) loops, by the rule
-tests/test_layout.py uses.
+tests/project/test_layout.py uses.
 """
 
 from __future__ import annotations

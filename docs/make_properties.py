@@ -28,7 +28,7 @@ DOC = Path(__file__).with_name("properties.md")
 g0 = 9.81
 
 # The paper's printed equations (Sec. 5.1 and 5.2) with the corrections of docs/paper.md
-# corrections of M / D, as typed in tests/test_properties.py.
+# corrections of M / D, as typed in tests/analysis/test_properties.py.
 m1 = m2 = 1.0
 l1 = l2 = 1.0
 lc1 = lc2 = 0.5

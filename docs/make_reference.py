@@ -11,7 +11,7 @@ numpydoc docstrings, the controllers from the registry (the same source as
 ``fsmc-pin controllers --json``; built-ins only), the scenario keys from the
 schema tables of :mod:`fsmc_pin.studies.scenarios`. What the code does not
 say (a short introduction per section, the unit and meaning of each scenario
-key) is written here. ``tests/test_reference_docs.py`` checks that the
+key) is written here. ``tests/project/test_reference_docs.py`` checks that the
 committed documents equal what this script generates.
 """
 

@@ -11,7 +11,7 @@ ways to compute the same per-joint values:
   what :class:`~fsmc_pin.sim.metrics.SummaryAccumulator` runs while a
   simulation records only every N-th sample.
 
-The two must agree to rounding (tests/test_metric_registry.py checks every
+The two must agree to rounding (tests/sim/test_metric_registry.py checks every
 registered metric against the trapezoid rule on random data). The streaming
 forms of the built-ins are made with the helpers here, which bridge the chunk
 boundaries: :func:`trapezoid` (an integral), :func:`running_max`,

@@ -22,10 +22,10 @@ from pathlib import Path
 
 import pytest
 
+from fsmc_pin.studies import tuning
 from fsmc_pin.studies.markdown import md_cell, md_table
 from fsmc_pin.studies.reproduce import render_claims
 from fsmc_pin.studies.sweep import resolve_params, run_sweep, summary_markdown
-from fsmc_pin.studies.tuning import study as tuning
 from tests.support.paths import ROOT
 from tests.support.two_link_scenario import two_link_scenario
 

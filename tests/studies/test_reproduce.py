@@ -14,7 +14,7 @@ import sys
 import numpy as np
 import pytest
 
-from fsmc_pin.studies.reproduce import pipeline as rp
+from fsmc_pin.studies import reproduce as rp
 from fsmc_pin.studies.reproduce.runs import scenario_for
 
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
+from fsmc_pin.studies import tuning
 from fsmc_pin.studies.tuning import smc_bl
-from fsmc_pin.studies.tuning import study as tuning
 
 
 def _rec(iae, tv, hf, diverged=False):

@@ -17,7 +17,7 @@ arithmetic remains per sample:
 
 Anything else (a controller without a kernel, a nominal model that is not a
 plain Robot, joints of other types) is reported by :func:`plan` as
-unsupported and runs in Python. Verification (tests/test_compiled.py):
+unsupported and runs in Python. Verification (tests/sim/test_compiled.py):
 :func:`aba` equals ``pin.aba`` to 1e-12, :func:`dynamics_terms` equals
 Pinocchio's CRBA, Coriolis matrix, gravity and RNEA, and whole runs
 reproduce the Python engine's Result.

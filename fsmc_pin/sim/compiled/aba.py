@@ -3,7 +3,7 @@
 Featherstone's ABA in local joint frames, the structure of Pinocchio's
 ``pin.aba``, for serial or tree chains of one-DoF joints (revolute about
 any unit axis, continuous, prismatic). Verified against ``pin.aba`` to
-1e-12 (tests/test_compiled.py).
+1e-12 (tests/sim/test_compiled.py).
 """
 
 from __future__ import annotations

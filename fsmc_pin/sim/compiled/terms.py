@@ -3,7 +3,7 @@
 The engine computes these on a model-based controller's *nominal* model at
 the measured state before each kernel step (the ``needs`` of its kernel).
 Verified against ``pin.crba``, ``pin.computeCoriolisMatrix``,
-``pin.computeGeneralizedGravity`` and ``pin.rnea`` (tests/test_compiled.py).
+``pin.computeGeneralizedGravity`` and ``pin.rnea`` (tests/sim/test_compiled.py).
 """
 
 from __future__ import annotations

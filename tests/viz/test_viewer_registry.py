@@ -274,6 +274,7 @@ def test_a_registered_viewer_s_own_failure_names_its_file_and_line(
     monkeypatch.setattr(dummy, "play", fail)
     code, _, err = cli("view", result_file, "--viewer", "dummy")
     assert code == 2 and err.count("\n") == 1
-    assert err.startswith("fsmc-pin view: error: viewer 'dummy' (tests/test_viewer_registry.py:")
+    where = "tests/viz/test_viewer_registry.py:"
+    assert err.startswith(f"fsmc-pin view: error: viewer 'dummy' ({where}")
     assert err.endswith("): play: ValueError: boom\n")
     assert dummy.made[0].closed

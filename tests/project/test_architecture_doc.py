@@ -1,12 +1,13 @@
 """docs/architecture.md: its "Your first change" code runs as written, its registries exist."""
 
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "architecture.md"
+from tests.support.paths import ROOT
+
+DOC = ROOT / "docs" / "architecture.md"
 
 
 @pytest.fixture

@@ -25,8 +25,9 @@ from fsmc_pin.model.sources import (
     resolve_robot_source,
     resolve_spec,
 )
+from tests.support.paths import ROOT
 
-MY_ARM = Path(__file__).resolve().parents[1] / "examples" / "own_urdf" / "my_arm.urdf"
+MY_ARM = ROOT / "examples" / "own_urdf" / "my_arm.urdf"
 
 
 def _old_resolve_spec(spec):
