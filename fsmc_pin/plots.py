@@ -35,9 +35,7 @@ from .sim.plotting import (
     resolve_joints,
     save_figure,
 )
-from .studies.compare import boxplot_figure as compare_boxplots
-from .studies.compare import figure_data as compare_figure_data
-from .studies.compare import scatter_figure as compare_scatter
+from .studies.compare import compare_boxplots, compare_figure_data, compare_scatter
 from .studies.reproduce.figures import iae_bar_chart, joint_figure, kr_figure
 from .studies.sweep.figures import sweep_boxplots, sweep_histograms
 from .studies.tuning.figures import tuning_figure

@@ -7,10 +7,10 @@
 
 from .report import (
     LEADERBOARD_KEYS,
-    boxplot_figure,
-    figure_data,
+    compare_boxplots,
+    compare_figure_data,
+    compare_scatter,
     leaderboard_cells,
-    scatter_figure,
 )
 from .study import COMPARE_LOCK, GAINS, REPORT_FILES, compare, compare_plan
 
@@ -22,7 +22,7 @@ __all__ = [
     "compare_plan",
     "LEADERBOARD_KEYS",
     "leaderboard_cells",
-    "figure_data",
-    "boxplot_figure",
-    "scatter_figure",
+    "compare_figure_data",
+    "compare_boxplots",
+    "compare_scatter",
 ]

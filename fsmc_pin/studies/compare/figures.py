@@ -1,6 +1,6 @@
 """The figures of a comparison: IAE vs chattering index, and the IAE's spread per controller.
 
-Both functions take the data of :func:`figure_data` (a ``fsmc-pin compare``
+Both functions take the data of :func:`compare_figure_data` (a ``fsmc-pin compare``
 folder's records) and return a :class:`matplotlib.figure.Figure`; nothing is
 saved here (:func:`fsmc_pin.studies.compare.report.write_leaderboard` saves
 them with :func:`~fsmc_pin.sim.plotting.save_figure`).
@@ -19,7 +19,7 @@ from ...sim.plotting import controller_colors, is_prismatic, new_figure
 from ..scenarios import load_scenario
 from ..sweep import load_records, metric_series
 
-__all__ = ["scatter_figure", "boxplot_figure", "figure_data"]
+__all__ = ["compare_scatter", "compare_boxplots", "compare_figure_data"]
 
 
 def _panels(n: int):
@@ -43,7 +43,7 @@ def _chattering_label(prismatic: bool) -> str:
     return f"chattering index, summed over joints [{unit}]"
 
 
-def scatter_figure(data: Mapping[str, Mapping]):
+def compare_scatter(data: Mapping[str, Mapping]):
     """IAE vs chattering index, log axes, one panel per scenario; returns the Figure.
 
     ``data``: scenario -> ``{"controllers": {label: (IAE per sample, chattering
@@ -85,7 +85,7 @@ def _any_model_based(data, label: str) -> bool:
     return any(entry["model_based"].get(label) for entry in data.values())
 
 
-def boxplot_figure(data: Mapping[str, Mapping]):
+def compare_boxplots(data: Mapping[str, Mapping]):
     """Box plots of the IAE over the samples per controller, one panel per scenario."""
     fig, axes = _panels(len(data))
     for ax, (scenario, entry) in zip(axes, data.items()):
@@ -102,8 +102,8 @@ def boxplot_figure(data: Mapping[str, Mapping]):
     return fig
 
 
-def figure_data(out, plan=None, rows=None) -> dict:
-    """The data of :func:`scatter_figure` and :func:`boxplot_figure` from a compare folder ``out``.
+def compare_figure_data(out, plan=None, rows=None) -> dict:
+    """The data of :func:`compare_scatter` and :func:`compare_boxplots` from a folder ``out``.
 
     ``plan`` and ``rows`` default to those of its ``leaderboard.json`` and
     ``compare.json`` (what :func:`write_leaderboard` wrote).

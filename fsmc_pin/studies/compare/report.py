@@ -18,20 +18,17 @@ from ...sim.metrics import AFTER_START_S, DEFAULT_CUTOFF_HZ
 from ...sim.plotting import save_figure
 from ..markdown import md_number, md_table
 from ..sweep import load_records, metric_series
-from .figures import boxplot_figure, figure_data, scatter_figure
+from .figures import compare_boxplots, compare_figure_data, compare_scatter
 
 __all__ = [
     "LEADERBOARD_KEYS",
     "FIGURES",
     "leaderboard_rows",
     "leaderboard_markdown",
-    "scatter_figure",
     "leaderboard_cells",
     "beyond_limits_cell",
     "versus_smc",
     "versus_smc_markdown",
-    "figure_data",
-    "boxplot_figure",
     "write_leaderboard",
 ]
 
@@ -348,7 +345,7 @@ def write_leaderboard(out, plan, meta: Mapping, *, figures: bool = True, doc=Non
     versus = versus_smc(out, plan, rows)
     board["versus_smc"] = versus
     write_json(out / "leaderboard.json", rows)
-    # What figure_data needs to redraw the figures later (fsmc_pin.plots), and the answer.
+    # What compare_figure_data needs to redraw the figures later (fsmc_pin.plots), and the answer.
     write_json(
         out / "compare.json",
         {**meta, "plan": [dict(item) for item in plan], "versus_smc": versus},
@@ -359,9 +356,9 @@ def write_leaderboard(out, plan, meta: Mapping, *, figures: bool = True, doc=Non
         md += "\n## Against the model-based SMC\n\n" + extra
     write_atomic(out / "leaderboard.md", md)
     if figures:
-        data = figure_data(out, plan, rows)
-        save_figure(scatter_figure(data), out / "iae_vs_chattering.png")
-        save_figure(boxplot_figure(data), out / "iae_boxplots.png")
+        data = compare_figure_data(out, plan, rows)
+        save_figure(compare_scatter(data), out / "iae_vs_chattering.png")
+        save_figure(compare_boxplots(data), out / "iae_boxplots.png")
     if doc is not None:
         _write_doc(Path(doc), out, md, meta, figures, plan)
     return board
