@@ -27,12 +27,12 @@ from ...control.registry import available_controllers, resolve_controller
 from ...errors import ControllerError, InputError, ScenarioError
 from ...files import check_output_dir, check_output_file, safe_name
 from ...targets import Targets
+from ..runner import FolderLock
 from ..scenarios import load_scenario
 from ..sweep import (
     LOCK,
     MANIFEST,
     SAMPLES,
-    FolderLock,
     apply_robot_options,
     canonical_locks,
     canonical_robot_options,

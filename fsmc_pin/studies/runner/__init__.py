@@ -2,11 +2,14 @@
 
 What the sweep, the reproduction and the tuning studies share: the default
 worker count (:func:`default_workers`), the pool's start method and worker
-set-up (:func:`pool_context`, :func:`init_worker`: each worker limits its
-own thread pools and dies with the main process, :mod:`.lifeline`), a
+set-up (:func:`pool_context`; :func:`init_worker` in :mod:`.worker`: each
+worker limits its own thread pools and dies with the main process,
+:mod:`.lifeline`), a
 bounded stream of results (:func:`run_local`, :func:`run_dask`), the
-progress bar (:class:`Progress`) and compiling a scenario's controller
-kernels once before the runs (:func:`compile_scenario_kernels`). Nothing here
+progress bar (:class:`Progress`), compiling a scenario's controller
+kernels once before the runs (:func:`compile_scenario_kernels`), and the
+durable store a run resumes from (:mod:`.store`: :class:`FolderLock`,
+:class:`RecordLog`). Nothing here
 knows what a run computes: a runner is any picklable ``runner(params, i)``.
 """
 
@@ -17,11 +20,12 @@ from .pool import (
     check_scheduler,
     dask_client,
     default_workers,
-    init_worker,
     pool_context,
     run_dask,
     run_local,
 )
+from .store import FolderLock, RecordLog
+from .worker import init_worker
 
 __all__ = [
     "default_workers",
@@ -36,4 +40,6 @@ __all__ = [
     "stop_pool",
     "WATCH_PERIOD",
     "compile_scenario_kernels",
+    "FolderLock",
+    "RecordLog",
 ]

@@ -9,7 +9,7 @@ seeds), :mod:`.inputs` (checks and fingerprints before any work),
 Markdown, figures). The pool itself is :mod:`fsmc_pin.studies.runner`.
 """
 
-from ..runner import check_scheduler
+from ..runner import FolderLock, check_scheduler
 from .figures import sweep_boxplots, sweep_histograms
 from .inputs import controller_changes, controller_fingerprint, robot_fingerprint
 from .params import (
@@ -30,7 +30,6 @@ from .store import (
     LOCK,
     MANIFEST,
     SAMPLES,
-    FolderLock,
     SweepStore,
     check_store,
     load_records,

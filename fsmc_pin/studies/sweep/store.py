@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import json
 import os
-import weakref
 from collections.abc import Mapping
 from pathlib import Path
 
 from ...errors import InputError
-from ...files import check_output_dir, os_reason, write_atomic
+from ...files import check_output_dir, write_atomic
+from ..runner import FolderLock, RecordLog
 from .inputs import controller_changes
 from .params import params_hash
 
@@ -25,7 +25,6 @@ __all__ = [
     "SAMPLES",
     "LOCK",
     "SweepStore",
-    "FolderLock",
     "open_store",
     "check_store",
     "load_records",
@@ -37,39 +36,12 @@ SAMPLES = "samples.jsonl"
 LOCK = ".lock"
 
 
-#: The locks held and the stores open in this process: a forked child closes the
-#: locks and drops the stores' files (:func:`_forget_locks`).
-_LOCKS: weakref.WeakSet = weakref.WeakSet()
-_STORES: weakref.WeakSet = weakref.WeakSet()
-
 #: How a changed input fingerprint (``params["inputs"]``, :mod:`.inputs`) reads.
 _INPUTS = {
     "urdf": "the robot's URDF file",
     "meshes": "the mesh files the robot's URDF references",
     "robot": "the resolved robot model (masses, inertias, placements, limits, friction)",
 }
-
-
-def _forget_locks() -> None:
-    """In a forked child: close the inherited lock fds, so that only the parent holds them.
-
-    An ``flock`` is held as long as any process keeps a descriptor of it
-    open: a pool worker that kept one would keep the folder locked after
-    its parent was killed.
-    """
-    for lock in list(_LOCKS):
-        if lock._lock_fd is not None:
-            try:
-                os.close(lock._lock_fd)
-            except OSError:  # pragma: no cover - already closed
-                pass
-            lock._lock_fd = None
-    for store in list(_STORES):
-        store._fh = None  # the parent's file object: never flushed or closed here
-
-
-if hasattr(os, "register_at_fork"):  # POSIX
-    os.register_at_fork(after_in_child=_forget_locks)
 
 
 def _diff_inputs(old, new) -> list[str]:
@@ -124,9 +96,7 @@ class SweepStore:
         self.path = Path(path)
         self.params = dict(params)
         self._lock = lock
-        self._fh = None
-        if lock is not None:
-            _STORES.add(self)
+        self._log = RecordLog(self.path / SAMPLES, owner=lock is not None)
 
     @property
     def samples_path(self) -> Path:
@@ -139,50 +109,17 @@ class SweepStore:
         A last line without its newline is a write the kill interrupted: that
         sample counts as not done, and with ``repair`` (only for the owner of
         the lock) it is cut off the file so that the next append starts on a
-        fresh line.
+        fresh line (:class:`~fsmc_pin.studies.runner.RecordLog`).
         """
-        path = self.samples_path
-        if not path.exists():
-            return {}
-        data = path.read_bytes()
-        end = data.rfind(b"\n") + 1
-        if end < len(data) and repair:
-            with open(path, "r+b") as fh:
-                fh.truncate(end)
-                fh.flush()
-                os.fsync(fh.fileno())
-        data = data[:end]
-        out: dict[int, dict] = {}
-        n = self.params["samples"]
-        for lineno, line in enumerate(data.splitlines(), 1):
-            if not line.strip():
-                continue
-            try:
-                rec = json.loads(line)
-                idx = int(rec["index"])
-            except (ValueError, KeyError, TypeError):
-                raise InputError(
-                    f"{path}: line {lineno} is not a sample record; the store is damaged "
-                    "(remove the line or the folder)"
-                ) from None
-            if not 0 <= idx < n:
-                raise InputError(f"{path}: line {lineno} has index {idx}, outside 0..{n - 1}")
-            out.setdefault(idx, rec)
-        return out
+        return self._log.read(self.params["samples"], repair=repair)
 
     def append(self, record: Mapping) -> None:
         """Append one record as one line and fsync it before returning."""
-        if self._fh is None:
-            self._fh = open(self.samples_path, "ab")
-        self._fh.write((json.dumps(record, sort_keys=True, allow_nan=False) + "\n").encode())
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
+        self._log.append(record)
 
     def close(self) -> None:
         """Close the log and release the lock (idempotent)."""
-        if self._fh is not None:
-            self._fh.close()
-            self._fh = None
+        self._log.close()
         if self._lock is not None:
             self._lock.release()
             self._lock = None
@@ -192,60 +129,6 @@ class SweepStore:
 
     def __exit__(self, *exc):
         self.close()
-
-
-class FolderLock:
-    """An exclusive ``flock`` on ``folder/name``, held by this process (not by its forked workers).
-
-    The folder and the lock file are created if missing; :meth:`release`
-    with ``undo=True`` removes what was created, so that a command refused
-    after taking the lock leaves the folder as it found it. A second
-    process asking for the same lock is refused at once with ``busy``.
-
-    Parameters
-    ----------
-    folder : path
-        The folder to lock (checked writable by the caller).
-    name : str
-        The lock file's name inside it (hidden, e.g. ``.compare.lock``).
-    busy : str
-        The refusal when another process holds the lock.
-    """
-
-    def __init__(self, folder, name: str, busy: str):
-        import fcntl
-
-        self.path = Path(folder)
-        self._lock_path = self.path / name
-        self._new_dir = not self.path.exists()
-        self._new_lock = not self._lock_path.exists()
-        try:
-            self.path.mkdir(parents=True, exist_ok=True)
-            fd = os.open(self._lock_path, os.O_RDWR | os.O_CREAT, 0o644)
-        except OSError as exc:
-            where = exc.filename or self._lock_path
-            raise InputError(f"{where}: {os_reason(exc)}") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            raise InputError(busy) from None
-        self._lock_fd = fd
-        _LOCKS.add(self)  # a forked worker closes its copy (_forget_locks)
-
-    def release(self, *, undo: bool = False) -> None:
-        """Release the lock (idempotent); with ``undo``, remove the lock file and folder made."""
-        if self._lock_fd is None:
-            return
-        if undo and self._new_lock:
-            self._lock_path.unlink(missing_ok=True)  # while still locked: no one else holds it
-        os.close(self._lock_fd)
-        self._lock_fd = None
-        if undo and self._new_dir:
-            try:
-                self.path.rmdir()
-            except OSError:  # something else appeared in it: keep it
-                pass
 
 
 def open_store(path, params: Mapping) -> SweepStore:
