@@ -20,6 +20,7 @@ import re
 import sysconfig
 
 __all__ = [
+    "user_code_failure",
     "FsmcError",
     "RobotModelError",
     "InputError",
@@ -248,6 +249,28 @@ def plugin_label(exc: BaseException) -> str | None:
 def exit_call(exc: SystemExit) -> str:
     """``sys.exit(CODE)``, as the code that raised ``exc`` called it."""
     return "sys.exit()" if exc.code is None else f"sys.exit({exc.code!r})"
+
+
+def user_code_failure(
+    kind: str, name: str, exc: BaseException, what: str = "", *, error=None, exit_says_what=False
+) -> FsmcError:
+    """The one-line error of a plugin's own code raising ``exc`` while doing ``what``.
+
+    ``KIND 'NAME' (file.py:LINE): WHAT: Type: message``, or for a ``sys.exit``
+    ``KIND 'NAME' (file.py:LINE) called sys.exit(CODE)`` (with ``: WHAT``
+    before ``called`` if ``exit_says_what``). ``kind`` is what the plugin is
+    (``controller``, ``viewer``, ``robot source``); ``error`` the class of the
+    error (default :class:`PluginError`).
+    """
+    error = PluginError if error is None else error
+    where = user_code_location(exc)
+    at = f" ({where})" if where else ""
+    if isinstance(exc, SystemExit):
+        doing = f": {what}" if exit_says_what and what else ""
+        return error(f"{kind} '{name}'{at}{doing} called {exit_call(exc)}")
+    lead = f"{what}: " if what else ""
+    text = f": {exc}" if str(exc) else ""
+    return error(f"{kind} '{name}'{at}: {lead}{type(exc).__name__}{text}")
 
 
 def plugin_fault(exc: BaseException) -> str | None:

@@ -45,9 +45,9 @@ from ..errors import (
     GainError,
     PluginError,
     code_kind,
-    exit_call,
     note_plugin_code,
     shown_file,
+    user_code_failure,
     user_code_location,
 )
 from ..files import check_regular_file
@@ -231,17 +231,6 @@ def _note_importing(name: str, module: str, exc: BaseException) -> None:
         tb = tb.tb_next
 
 
-def _plugin_failure(name: str, exc: BaseException, what: str = "") -> PluginError:
-    """The one-line PluginError of plugin ``name``'s code raising ``exc`` (``what`` it did)."""
-    where = user_code_location(exc)
-    at = f" ({where})" if where else ""
-    if isinstance(exc, SystemExit):
-        return PluginError(f"controller '{name}'{at} called {exit_call(exc)}")
-    lead = f"{what}: " if what else ""
-    text = f": {exc}" if str(exc) else ""
-    return PluginError(f"controller '{name}'{at}: {lead}{type(exc).__name__}{text}")
-
-
 def _defined_at(func) -> str | None:
     """``"file.py:LINE"`` where ``func`` is defined (None for a built-in)."""
     code = getattr(func, "__code__", None) or getattr(
@@ -319,7 +308,7 @@ def checked_params(controller, label: str | None = None) -> dict:
     try:
         params = controller.params()
     except (Exception, SystemExit) as exc:
-        raise _plugin_failure(label, exc, "params()") from exc
+        raise user_code_failure("controller", label, exc, "params()") from exc
     if not isinstance(params, dict):
         raise PluginError(
             f"controller '{label}'{at}: params() returned {type(params).__name__}, not a dict"
@@ -359,8 +348,8 @@ def _load_entry_point(ep) -> ControllerInfo:
                 f"controller '{ep.name}' (entry point {ep.value} of {dist}) cannot be loaded: "
                 f"{type(exc).__name__}: {exc}"
             ) from None
-        raise _plugin_failure(
-            ep.name, exc, f"entry point {ep.value} of {dist} cannot be loaded"
+        raise user_code_failure(
+            "controller", ep.name, exc, f"entry point {ep.value} of {dist} cannot be loaded"
         ) from exc
     _check_class(cls, ep.name)
     _note_plugin(ep.name, cls, set(sys.modules) - before)
@@ -393,7 +382,7 @@ def _load_file(path: Path, spec: str):
         mspec.loader.exec_module(module)
     except (Exception, SystemExit) as exc:  # a sys.exit() at import is no success
         sys.modules.pop(mod_name, None)
-        raise _plugin_failure(spec, exc, "cannot be imported") from exc
+        raise user_code_failure("controller", spec, exc, "cannot be imported") from exc
     _note_plugin(spec, None, set(sys.modules) - before, [str(path)])
     _FILE_MODULES[path] = (stamp, module)
     return module
@@ -415,7 +404,9 @@ def _resolve_qualified(spec: str, base_dir) -> ControllerInfo:
             module = importlib.import_module(where)
         except (Exception, SystemExit) as exc:
             _note_importing(spec, where, exc)
-            raise _plugin_failure(spec, exc, f"module '{where}' cannot be imported") from exc
+            raise user_code_failure(
+                "controller", spec, exc, f"module '{where}' cannot be imported"
+            ) from exc
         _note_plugin(spec, None, set(sys.modules) - before)
         origin, source = "module", where
     cls = getattr(module, attr, None)
@@ -572,7 +563,7 @@ def make_controller(spec, robot, *, label: str | None = None, base_dir=None, **p
         raise type(exc)(f"controller '{label}': {exc}") from None
     except (Exception, SystemExit) as exc:  # a plugin's own check or bug: where, in its file
         if user_code_location(exc) is not None or isinstance(exc, SystemExit):
-            raise _plugin_failure(label, exc) from exc
+            raise user_code_failure("controller", label, exc) from exc
         if isinstance(exc, TypeError):  # the call itself: the parameters do not fit
             raise GainError(f"controller '{label}': {exc}") from None
         raise GainError(f"controller '{label}': {type(exc).__name__}: {exc}") from None

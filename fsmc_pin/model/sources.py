@@ -40,7 +40,7 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NamedTuple
 
-from ..errors import FsmcError, RobotModelError, exit_call, user_code_location
+from ..errors import FsmcError, RobotModelError, user_code_failure
 from ..files import check_regular_file
 from .example_robot_data import ROBOTS, example_robot_data_dir, example_robot_data_names
 
@@ -146,12 +146,9 @@ def _load_urdf(text: str) -> RobotFile:
 
 def _failure(name: str, exc: BaseException, what: str) -> RobotModelError:
     """The one-line error of source ``name``'s own code raising ``exc`` in ``what``."""
-    where = user_code_location(exc)
-    at = f" ({where})" if where else ""
-    if isinstance(exc, SystemExit):
-        return RobotModelError(f"robot source '{name}'{at}: {what} called {exit_call(exc)}")
-    text = f": {exc}" if str(exc) else ""
-    return RobotModelError(f"robot source '{name}'{at}: {what}: {type(exc).__name__}{text}")
+    return user_code_failure(
+        "robot source", name, exc, what, error=RobotModelError, exit_says_what=True
+    )
 
 
 class RobotSource:

@@ -43,7 +43,7 @@ import inspect
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from ..errors import FsmcError, InputError, exit_call, user_code_location
+from ..errors import FsmcError, InputError, user_code_failure, user_code_location
 from .base import BaseViewer
 from .scene import DEFAULT_MAX_FRAMES
 from .static import HtmlViewer
@@ -69,17 +69,6 @@ DEFAULT_VIEWER = "meshcat"
 #: Registry name -> factory: the built-ins, then any :func:`register_viewer` adds.
 VIEWERS: dict[str, Callable[..., BaseViewer]] = {"meshcat": Viewer, "html": HtmlViewer}
 _BUILTIN = frozenset(VIEWERS)
-
-
-def _plugin_failure(name: str, exc: BaseException, what: str = "") -> InputError:
-    """The one-line error of backend ``name``'s own code raising ``exc`` (``what`` it did)."""
-    where = user_code_location(exc)
-    at = f" ({where})" if where else ""
-    if isinstance(exc, SystemExit):
-        return InputError(f"viewer '{name}'{at} called {exit_call(exc)}")
-    lead = f"{what}: " if what else ""
-    text = f": {exc}" if str(exc) else ""
-    return InputError(f"viewer '{name}'{at}: {lead}{type(exc).__name__}{text}")
 
 
 @dataclass(frozen=True)
@@ -143,7 +132,7 @@ class ViewerBackend:
             if self.origin == "built-in":
                 raise
             if isinstance(exc, SystemExit) or user_code_location(exc) is not None:
-                raise _plugin_failure(self.name, exc, what) from exc
+                raise user_code_failure("viewer", self.name, exc, what, error=InputError) from exc
             raise
 
 
@@ -175,9 +164,8 @@ def _load_entry_point(ep) -> ViewerBackend:
     try:
         factory = ep.load()
     except (Exception, SystemExit) as exc:
-        raise _plugin_failure(
-            ep.name, exc, f"entry point {ep.value} of {dist} cannot be loaded"
-        ) from exc
+        what = f"entry point {ep.value} of {dist} cannot be loaded"
+        raise user_code_failure("viewer", ep.name, exc, what, error=InputError) from exc
     if not callable(factory):
         raise InputError(
             f"viewer '{ep.name}' (entry point {ep.value} of {dist}): "
