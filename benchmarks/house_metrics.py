@@ -26,6 +26,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "fsmc_pin"
+# Compiled (numba) loops are long on purpose: one function, no calls per sample.
 COMPILED = {"_jit", "numba.njit", "kernel_step", "cached_njit"}
 
 
@@ -85,7 +86,8 @@ def code_lines(fn: ast.AST) -> int:
     return lines
 
 
-def largest_functions(modules: dict[str, Path], count: int = 3) -> list[tuple[int, str]]:
+def function_sizes(modules: dict[str, Path]) -> list[tuple[int, str, int]]:
+    """(code lines, module.function, line) of every function outside the compiled loops."""
     found = []
     for name, path in modules.items():
         for node in ast.walk(ast.parse(path.read_text())):
@@ -94,8 +96,13 @@ def largest_functions(modules: dict[str, Path], count: int = 3) -> list[tuple[in
             decorators = {ast.unparse(d).split("(")[0] for d in node.decorator_list}
             if decorators & COMPILED or node.name == "closed_loop":
                 continue
-            found.append((code_lines(node), f"{name}.{node.name}"))
-    return sorted(found, reverse=True)[:count]
+            found.append((code_lines(node), f"{name}.{node.name}", node.lineno))
+    return found
+
+
+def package_modules() -> dict[str, Path]:
+    """Module name -> file, for every module of fsmc_pin."""
+    return {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
 
 
 def fast_loop() -> tuple[float, str]:
@@ -115,7 +122,7 @@ def main(argv=None) -> int:
     parser.add_argument("--tests", action="store_true", help="also time the fast loop")
     parser.add_argument("--list", action="store_true", help="list every private import")
     args = parser.parse_args(argv)
-    modules = {module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+    modules = package_modules()
     lines = {name: len(p.read_text().splitlines()) for name, p in modules.items()}
 
     print("## Tree (modules and lines per package)\n")
@@ -135,7 +142,7 @@ def main(argv=None) -> int:
     for name in sorted(lines, key=lines.get, reverse=True)[:5]:
         print(f"| `{name}` | {lines[name]} |")
     print("\n| largest functions (outside the numba loops) | lines |\n|---|---:|")
-    for n, name in largest_functions(modules):
+    for n, name, _ in sorted(function_sizes(modules), reverse=True)[:3]:
         print(f"| `{name}` | {n} |")
 
     names, private_modules = private_imports(modules)

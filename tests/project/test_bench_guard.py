@@ -4,20 +4,13 @@ The full runs take minutes; here each main() runs once with 2 CLI runs per
 variant, or 1 round of a 0.05 s simulation, so that the scripts do not rot.
 """
 
-import importlib.util
-
 import pytest
 
-from tests.support.paths import ROOT
-
-BENCHMARKS = ROOT / "benchmarks"
+from tests.support.paths import BENCHMARKS, load_script
 
 
 def _load(name):
-    spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(BENCHMARKS / f"{name}.py")
 
 
 @pytest.fixture(scope="module")

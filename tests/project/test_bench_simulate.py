@@ -4,13 +4,11 @@ Only the choice of controller and gains is tested here (and the one-line
 refusal of a bad spec); the benchmark itself takes minutes.
 """
 
-import importlib.util
-
 import pytest
 
 from fsmc_pin import suggest_gains
 from fsmc_pin.studies.scenarios import load_scenario
-from tests.support.paths import ROOT
+from tests.support.paths import ROOT, load_script
 
 BENCH = ROOT / "benchmarks" / "bench_simulate.py"
 
@@ -44,10 +42,7 @@ class Needs(Damper):
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_simulate", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(BENCH)
 
 
 def _on(name, spec, bench):

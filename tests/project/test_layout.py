@@ -1,6 +1,5 @@
 """The package's shape: layers (lint-imports checks the imports), sizes, the front door."""
 
-import ast
 import importlib
 import subprocess
 import sys
@@ -9,41 +8,31 @@ from pathlib import Path
 import pytest
 
 import fsmc_pin
+from tests.support.paths import BENCHMARKS, load_script
 
 PACKAGE = Path(fsmc_pin.__file__).parent
 MODULES = sorted(PACKAGE.rglob("*.py"))
-# Compiled (numba) loops are long on purpose: one function, no calls per sample.
-COMPILED = {"_jit", "numba.njit", "kernel_step", "cached_njit"}
 MAX_MODULE_LINES = 600
 MAX_FUNCTION_LINES = 80
-
-
-def _code_lines(fn: ast.FunctionDef) -> int:
-    """Lines of a function without its docstring."""
-    lines = fn.end_lineno - fn.lineno + 1
-    first = fn.body[0]
-    if isinstance(first, ast.Expr) and isinstance(getattr(first, "value", None), ast.Constant):
-        if isinstance(first.value.value, str):
-            lines -= first.end_lineno - first.lineno + 1
-    return lines
+# The rules the measurement script counts by: one copy of them.
+HOUSE = load_script(BENCHMARKS / "house_metrics.py")
 
 
 def test_modules_and_functions_stay_small():
     too_long = []
     for path in MODULES:
-        src = path.read_text()
-        rel = path.relative_to(PACKAGE.parent)
-        if len(src.splitlines()) > MAX_MODULE_LINES:
-            too_long.append(f"{rel}: {len(src.splitlines())} lines")
-        for node in ast.walk(ast.parse(src)):
-            if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
-                continue
-            decorators = {ast.unparse(d).split("(")[0] for d in node.decorator_list}
-            if decorators & COMPILED or node.name == "closed_loop":
-                continue
-            if _code_lines(node) > MAX_FUNCTION_LINES:
-                too_long.append(f"{rel}:{node.lineno} {node.name}: {_code_lines(node)} lines")
+        lines = len(path.read_text().splitlines())
+        if lines > MAX_MODULE_LINES:
+            too_long.append(f"{path.relative_to(PACKAGE.parent)}: {lines} lines")
+    for lines, name, lineno in HOUSE.function_sizes(HOUSE.package_modules()):
+        if lines > MAX_FUNCTION_LINES:
+            too_long.append(f"{name} (line {lineno}): {lines} lines")
     assert not too_long, "\n".join(too_long)
+
+
+def test_no_underscore_name_is_imported_from_another_module():
+    names, private_modules = HOUSE.private_imports(HOUSE.package_modules())
+    assert not names and not private_modules, "\n".join(names + private_modules)
 
 
 # The layout before the layers was never released (no tag, version 0.1.0): its

@@ -1,6 +1,5 @@
 """The reference manual: docs/api.md and docs/scenarios.md are current, complete and render."""
 
-import importlib.util
 import inspect
 import pydoc
 import re
@@ -11,20 +10,13 @@ from fsmc_pin.control import make_controller
 from fsmc_pin.control.registry import available_controllers
 from fsmc_pin.sim.simulate import simulate
 from fsmc_pin.studies.scenarios import load_scenario, schema
-from tests.support.paths import ROOT
+from tests.support.paths import ROOT, load_script
 
 DOCS = ROOT / "docs"
 REGENERATE = "stale: run `python docs/make_reference.py` and commit the result"
 
 
-def _load_script():
-    spec = importlib.util.spec_from_file_location("make_reference", DOCS / "make_reference.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-make_reference = _load_script()
+make_reference = load_script(DOCS / "make_reference.py")
 API = (DOCS / "api.md").read_text()
 SCENARIOS = (DOCS / "scenarios.md").read_text()
 BUILTINS = [i.describe() for i in available_controllers() if i.origin == "built-in"]

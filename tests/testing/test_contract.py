@@ -8,7 +8,6 @@ per-controller copies); the laws' numbers are checked in tests/control/test_laws
 
 from __future__ import annotations
 
-import importlib.util
 import json
 
 import pytest
@@ -22,20 +21,13 @@ from fsmc_pin.testing import (
     check_controller,
     parametrize_with_checks,
 )
-from tests.support.paths import DATA, ROOT
+from tests.support.paths import DATA, ROOT, load_script
 
 EXAMPLES = [f"{ROOT / 'examples' / 'own_controller' / 'terminal_smc.py'}:TerminalSMC"]
 BROKEN_FILE = DATA / "broken_controllers.py"
 
 
-def _broken_module():
-    spec = importlib.util.spec_from_file_location("broken_controllers", BROKEN_FILE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-BROKEN = _broken_module().BROKEN
+BROKEN = load_script(BROKEN_FILE).BROKEN
 
 
 @pytest.mark.slow

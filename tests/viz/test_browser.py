@@ -26,7 +26,7 @@ import numpy as np
 import pytest
 
 from fsmc_pin.viz import Viewer
-from tests.support.paths import DATA
+from tests.support.paths import DATA, load_script
 
 pytestmark = pytest.mark.browser
 
@@ -243,13 +243,9 @@ def _chain_origins_and_axes(q):
 
 @pytest.mark.slow
 def test_shared_meshes_render_in_every_run(driver, tmp_path):
-    import importlib.util
-
     from fsmc_pin import load_robot
 
-    spec = importlib.util.spec_from_file_location("make_chain_arm", DATA / "make_chain_arm.py")
-    chain = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(chain)
+    chain = load_script(DATA / "make_chain_arm.py")
     robot = load_robot(chain.write_chain_arm(tmp_path, joints=6, subdivisions=3))
     t = np.arange(0.0, DURATION + 1e-9, 1e-3)
     q = np.column_stack([0.4 * np.sin((1 + 0.3 * k) * t) for k in range(6)])

@@ -11,7 +11,6 @@ synthetic 44-joint chain of tests/data/make_chain_arm.py.
 
 from __future__ import annotations
 
-import importlib.util
 import warnings
 from pathlib import Path
 
@@ -28,7 +27,7 @@ from fsmc_pin.model.meshes import mesh_file
 from fsmc_pin.viz import Viewer
 from fsmc_pin.viz.scene import key_frame_rate
 from tests.support import urdfs
-from tests.support.paths import DATA
+from tests.support.paths import DATA, load_script
 from tests.support.viz_page import clips, commands, mesh_vertices, node_command, raw_commands
 
 FOUND = "package://meshpkg/link.stl"
@@ -306,10 +305,7 @@ def test_cli_view_max_frames(tmp_path, capsys):
 
 
 def _chain_module():
-    spec = importlib.util.spec_from_file_location("make_chain_arm", DATA / "make_chain_arm.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(DATA / "make_chain_arm.py")
 
 
 def _rotation(axis: str, angle: float) -> np.ndarray:
