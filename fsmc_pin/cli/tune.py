@@ -1,9 +1,10 @@
 """``fsmc-pin tune``: rerun a tuning study (docs/tuning.md).
 
-Three studies, each blind to which controller wins: the FSMC's open
+Four studies, each blind to which controller wins: the FSMC's open
 parameters (``--stage fsmc``, the default), the boundary-layer width of the
-smc_bl baseline (``--stage smc_bl``) and the blind gain rule's default
-bandwidth (``--stage gain_rule``). Each prints its report and writes it
+smc_bl baseline (``--stage smc_bl``), the blind gain rule's default
+bandwidth (``--stage gain_rule``) and its boundary-layer and s' filter time
+constants (``--stage time_constants``). Each prints its report and writes it
 (JSON, Markdown, and for ``fsmc`` the figure) into ``--out``.
 """
 
@@ -19,18 +20,26 @@ from ..studies.tuning import (
     run_gain_rule_study,
     run_smc_bl_study,
     run_study,
+    run_time_constant_study,
     smc_bl_report,
+    time_constant_report,
     write_gain_rule_study,
 )
 
 NAME = "tune"
 HELP = (
-    "rerun a tuning study: the FSMC's parameters, smc_bl's layer width, the gain rule's bandwidth"
+    "rerun a tuning study: the FSMC's parameters, smc_bl's layer width, the gain rule's "
+    "bandwidth and time constants"
 )
 ORDER = 50
 
 #: Stage -> its default output folder.
-STAGES = {"fsmc": "results/tuning", "smc_bl": "results/tuning", "gain_rule": "results/gain_rule"}
+STAGES = {
+    "fsmc": "results/tuning",
+    "smc_bl": "results/tuning",
+    "gain_rule": "results/gain_rule",
+    "time_constants": "results/time_constants",
+}
 
 
 def add_arguments(parser) -> None:
@@ -40,11 +49,12 @@ def add_arguments(parser) -> None:
         default="fsmc",
         help="fsmc: the FSMC's normalization and s' filter (default); smc_bl: the "
         "boundary-layer width of the smc_bl baseline; gain_rule: the blind gain rule's "
-        "default bandwidth",
+        "default bandwidth; time_constants: the rule's boundary-layer rate and s' filter "
+        "cut-off per omega",
     )
     parser.add_argument(
         "--out", default=None, metavar="DIR", help="output folder (default: results/tuning, "
-        "results/gain_rule for --stage gain_rule)"
+        "results/gain_rule or results/time_constants for those stages)"
     )  # fmt: skip
     parser.add_argument("--quick", action="store_true", help="tiny grid at 2 s (smoke run)")
     parser.add_argument(
@@ -60,7 +70,12 @@ def add_arguments(parser) -> None:
 
 
 def _refuse_options_of_other_stages(args) -> None:
-    allowed = {"fsmc": {"quick", "jobs", "figure"}, "smc_bl": {"quick", "jobs"}, "gain_rule": set()}
+    allowed = {
+        "fsmc": {"quick", "jobs", "figure"},
+        "smc_bl": {"quick", "jobs"},
+        "gain_rule": set(),
+        "time_constants": {"quick", "jobs"},
+    }
     given = {"quick": args.quick, "jobs": args.jobs is not None, "figure": args.figure is not None}
     for option, used in given.items():
         if used and option not in allowed[args.stage]:
@@ -77,6 +92,13 @@ def run(args) -> int:
         sys.stdout.write(write_gain_rule_study(study, out) + "\n")
         return 0
     jobs = default_workers() if args.jobs is None else args.jobs
+    if args.stage == "time_constants":
+        study = run_time_constant_study(out, quick=args.quick, jobs=jobs)
+        sys.stdout.write(
+            f"{time_constant_report(study)}\nchosen: {json.dumps(study['chosen'])}; "
+            f"wall {study['wall_time_s']:.0f} s\n"
+        )
+        return 0
     if args.stage == "smc_bl":
         study = run_smc_bl_study(out, quick=args.quick, jobs=jobs)
         report = smc_bl_report(study)

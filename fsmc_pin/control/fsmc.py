@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import GainError
 from .base import Controller, as_gain
-from .gain_rule import model_free_bound, torque_gains
+from .gain_rule import LAYER_WIDTH_PER_GAIN, derivative_cutoff_hz, model_free_bound, torque_gains
 from .kernel import lazy_law
 
 __all__ = [
@@ -58,8 +58,10 @@ __all__ = [
 # single SI value suits both). With u_eq = kd s, s_scale = 0.2 k / kd means
 # that the table saturates where the PD part reaches 20 % of the reaching
 # gain bound k.
-#: s_scale = S_SCALE_PER_GAIN * k / kd [rad/s or m/s] when none is given.
-S_SCALE_PER_GAIN = 0.2
+#: s_scale = S_SCALE_PER_GAIN * k / kd [rad/s or m/s] when none is given; the
+#: gain rule gives the boundary-layer SMCs the same width per switching gain and kd
+#: (gain_rule.LAYER_WIDTH_PER_GAIN), so the same gain on s inside the layer.
+S_SCALE_PER_GAIN = LAYER_WIDTH_PER_GAIN
 #: ds_scale = DS_SCALE_PER_GAIN * k kp / kd^2 [rad/s^2 or m/s^2] when none is given
 #: (large: the s' input of Table 1 stays small, see docs/tuning.md).
 DS_SCALE_PER_GAIN = 1000.0
@@ -245,9 +247,14 @@ class AdaptiveFSMC(_FuzzySliding):
 
     @classmethod
     def suggest_params(cls, scales) -> dict:
-        """The blind gain rule (docs/tuning.md): torque gains, k = the model-free bound."""
+        """The blind gain rule (docs/tuning.md): torque gains, k = the model-free bound.
+
+        ``ds_cutoff_hz``: the s' filter at :data:`~.gain_rule.DS_CUTOFF_PER_BANDWIDTH`
+        times the bandwidth (:func:`~.gain_rule.derivative_cutoff_hz`).
+        """
         kp, kd = torque_gains(scales)
-        return {"kp": kp, "kd": kd, "k": model_free_bound(scales)}
+        k = model_free_bound(scales)
+        return {"kp": kp, "kd": kd, "k": k, "ds_cutoff_hz": derivative_cutoff_hz(scales)}
 
 
 class FuzzySMC(_FuzzySliding):
@@ -322,6 +329,10 @@ class FuzzySMC(_FuzzySliding):
 
     @classmethod
     def suggest_params(cls, scales) -> dict:
-        """The blind gain rule (docs/tuning.md): torque gains, kr = the model-free bound."""
+        """The blind gain rule (docs/tuning.md): torque gains, kr = the model-free bound.
+
+        ``ds_cutoff_hz`` as for :class:`AdaptiveFSMC`.
+        """
         kp, kd = torque_gains(scales)
-        return {"kp": kp, "kd": kd, "kr": model_free_bound(scales)}
+        kr = model_free_bound(scales)
+        return {"kp": kp, "kd": kd, "kr": kr, "ds_cutoff_hz": derivative_cutoff_hz(scales)}

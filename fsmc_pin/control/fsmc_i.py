@@ -40,7 +40,7 @@ import numpy as np
 
 from .base import as_gain
 from .fsmc import DEFAULT_DS_CUTOFF_HZ, AdaptiveFSMC
-from .gain_rule import model_free_bound, torque_gains
+from .gain_rule import derivative_cutoff_hz, model_free_bound, torque_gains
 from .kernel import lazy_law
 
 __all__ = ["IntegralFSMC", "KI_PER_GAIN"]
@@ -159,7 +159,16 @@ class IntegralFSMC(AdaptiveFSMC):
           model-free controller does not model
           (:func:`~fsmc_pin.control.gain_rule.model_free_bound`);
         * ``ki = kp^2 / (4 kd) = m w^3 / 8`` [N m/(rad s)]: the critically
-          damped surface (module docstring).
+          damped surface (module docstring);
+        * ``ds_cutoff_hz``: the s' filter at
+          :data:`~fsmc_pin.control.gain_rule.DS_CUTOFF_PER_BANDWIDTH` times
+          the bandwidth (:func:`~fsmc_pin.control.gain_rule.derivative_cutoff_hz`).
         """
         kp, kd = torque_gains(scales)
-        return {"kp": kp, "kd": kd, "k": model_free_bound(scales), "ki": KI_PER_GAIN * kp**2 / kd}
+        return {
+            "kp": kp,
+            "kd": kd,
+            "k": model_free_bound(scales),
+            "ki": KI_PER_GAIN * kp**2 / kd,
+            "ds_cutoff_hz": derivative_cutoff_hz(scales),
+        }

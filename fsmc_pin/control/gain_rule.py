@@ -19,7 +19,13 @@ The helpers below are the rule's pieces, so that every family states its
   FSMC, the SMC whose ``C = kp / kd`` is then ``omega / 2`` [1/s]);
 * :func:`model_free_bound` and :func:`model_based_bound`: the switching
   gain, a bound on what the controller does not model;
-* :func:`boundary_layer`: a boundary-layer width from the sample time.
+* :func:`boundary_layer`: a boundary-layer width ``0.2 k / kd``, the FSMC's
+  (its layer then acts at :data:`LAYER_RATE_PER_OMEGA` times omega), never
+  narrower than the sample time holds;
+* :func:`derivative_cutoff_hz`: the cut-off of a low-pass on a
+  differentiated signal (the FSMC's ``s'``), :data:`DS_CUTOFF_PER_BANDWIDTH`
+  times the bandwidth, chosen by ``fsmc-pin tune --stage time_constants``
+  (docs/tuning.md), which never looks at which controller wins.
 """
 
 from __future__ import annotations
@@ -39,7 +45,11 @@ __all__ = [
     "torque_gains",
     "model_free_bound",
     "model_based_bound",
+    "LAYER_WIDTH_PER_GAIN",
+    "LAYER_RATE_PER_OMEGA",
+    "DS_CUTOFF_PER_BANDWIDTH",
     "boundary_layer",
+    "derivative_cutoff_hz",
 ]
 
 #: The default closed-loop bandwidth [Hz], chosen by the study of
@@ -54,8 +64,19 @@ OMEGA_DT_MAX = 0.1
 #: The fraction of the rigid-body terms (gravity, Coriolis) a model-based
 #: controller's switching gain covers: the paper's "changed by 15 %".
 MODEL_ERROR = 0.15
-#: phi = rho k dt / inertia_min with this rho: the smc_bl study's choice (docs/tuning.md).
+#: phi = rho k dt / inertia_min with this rho: the smc_bl study's choice (docs/tuning.md),
+#: the narrowest layer the sampled loop holds (the floor of :func:`boundary_layer`).
 BOUNDARY_LAYER_RHO = 0.7
+#: A boundary layer's width per switching gain and kd [1]: ``phi = 0.2 k / kd``, the
+#: FSMC's normalization of s (its ``s_scale = 0.2 k / kd``, chosen by the FSMC study),
+#: so that inside its layer every sliding family has the FSMC's gain on s, ``5 kd``.
+LAYER_WIDTH_PER_GAIN = 0.2
+#: The layer's rate on s, ``k / (phi inertia_max)``, as a multiple of omega [1]: with
+#: ``kd = 2 inertia_max omega``, ``2 / LAYER_WIDTH_PER_GAIN`` = 10.
+LAYER_RATE_PER_OMEGA = 2.0 / LAYER_WIDTH_PER_GAIN
+#: The cut-off of the FSMC's low-pass on s' as a multiple of the bandwidth [1]: the
+#: choice of ``fsmc-pin tune --stage time_constants`` (docs/tuning.md).
+DS_CUTOFF_PER_BANDWIDTH = 1.5
 
 
 @dataclass(frozen=True)
@@ -217,21 +238,41 @@ def model_based_bound(scales: GainScales) -> np.ndarray:
     )
 
 
-def boundary_layer(k, scales: GainScales, rho: float = BOUNDARY_LAYER_RHO) -> np.ndarray:
-    """Boundary-layer width ``phi_i = rho k_i dt / m_i`` per joint [rad/s or m/s].
+def boundary_layer(
+    k,
+    scales: GainScales,
+    rho: float = BOUNDARY_LAYER_RHO,
+    rate_per_omega: float | None = LAYER_RATE_PER_OMEGA,
+) -> np.ndarray:
+    """Boundary-layer width per joint [rad/s or m/s]: the layer's rate from omega, floored.
 
-    Inside the layer ``k sat(s / phi)`` is a gain ``K = diag(k / phi)`` on
-    ``s``; one sample changes ``s`` by about ``dt M^-1 K s``, so ``rho``
-    below 1 over-corrects each sample in the lightest direction
-    (docs/tuning.md). With ``m = scales.layer_inertia`` every eigenvalue
-    of ``M(q)^-1 diag(m)`` is at most 1, so every eigenvalue of ``dt M^-1
-    K`` is at most ``1 / rho``: the bound of the smc_bl study's ``m_min``
-    (the smallest eigenvalue of M, which ``m`` never goes below before that
-    scaling), while a heavy joint's layer follows its own inertia: one shared
-    ``m_min`` gives a heavy shoulder the layer of a light wrist (``k / phi``
-    near 0: gravity's model error uncorrected). Without ``layer_inertia``:
-    ``inertia_min / lambda_max`` (``scales.coupling_range``), else
-    ``scales.eig_min``, else the joint's ``inertia_min``.
+    Inside the layer ``k sat(s / phi)`` is a gain ``k / phi`` on ``s``, and
+    ``M s' = -(k / phi) s + ...``: in a direction of inertia ``m`` the layer
+    pulls ``s`` in at the rate ``k / (phi m)`` [1/s]. The width is the wider of
+
+    * ``phi_i = k_i / (n omega inertia_max_i)``, ``n = rate_per_omega``: the
+      layer's rate at ``n omega`` on the joint's heaviest inertia (faster
+      where the arm is lighter), so the layer's time constant follows the
+      bandwidth like every other gain of the rule. The default ``n = 10``
+      is ``phi = 0.2 k / kd`` with the torque gains' ``kd = 2 inertia_max
+      omega``: the FSMC's own layer (with ``s' = 0`` its Table 1 is exactly
+      ``sat(s / s_scale)``, ``s_scale = 0.2 k / kd``), so inside their
+      layers the boundary-layer SMCs and ``fuzzy_smc`` have the same gain
+      on ``s``, ``k / phi = 5 kd`` (the adaptive FSMC that times its
+      supervisor's ``kf <= 8/9``), each with its own switching gain ``k``;
+    * ``phi_i = rho k_i dt / m_i``: the narrowest layer the sampled loop
+      holds (the smc_bl study). One sample changes ``s`` by about ``dt M^-1
+      K s`` with ``K = diag(k / phi)``, so ``rho`` below 1 over-corrects
+      each sample in the lightest direction (docs/tuning.md). With ``m =
+      scales.layer_inertia`` every eigenvalue of ``M(q)^-1 diag(m)`` is at
+      most 1, so every eigenvalue of ``dt M^-1 K`` is at most ``1 / rho``;
+      a heavy joint's floor follows its own inertia. Without
+      ``layer_inertia``: ``inertia_min / lambda_max``
+      (``scales.coupling_range``), else ``scales.eig_min``, else the
+      joint's ``inertia_min``.
+
+    ``rate_per_omega=None`` gives the floor alone: the sample-time rule the
+    benchmark used before the time-constant study.
     """
     k = np.asarray(k, dtype=float)
     if scales.layer_inertia is not None:
@@ -242,4 +283,22 @@ def boundary_layer(k, scales: GainScales, rho: float = BOUNDARY_LAYER_RHO) -> np
         m = float(scales.eig_min)
     else:
         m = np.asarray(scales.inertia_min, dtype=float)
-    return rho * k * float(scales.dt) / m
+    floor = rho * k * float(scales.dt) / m
+    if rate_per_omega is None:
+        return floor
+    rate = float(rate_per_omega) * float(scales.bandwidth_rad_s)
+    return np.maximum(floor, k / (rate * np.asarray(scales.inertia_max, dtype=float)))
+
+
+def derivative_cutoff_hz(
+    scales: GainScales, per_bandwidth: float = DS_CUTOFF_PER_BANDWIDTH
+) -> float:
+    """Cut-off [Hz] of a first-order low-pass on a differentiated signal: ``n omega / (2 pi)``.
+
+    ``n = per_bandwidth`` times the bandwidth asked for, so the filter's
+    time constant ``1 / (n omega)`` follows the loop's; capped at 0.45 of the
+    sample rate (the filter is discretized exactly, but above the Nyquist
+    frequency it filters nothing).
+    """
+    fc = float(per_bandwidth) * float(scales.bandwidth_rad_s) / (2.0 * np.pi)
+    return float(min(fc, 0.45 / float(scales.dt)))

@@ -157,8 +157,11 @@ class IntegralSMC(Controller):
           scales.model_error`` (0.15: the nominal model trusted to 15 %,
           friction covered whole;
           :func:`~fsmc_pin.control.gain_rule.model_based_bound`);
-        * ``phi = 0.7 K dt / m_min`` [rad/s]: the smc_bl study's boundary
-          layer (:func:`~fsmc_pin.control.gain_rule.boundary_layer`).
+        * ``phi = max(K / (n w inertia_max), 0.7 K dt / m)`` [rad/s]: the
+          layer acting at ``n`` =
+          :data:`~fsmc_pin.control.gain_rule.LAYER_RATE_PER_OMEGA` times w,
+          never narrower than the sampled loop holds
+          (:func:`~fsmc_pin.control.gain_rule.boundary_layer`).
         """
         kp, kd = error_gains(scales)
         k = model_based_bound(scales)

@@ -133,7 +133,12 @@ class BoundaryLayerSMC(SlidingModeController):
 
     @classmethod
     def suggest_params(cls, scales) -> dict:
-        """The SMC's rule plus ``phi = 0.7 k dt / m_min``, m_min the smallest eigenvalue of M."""
+        """The SMC's rule plus the width of :func:`~.gain_rule.boundary_layer`.
+
+        ``phi = max(k / (n omega inertia_max), 0.7 k dt / m)``: the layer acts
+        at ``n`` = :data:`~.gain_rule.LAYER_RATE_PER_OMEGA` times omega, never
+        narrower than the sampled loop holds.
+        """
         params = super().suggest_params(scales)
         params["phi"] = boundary_layer(params["k"], scales)
         return params

@@ -17,7 +17,13 @@ from fsmc_pin import load_robot, suggest_gains
 from fsmc_pin.analysis.gains import gain_scales, has_gain_rule
 from fsmc_pin.cli import main
 from fsmc_pin.control import Controller, available_controllers, make_controller
-from fsmc_pin.control.gain_rule import BOUNDARY_LAYER_RHO, MODEL_ERROR
+from fsmc_pin.control.gain_rule import (
+    BOUNDARY_LAYER_RHO,
+    DS_CUTOFF_PER_BANDWIDTH,
+    LAYER_RATE_PER_OMEGA,
+    MODEL_ERROR,
+    boundary_layer,
+)
 from fsmc_pin.errors import GainError, InputError
 from fsmc_pin.studies.scenarios import load_scenario
 from tests.support import urdfs
@@ -65,9 +71,12 @@ def test_suggested_gains_on_a_one_joint_arm_are_the_closed_form(one_joint):
     assert got["ctc"] == pytest.approx({"kp": w**2, "kd": 2 * w}, rel=1e-12)
     k = h + MODEL_ERROR * g
     assert got["smc_bl"]["k"] == pytest.approx(k, rel=1e-4)
-    assert got["smc_bl"]["phi"] == pytest.approx(BOUNDARY_LAYER_RHO * k * dt / inertia, rel=1e-4)
+    # The wider of the layer at n omega on the inertia and the sample-time floor.
+    phi = max(BOUNDARY_LAYER_RHO * k * dt / inertia, k / (LAYER_RATE_PER_OMEGA * w * inertia))
+    assert got["smc_bl"]["phi"] == pytest.approx(phi, rel=1e-4)
     fsmc = suggest_gains(one_joint, "fsmc", bandwidth=bw, dt=dt)
     assert fsmc["k"] == pytest.approx(g + h, rel=1e-4)
+    assert fsmc["ds_cutoff_hz"] == pytest.approx(DS_CUTOFF_PER_BANDWIDTH * bw, rel=1e-12)
     assert suggest_gains(one_joint, "fuzzy_smc", bandwidth=bw)["kr"] == pytest.approx(fsmc["k"])
     assert "dt" not in got["pd"]
 
@@ -298,6 +307,8 @@ def test_the_boundary_layer_holds_the_sampled_bound_in_every_direction(ur5_robot
     heavy = int(np.argmax(s.inertia_min))
     assert s.layer_inertia[heavy] >= 5 * s.eig_min
     shared = BOUNDARY_LAYER_RHO * np.asarray(params["k"]) * s.dt / s.eig_min
-    assert params["phi"][heavy] <= shared[heavy] / 5
+    floor = boundary_layer(params["k"], s, rate_per_omega=None)
+    assert floor[heavy] <= shared[heavy] / 5
+    assert np.all(np.asarray(params["phi"]) >= floor * (1 - 1e-12))
     # no joint's layer is thicker than the shared m_min's by more than the rescaling
     assert np.all(s.layer_inertia >= 0.5 * s.eig_min)

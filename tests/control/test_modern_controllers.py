@@ -16,6 +16,7 @@ whose answer is known in closed form, never against its own code:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -23,7 +24,7 @@ import pytest
 
 from fsmc_pin import load_robot, load_scenario
 from fsmc_pin.control import CONTROLLERS, make_controller, resolve_controller
-from fsmc_pin.control.gain_rule import GainScales
+from fsmc_pin.control.gain_rule import DS_CUTOFF_PER_BANDWIDTH, LAYER_RATE_PER_OMEGA, GainScales
 from fsmc_pin.control.kernel import kernel_status
 from fsmc_pin.errors import GainError
 from fsmc_pin.sim.simulate import simulate
@@ -301,5 +302,17 @@ def test_suggest_params_follow_the_documented_formulas(two_link_robot):
         for key, value in want[name].items():
             np.testing.assert_allclose(got[key], value, rtol=1e-12, err_msg=f"{name}.{key}")
         make_controller(name, robot, dt=dt, **got)  # usable as they are
+    # The boundary layer: the wider of the layer acting at n omega on inertia_max and
+    # the sample-time floor 0.7 k dt / eig_min (here the floor on both joints) ...
+    k = 0.5 + 0.15 * np.array([32.0, 9.0])
     phi = CONTROLLERS["ismc"].suggest_params(scales)["phi"]
-    np.testing.assert_allclose(phi, 0.7 * (0.5 + 0.15 * np.array([32.0, 9.0])) * dt / 0.15)
+    floor = 0.7 * k * dt / 0.15
+    np.testing.assert_allclose(phi, np.maximum(floor, k / (LAYER_RATE_PER_OMEGA * w * m)))
+    assert np.all(phi >= floor * (1 - 1e-12))
+    # ... and at a low bandwidth the layer at n omega is the wider: phi = k / (n omega m).
+    slow = dataclasses.replace(scales, bandwidth_rad_s=1.0)
+    phi = CONTROLLERS["ismc"].suggest_params(slow)["phi"]
+    np.testing.assert_allclose(phi, k / (LAYER_RATE_PER_OMEGA * 1.0 * m))
+    assert CONTROLLERS["fsmc_i"].suggest_params(slow)["ds_cutoff_hz"] == pytest.approx(
+        DS_CUTOFF_PER_BANDWIDTH / (2 * math.pi)
+    )

@@ -534,9 +534,10 @@ def test_the_entry_point_plugin_s_fingerprint_has_its_file_and_version():
     assert fp["files"] == {"terminal_smc.py": hashlib.sha256(source.read_bytes()).hexdigest()}
     assert fp["distribution"] == "fsmc-pin-terminal-smc"
     assert fp["version"] == importlib.metadata.version("fsmc-pin-terminal-smc")
-    # Built-ins are not plugins, whichever way they are named.
-    assert controller_fingerprint(resolve_controller("fsmc")) is None
-    assert controller_fingerprint(resolve_controller("fsmc_pin.control:AdaptiveFSMC")) is None
+    # Built-ins are not plugins, whichever way they are named: their code is fingerprinted.
+    builtin = controller_fingerprint(resolve_controller("fsmc"))
+    assert builtin["origin"] == "built-in" and builtin["file"] == "fsmc.py"
+    assert controller_fingerprint(resolve_controller("fsmc_pin.control:AdaptiveFSMC")) == builtin
 
 
 PACKAGE_INIT = "from .law import PkgPD\n"
@@ -622,3 +623,34 @@ def test_each_change_of_a_plugin_fingerprint_is_named_in_one_phrase():
         "controller 'x' (t.py) was fingerprinted by an older fsmc-pin"
     ]
     assert controller_changes("x", None, old) == ["controller 'x' is a plugin (t.py)"]
+
+
+def test_a_built_in_is_fingerprinted_by_the_code_of_its_law(tmp_path):
+    from fsmc_pin.studies.sweep import builtin_fingerprint, controller_changes, inputs
+
+    fp = builtin_fingerprint(resolve_controller("fsmc").cls)
+    # the class's module, its (lazily imported) kernel and the fuzzy engine it calls,
+    # the protocol; not the gain rule (its values are the sweep's parameters)
+    assert {"fsmc.py", "fsmc_kernel.py", "fuzzy_kernel.py", "kernel.py", "base.py"} <= set(
+        fp["files"]
+    )
+    assert "gain_rule.py" not in fp["files"] and "smc.py" not in fp["files"]
+    assert builtin_fingerprint(resolve_controller("tdc").cls)["files"].keys() >= {"tdc.py"}
+    assert builtin_fingerprint(int) is None
+    # The digest is of the code: a docstring or a comment edited leaves it, code does not.
+    mod = tmp_path / "m.py"
+    mod.write_text('"""Doc."""\n\ndef f(x):\n    """Doc."""\n    return 2 * x\n')
+    first = inputs.code_digest(mod)
+    mod.write_text('"""Other doc."""\n\n\ndef f(x):  # a comment\n    return 2 * x\n')
+    assert inputs.code_digest(mod) == first
+    mod.write_text('"""Doc."""\n\ndef f(x):\n    return 3 * x\n')
+    assert inputs.code_digest(mod) != first
+    # A sweep run before built-ins were fingerprinted, or with another law, is named.
+    assert controller_changes("tdc", None, fp) == [
+        "controller 'tdc' (fsmc.py) was run by an older fsmc-pin, which did not fingerprint "
+        "its built-in controllers"
+    ]
+    other = fp | {"files": fp["files"] | {"fsmc_kernel.py": "x"}}
+    assert controller_changes("fsmc", fp, other) == [
+        "the file of controller 'fsmc' (fsmc_kernel.py) changed"
+    ]

@@ -79,3 +79,29 @@ def test_every_subpackage_is_in_the_wheel():
         ".".join(p.parent.relative_to(PACKAGE.parent).parts) for p in PACKAGE.rglob("__init__.py")
     }
     assert on_disk <= listed, sorted(on_disk - listed)
+
+
+def test_every_data_file_of_the_package_is_package_data():
+    # A data file under fsmc_pin/ (a scenario, a conditions preset) is in a wheel only
+    # if pyproject's package-data names it, by the package whose folder holds it.
+    import fnmatch
+
+    if sys.version_info >= (3, 11):
+        import tomllib
+    else:  # pragma: no cover
+        import tomli as tomllib
+
+    setup = tomllib.loads((PACKAGE.parent / "pyproject.toml").read_text())["tool"]["setuptools"]
+    patterns = setup["package-data"]
+    missing = []
+    for path in PACKAGE.rglob("*"):
+        if path.is_dir() or path.suffix in (".py", ".pyc") or "__pycache__" in path.parts:
+            continue
+        folder = path.parent.relative_to(PACKAGE.parent)
+        package = ".".join(folder.parts)
+        listed = package in setup["packages"] and any(
+            fnmatch.fnmatch(path.name, pat) for pat in patterns.get(package, [])
+        )
+        if not listed:
+            missing.append(str(path.relative_to(PACKAGE.parent)))
+    assert not missing, missing

@@ -233,6 +233,29 @@ def test_an_edited_urdf_is_refused_on_resume_naming_the_file(tmp_path, two_link_
     assert [r["index"] for r in load_records(out)[1]] == [0, 1]
 
 
+@pytest.mark.slow
+def test_a_changed_built_in_law_is_refused_on_resume_naming_its_file(tmp_path, monkeypatch):
+    # tdc began to read the applied torque with the same parameters: a folder of the old
+    # law must not take samples of the new one. The law's code is part of the inputs.
+    from fsmc_pin.studies.sweep import inputs
+
+    scen = tmp_path / "scenario.toml"
+    scen.write_text(SCENARIO.format(duration=0.1))
+    params = resolve_params(str(scen), samples=2, controllers=["pd"])
+    assert params["inputs"]["controller_files"]["pd"]["origin"] == "built-in"
+    out = tmp_path / "out"
+    run_sweep(params, out, workers=1, progress=False)
+    digest = inputs.code_digest
+    monkeypatch.setattr(
+        inputs, "code_digest", lambda p: "edited" if p.name == "classic.py" else digest(p)
+    )
+    changed = resolve_params(str(scen), samples=2, controllers=["pd"])
+    with pytest.raises(InputError) as err:
+        run_sweep(changed, out, workers=1, progress=False)
+    assert "the file of controller 'pd' (classic.py) changed" in str(err.value)
+    assert "\n" not in str(err.value)
+
+
 @pytest.mark.subprocess
 def test_every_controller_is_built_before_the_folder_is_touched(tmp_path):
     scen = tmp_path / "scenario.toml"

@@ -23,7 +23,7 @@ import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-from ...analysis.gains import DEFAULT_BANDWIDTH_HZ, gain_scales, has_gain_rule, suggest_gains
+from ...analysis.gains import DEFAULT_BANDWIDTH_HZ, has_gain_rule, suggest_gains
 from ...control.registry import available_controllers, resolve_controller
 from ...errors import ControllerError, FsmcError, InputError, ScenarioError
 from ...files import check_output_dir, check_output_file, safe_name
@@ -45,6 +45,7 @@ from ..sweep import (
     scenario_inputs,
 )
 from ..sweep import REPORT_FILES as SWEEP_REPORTS
+from ..tuning.time_constants import scenario_scales
 from .report import FIGURES, LADDER_FIGURES, write_leaderboard
 
 __all__ = [
@@ -114,15 +115,7 @@ def _gains_for(sc, names, gains: str, bandwidth: float) -> tuple[dict, dict, dic
             source[name] = "scenario" if entry is not None else "defaults"
             continue
         if scales is None:  # one sampling of the arm for every controller
-            # The switching gains cover the scenario's own disturbance, as init's do.
-            dist = sc.make_disturbance()
-            bound = None if dist is None else dist.bound(nominal.nv)
-            scales = gain_scales(
-                nominal,
-                bandwidth=bandwidth,
-                dt=float(sc.simulation["dt"]),
-                disturbance_bound=bound,
-            )
+            scales = scenario_scales(sc, bandwidth)
         params[name] = suggest_gains(nominal, cls, scales=scales)
         source[name] = "auto"
     return params, source, classes

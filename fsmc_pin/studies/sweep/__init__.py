@@ -11,7 +11,12 @@ Markdown, figures). The pool itself is :mod:`fsmc_pin.studies.runner`.
 
 from ..runner import FolderLock, check_scheduler
 from .figures import sweep_boxplots, sweep_histograms
-from .inputs import controller_changes, controller_fingerprint, robot_fingerprint
+from .inputs import (
+    builtin_fingerprint,
+    controller_changes,
+    controller_fingerprint,
+    robot_fingerprint,
+)
 from .params import (
     DEFAULT_PERTURB,
     FORMAT,
@@ -73,6 +78,7 @@ __all__ = [
     "canonical_conditions",
     "canonical_locks",
     "canonical_robot_options",
+    "builtin_fingerprint",
     "controller_changes",
     "controller_fingerprint",
     "robot_fingerprint",

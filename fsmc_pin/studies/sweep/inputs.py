@@ -6,9 +6,10 @@ perturbed plant) once, so that a bad gain, a bad reference or a bad
 perturbation is refused before the manifest is written.
 :func:`input_fingerprints` hashes every input a sample depends on besides
 the command line: the URDF file, the mesh files it references, the resolved
-robot model, and every plugin controller (:func:`controller_fingerprint`:
-by path, ``module:Class`` or entry point): the files it was loaded from and
-its distribution's version. The sweep's parameters carry them
+robot model, and every controller (:func:`controller_fingerprint`): for a
+plugin (by path, ``module:Class`` or entry point) the files it was loaded
+from and its distribution's version, for a built-in the code of its modules
+(:func:`builtin_fingerprint`). The sweep's parameters carry them
 (``params["inputs"]``), so an edited input is refused on resume like a
 changed command, naming what changed.
 """
@@ -34,6 +35,8 @@ from ...sim.trajectories import check_limits
 
 __all__ = [
     "check_buildable",
+    "builtin_fingerprint",
+    "code_digest",
     "controller_changes",
     "controller_fingerprint",
     "input_fingerprints",
@@ -156,7 +159,7 @@ def input_fingerprints(sc, labels: Sequence[str], nominal) -> dict:
     Keys: ``urdf`` (file name and SHA-256), ``meshes`` (count and one SHA-256
     over every referenced mesh's URI and content; a missing mesh counts as
     missing), ``robot`` (:func:`robot_fingerprint`) and ``controller_files``
-    (label -> :func:`controller_fingerprint`, for every plugin controller).
+    (label -> :func:`controller_fingerprint`, for every controller).
     """
     urdf = Path(nominal.urdf_path)
     meshes = hashlib.sha256()
@@ -291,7 +294,9 @@ def controller_fingerprint(info: ControllerInfo) -> dict | None:
     Returns
     -------
     dict or None
-        None for a built-in (a class defined in fsmc_pin). Else ``origin``
+        For a built-in (a class defined in fsmc_pin, however named),
+        :func:`builtin_fingerprint`; None for a class defined in fsmc_pin
+        outside the registry's built-ins. Else ``origin``
         (``"path"``, ``"module"``, ``"entry point"``, ...), ``file`` (the
         name of the file defining the class), ``files`` (each file of the
         plugin it was loaded from, relative to the plugin's folder -> the
@@ -301,7 +306,7 @@ def controller_fingerprint(info: ControllerInfo) -> dict | None:
         ``distribution`` and ``version``.
     """
     if info.origin == "built-in":
-        return None
+        return builtin_fingerprint(info.cls)
     # Where it was loaded from (the file, or the module the spec names), then
     # the class's own module when the class was imported into it from elsewhere.
     cls_file = _module_file(info.cls.__module__)
@@ -316,7 +321,7 @@ def controller_fingerprint(info: ControllerInfo) -> dict | None:
         starts.append((cls_file, info.cls.__module__))
     starts = [(f, n) for f, n in starts if f is not None]
     if not starts or all(f.resolve().is_relative_to(_PACKAGE) for f, _ in starts):
-        return None  # defined in fsmc_pin itself (or nowhere on disk): nothing of a plugin's
+        return builtin_fingerprint(info.cls)  # fsmc_pin's own class, by a module spec
     dist = _distribution(info, module)
     files = {}
     for start, name in starts:
@@ -339,6 +344,83 @@ def controller_fingerprint(info: ControllerInfo) -> dict | None:
     }
 
 
+#: The folder whose modules a built-in controller's numbers depend on.
+_CONTROL = _PACKAGE / "control"
+
+
+def code_digest(path: Path) -> str:
+    """SHA-256 of a module's code: its syntax tree without docstrings (comments, layout and
+    documentation edits leave it unchanged; any change of what runs does not)."""
+    try:
+        tree = ast.parse(path.read_bytes())
+    except (SyntaxError, ValueError, OSError):
+        return "unreadable"
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (
+            isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+            and body
+            and isinstance(body[0], ast.Expr)
+            and isinstance(body[0].value, ast.Constant)
+            and isinstance(body[0].value.value, str)
+        ):
+            node.body = body[1:] or [ast.Pass()]
+    return _sha(ast.dump(tree).encode())
+
+
+def _law_modules(cls) -> list[str]:
+    """The modules of the laws ``cls`` and its bases name (a ``lazy_law``'s, unimported)."""
+    out = []
+    for klass in cls.__mro__:
+        law = vars(klass).get("law")
+        path = getattr(law, "path", None)  # a lazy_law: "module:name"
+        if isinstance(path, str):
+            out.append(path.partition(":")[0])
+        elif law is not None:
+            fn = getattr(law, "fn", law)
+            out.append(getattr(fn, "__module__", None) or "")
+    return [m for m in out if m]
+
+
+def builtin_fingerprint(cls) -> dict | None:
+    """What a built-in controller's numbers depend on besides its parameters (JSON-ready).
+
+    ``origin`` ``"built-in"``, ``file`` (the class's module) and ``files``:
+    the code digest (:func:`code_digest`) of the class's module and of each
+    module of ``fsmc_pin/control/`` it imports, directly or not (its law,
+    the fuzzy tables, the kernel protocol; not the gain rule, whose values
+    are parameters), by file name. A law whose code changes between releases (as
+    tdc's did when it began to read the applied torque) is then refused on
+    resume instead of mixing its samples with the old law's. None for a class
+    whose module is not in that folder.
+    """
+    file = _module_file(cls.__module__)
+    if file is None or not file.resolve().is_relative_to(_CONTROL):
+        return None
+    package = cls.__module__.rpartition(".")[0]  # fsmc_pin.control, however installed
+    found = {file.resolve(): cls.__module__}
+    for module in _law_modules(cls):  # a lazy law's module is imported by name, not by code
+        path = _CONTROL / f"{module.rpartition('.')[2]}.py"
+        if module.rpartition(".")[0] == package and path.is_file():
+            found.setdefault(path.resolve(), module)
+    todo = list(found)
+    while todo:  # the modules (not the package's __init__, which imports them all) it imports
+        path = todo.pop()
+        try:
+            tree = ast.parse(path.read_bytes())
+        except (SyntaxError, ValueError, OSError):
+            continue
+        for name in sorted(_imported_names(tree, found[path], False)):
+            head, _, leaf = name.rpartition(".")
+            dep = _CONTROL / f"{leaf}.py"
+            if head == package and dep.is_file() and dep.resolve() not in found:
+                found[dep.resolve()] = name
+                todo.append(dep.resolve())
+    # The gain rule changes no law: what it gives is in the sweep's parameters already.
+    files = {path.name: code_digest(path) for path in found if path.name != "gain_rule.py"}
+    return {"origin": "built-in", "file": file.name, "files": dict(sorted(files.items()))}
+
+
 def controller_changes(label: str, old, new) -> list[str]:
     """What changed between two :func:`controller_fingerprint` of ``label``, one phrase each.
 
@@ -350,6 +432,11 @@ def controller_changes(label: str, old, new) -> list[str]:
     if old == new:
         return []
     name = new.get("file") or old.get("file") or "?"
+    if not old and new.get("origin") == "built-in":
+        return [
+            f"controller '{label}' ({name}) was run by an older fsmc-pin, which did not "
+            "fingerprint its built-in controllers"
+        ]
     if not old or not new:
         now = "is" if new else "is no longer"
         return [f"controller '{label}' {now} a plugin ({name})"]

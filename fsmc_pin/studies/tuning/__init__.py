@@ -1,4 +1,4 @@
-"""The tuning studies: the FSMC's open parameters, smc_bl's layer width, the gain rule's bandwidth.
+"""The tuning studies: the FSMC's parameters, smc_bl's layer, the gain rule's bandwidth and filter.
 
 The first study picks the FSMC's open parameters (docs/tuning.md).
 
@@ -54,6 +54,11 @@ when ``rho < 1/2``. It writes ``DIR/smc_bl.json`` and ``DIR/smc_bl.md``.
 A third, ``--stage gain_rule`` (:func:`run_gain_rule_study`,
 :mod:`.gain_rule_study`), picks the blind gain rule's default bandwidth.
 
+A fourth, ``--stage time_constants`` (:func:`run_time_constant_study`,
+:mod:`.time_constants`), chooses the rule's s' filter cut-off as a multiple
+of the bandwidth and records what the rule's boundary layer (the FSMC's,
+derived, not chosen) costs against the sample-time floor.
+
 The parts: :mod:`.common` (runs, criterion), :mod:`.fsmc` (the FSMC study),
 :mod:`.rule` (``phi_rule``, ``mass_scale``), :mod:`.smc_bl` (the smc_bl
 study), :mod:`.gain_rule_study`, :mod:`.report` (Markdown) and
@@ -66,6 +71,7 @@ from .gain_rule_study import run_gain_rule_study, write_gain_rule_study
 from .report import markdown_report, smc_bl_report
 from .rule import mass_scale, phi_rule, smallest_mass_eigenvalue
 from .smc_bl import SMC_BL_RHO, SMC_BL_RHOS, run_smc_bl_study
+from .time_constants import run_time_constant_study, scenario_scales, time_constant_report
 
 __all__ = [
     "ARMS",
@@ -92,4 +98,7 @@ __all__ = [
     "smc_bl_report",
     "run_gain_rule_study",
     "write_gain_rule_study",
+    "run_time_constant_study",
+    "time_constant_report",
+    "scenario_scales",
 ]

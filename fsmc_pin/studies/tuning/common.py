@@ -144,12 +144,13 @@ def evaluated_points(records: list[dict], pds: dict) -> list[dict]:
     return list(by.values())
 
 
-def map_tasks(tasks: list[dict], jobs: int) -> list[dict]:
-    """``run_one`` of every task, in order; ``jobs`` > 1 runs them in a process pool."""
+def map_tasks(tasks: list[dict], jobs: int, fn=None) -> list[dict]:
+    """``fn`` (default :func:`run_one`) of every task, in order; ``jobs`` > 1 in a process pool."""
+    fn = run_one if fn is None else fn  # looked up at the call: the module's current run_one
     if jobs <= 1:
-        return [run_one(t) for t in tasks]
+        return [fn(t) for t in tasks]
     with ProcessPoolExecutor(max_workers=jobs, initializer=limit_thread_pools) as pool:
-        return list(pool.map(run_one, tasks, chunksize=1))
+        return list(pool.map(fn, tasks, chunksize=1))
 
 
 def pd_runs(arms, duration, jobs):
