@@ -169,7 +169,7 @@ def frame_on_body(model: pin.Model, frame: str, what: str, owner: str) -> int:
         raise InputError(f"{what}: no frame '{frame}' in {owner} (frames: {names}, ...)")
     fid = model.getFrameId(frame)
     f = model.frames[fid]
-    if (f.parentJoint if hasattr(f, "parentJoint") else f.parent) == 0:
+    if f.parentJoint == 0:
         raise InputError(f"{what}: frame '{frame}' is fixed to the world, not to a body")
     return fid
 
@@ -205,7 +205,7 @@ def add_payload(model: pin.Model, frame: str, mass: float, com=(0.0, 0.0, 0.0), 
     if not (math.isfinite(mass) and np.all(np.isfinite(com))):
         raise InputError(f"payload at '{frame}': mass {mass} and com {com.tolist()} must be finite")
     f = model.frames[frame_on_body(model, frame, "payload", "the model")]
-    jid = f.parentJoint if hasattr(f, "parentJoint") else f.parent
+    jid = f.parentJoint
     model = model.copy()
     body = pin.Inertia(abs(mass), com, rot)
     phi = model.inertias[jid].toDynamicParameters()

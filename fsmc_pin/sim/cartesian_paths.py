@@ -25,6 +25,7 @@ import math
 import numpy as np
 
 from ..errors import InputError
+from .trajectories import quintic_timing
 
 __all__ = ["CirclePath", "LinePath", "WaypointPath", "PATH_KEYS", "make_path", "quintic_timing"]
 
@@ -68,32 +69,6 @@ def _finite(value, path: str, parameter: str, unit: str) -> float:
 
 def _times(t) -> np.ndarray:
     return np.atleast_1d(np.asarray(t, dtype=float))
-
-
-def quintic_timing(t, t_start: float, move_time: float):
-    """The rest-to-rest quintic s(u) = 10 u^3 - 15 u^4 + 6 u^5 and its time derivatives.
-
-    Parameters
-    ----------
-    t : array_like, shape (N,)
-        Times [s].
-    t_start, move_time : float
-        When the move starts and how long it takes [s].
-
-    Returns
-    -------
-    s, ds, dds : ndarray, shape (N,)
-        Progress from 0 to 1 (held at 0 before the move and at 1 after) [1],
-        its rate [1/s] and its second derivative [1/s^2].
-    """
-    t = _times(t)
-    T = move_time
-    u = np.clip((t - t_start) / T, 0.0, 1.0)
-    inside = ((t > t_start) & (t < t_start + T)).astype(float)
-    s = u**3 * (10 - 15 * u + 6 * u * u)
-    ds = 30 * u * u * (1 - u) ** 2 / T * inside
-    dds = 60 * u * (1 - u) * (1 - 2 * u) / T**2 * inside
-    return s, ds, dds
 
 
 class _Path:
@@ -271,12 +246,7 @@ class WaypointPath(_Path):
         t = _times(t)
         k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, self.times.size - 2)
         t0 = self.times[k]
-        T = self.times[k + 1] - t0
-        u = np.clip((t - t0) / T, 0.0, 1.0)
-        inside = ((t > t0) & (t < t0 + T)).astype(float)
-        s = u**3 * (10 - 15 * u + 6 * u * u)
-        ds = 30 * u * u * (1 - u) ** 2 / T * inside
-        dds = 60 * u * (1 - u) * (1 - 2 * u) / T**2 * inside
+        s, ds, dds = quintic_timing(t, t0, self.times[k + 1] - t0)  # each time its segment's
         return k, s, ds, dds
 
     def position(self, t):

@@ -34,10 +34,9 @@ def controller_name(controller) -> str:
 class ChunkedRun:
     """One simulation, run chunk by chunk (:mod:`~fsmc_pin.sim.recording`) by an engine."""
 
-    def __init__(self, plant, controller, ref, dist, devices, seed, dt, substeps, n_steps, bounds):
+    def __init__(self, plant, controller, ref, dist, devices, dt, substeps, n_steps, bounds):
         self.plant, self.controller, self.ref, self.dist = plant, controller, ref, dist
-        self.devices, self.seed, self.bounds = devices, seed, bounds
-        self.levels = devices.levels
+        self.devices, self.bounds = devices, bounds
         self.dt, self.substeps, self.n_steps = dt, substeps, n_steps
         self.label = None  # the controller's label (None: its plugin's, else its name)
         self.payloads: list = []  # (sample index, the plant from there on), in time order
@@ -92,8 +91,9 @@ class ChunkedRun:
         limits = position_bounds(plant)
         acc = SummaryAccumulator(n_steps + 1, plant.nv, limits=limits) if record_every > 1 else None
         noise = None
-        if self.levels is not None:
-            noise = NoiseStream(self.levels, self.seed, n_steps + 1, plant.nv)
+        dev = self.devices
+        if dev.levels is not None:
+            noise = NoiseStream(dev.levels, dev.sensing.noise_seed, n_steps + 1, plant.nv)
         theta, v = theta.copy(), v.copy()
         q = plant.configuration(theta)
         state = self.devices.new_state()  # carried across the chunks

@@ -163,7 +163,7 @@ def wrench_frame(plant, frame: str) -> dict:
     model = plant.model
     fid = frame_on_body(model, frame, "wrench event", f"'{plant.name}'")
     f = model.frames[fid]
-    jid = f.parentJoint if hasattr(f, "parentJoint") else f.parent
+    jid = f.parentJoint
     chain = np.zeros(plant.nv)
     j = jid
     while j > 0:

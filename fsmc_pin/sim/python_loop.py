@@ -107,20 +107,21 @@ def _rk4(plant, li: LoopInputs, q, theta, v, tau, j, lag=None):
     h = li.h
     h2, h6 = 0.5 * h, h / 6.0
     D = li.D
+    if li.W is None:
+        ext = _no_wrench
+    else:
+        ext = lambda qs, row: _wrench(plant, li, qs, row)  # noqa: E731
+    if lag is not None:
+        gap, E = lag
     for sub in range(li.substeps):
         if lag is None:
             t0 = tm = t1 = tau
         else:
-            gap, E = lag
             t0, tm, t1 = (tau + gap * E[2 * sub + i] for i in range(3))
         if D is None:
             f0, fm, f1 = t0, tm, t1
         else:
             f0, fm, f1 = t0 - D[j], tm - D[j + 1], t1 - D[j + 2]
-        if li.W is None:
-            ext = _no_wrench
-        else:
-            ext = lambda qs, row: _wrench(plant, li, qs, row)  # noqa: E731
         a1 = aba(model, data, q, v, f0 - friction(v) + ext(q, j))
         v2 = v + h2 * a1
         q2 = integrate(model, q, h2 * v)
@@ -207,7 +208,8 @@ def run_python_loop(
         lag = None
         if dev is not None:
             actuate_into(TAU_CMD[k], li.limit, li.sat_on, dev.AP, dev.delay, li.ST, dev.act_row, r)
-            tau, now, felt = r.copy(), li.ST[dev.act_row + 2], r.copy()
+            tau, now = r.copy(), li.ST[dev.act_row + 2]
+            felt = tau  # read only: copied into TAU_APP
             if dev.has_lag:
                 gap = now - tau
                 lag, felt = (gap, dev.E), tau + gap * dev.E[0]

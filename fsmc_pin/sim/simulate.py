@@ -233,7 +233,7 @@ def simulate(
     bounds = _plant_bounds(plant, act, divergence_factor)
     used, plan, fallback = choose_engine(engine, plant, controller)  # prepared: untimed
     _check_engine(used, devices, wrenches)
-    run = ChunkedRun(plant, controller, ref, dist, devices, seed, dt, substeps, n_steps, bounds)
+    run = ChunkedRun(plant, controller, ref, dist, devices, dt, substeps, n_steps, bounds)
     run.set_events(payloads, wrenches, wrench)
     run.label = _label(metadata)  # the name the controller's own errors give it
     wall0 = _time.perf_counter()
@@ -244,7 +244,7 @@ def simulate(
         wall0 = _time.perf_counter()
         rec, sat, acc = run.execute(used, None, record_every, theta, v)
     wall = _time.perf_counter() - wall0
-    a, levels = rec.arrays, run.levels
+    a, levels = rec.arrays, devices.levels
     options = {
         "duration": duration, "dt": dt, "substeps": substeps, "saturate": bool(act.saturate),
         "noise_std": None if levels is None else [levels[0].tolist(), levels[1].tolist()],

@@ -29,6 +29,7 @@ from ..errors import InputError
 __all__ = [
     "MultiSine",
     "Quintic",
+    "quintic_timing",
     "FunctionReference",
     "as_reference",
     "paper_two_link_reference",
@@ -145,6 +146,32 @@ def paper_scara_reference() -> MultiSine:
     return MultiSine([0.3, 0.4, 0.1], terms, name="eq48-50")
 
 
+def quintic_timing(t, t_start: float, move_time: float):
+    """The rest-to-rest quintic s(u) = 10 u^3 - 15 u^4 + 6 u^5 and its time derivatives.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        Times [s].
+    t_start, move_time : float or ndarray, shape (N,)
+        When the move starts and how long it takes [s] (per time: a segment's).
+
+    Returns
+    -------
+    s, ds, dds : ndarray, shape (N,)
+        Progress from 0 to 1 (held at 0 before the move and at 1 after) [1],
+        its rate [1/s] and its second derivative [1/s^2].
+    """
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    T = move_time
+    u = np.clip((t - t_start) / T, 0.0, 1.0)
+    inside = ((t > t_start) & (t < t_start + T)).astype(float)
+    s = u**3 * (10 - 15 * u + 6 * u * u)
+    ds = 30 * u * u * (1 - u) ** 2 / T * inside
+    dds = 60 * u * (1 - u) * (1 - 2 * u) / T**2 * inside
+    return s, ds, dds
+
+
 class Quintic:
     """A rest-to-rest move from ``q_start`` to ``q_end`` by a quintic polynomial.
 
@@ -194,13 +221,7 @@ class Quintic:
             Position [rad or m], velocity [rad/s or m/s] and acceleration
             [rad/s^2 or m/s^2].
         """
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        T = self.move_time
-        u = np.clip((t - self.t_start) / T, 0.0, 1.0)
-        inside = ((t > self.t_start) & (t < self.t_start + T)).astype(float)
-        p = u**3 * (10 - 15 * u + 6 * u * u)
-        dp = 30 * u * u * (1 - u) ** 2 / T * inside
-        ddp = 60 * u * (1 - u) * (1 - 2 * u) / T**2 * inside
+        p, dp, ddp = quintic_timing(t, self.t_start, self.move_time)
         delta = self.q_end - self.q_start
         return (
             self.q_start + np.outer(p, delta),
