@@ -84,6 +84,12 @@ def test_compare_ranks_within_each_block_and_draws_the_pareto_figures(tmp_path, 
         ("ideal", 1.0), ("ideal", 2.0), ("lab", 1.0), ("lab", 2.0)
     }  # fmt: skip
     assert board["versus_smc"]["everywhere"] is None  # several blocks: see the answers
+    # every block's folder, by its title (one scenario, four blocks)
+    assert board["folders"] == {
+        f"ladder_test / {c} / {bw} Hz": f"ladder_test-{c}-{bw}hz"
+        for c in ("ideal", "lab")
+        for bw in (1, 2)
+    }
     for name in ("pareto_iae_hf.png", "pareto_iae_peak_torque.png"):
         assert (out / name).stat().st_size > 10_000
     text = (tmp_path / "bench.md").read_text()

@@ -426,7 +426,9 @@ def write_leaderboard(out, plan, meta: Mapping, *, figures: bool = True, doc=Non
     board = {
         **meta,
         "scenarios": [item["scenario"] for item in plan],
-        "folders": {item["scenario"]: item["folder"] for item in plan},
+        # by block (its title: the scenario, with a condition or a ladder also those), so
+        # that every block's folder is named; one block per scenario: its name, as before
+        "folders": {item["title"]: item["folder"] for item in plan},
         "rows": rows,
     }
     versus = versus_smc(out, plan, rows)
