@@ -40,7 +40,6 @@ import numpy as np
 
 from .base import as_gain
 from .fsmc import DEFAULT_DS_CUTOFF_HZ, AdaptiveFSMC
-from .gain_rule import derivative_cutoff_hz, model_free_bound, torque_gains
 from .kernel import lazy_law
 
 __all__ = ["IntegralFSMC", "KI_PER_GAIN"]
@@ -164,11 +163,8 @@ class IntegralFSMC(AdaptiveFSMC):
           :data:`~fsmc_pin.control.gain_rule.DS_CUTOFF_PER_BANDWIDTH` times
           the bandwidth (:func:`~fsmc_pin.control.gain_rule.derivative_cutoff_hz`).
         """
-        kp, kd = torque_gains(scales)
-        return {
-            "kp": kp,
-            "kd": kd,
-            "k": model_free_bound(scales),
-            "ki": KI_PER_GAIN * kp**2 / kd,
-            "ds_cutoff_hz": derivative_cutoff_hz(scales),
-        }
+        params = super().suggest_params(scales)  # kp, kd, k, ds_cutoff_hz
+        cutoff = params.pop("ds_cutoff_hz")  # after ki, in the order the tables print
+        params["ki"] = KI_PER_GAIN * params["kp"] ** 2 / params["kd"]
+        params["ds_cutoff_hz"] = cutoff
+        return params

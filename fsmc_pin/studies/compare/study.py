@@ -255,12 +255,13 @@ def _plan(
                         f"the folder {folder}/ (rename one)"
                     )
                 folders[folder] = sc.name
-                inputs.append(scenario_inputs(sc, spec, {n: c for n, (_, c) in classes.items()}))
                 item = _plan_item(sc, spec, folder, params, names, source, classes)
                 item["condition"] = named[cond] if cond else sc.load_conditions().name
                 item["bandwidth_hz"] = bw if gains == "auto" else None
                 item["title"] = _title(sc.name, item, conditions is not None, len(ladder) > 1)
                 plan.append(item)
+        # the files the scenario's sweeps read: the same for each of its blocks
+        inputs.append(scenario_inputs(sc, spec, {n: c for n, (_, c) in classes.items()}))
     return plan, inputs
 
 
@@ -447,6 +448,8 @@ def compare(
         for item in plan:  # again under the lock: a compare may have finished meanwhile
             check_store(out / item["folder"], item["params"])
         started = True
+        # the conditions are read now, with the plan, not after hours of sweeps
+        meta = _meta(samples, seed, gains, ladder, conditions, lock)
         for item in plan:
             run_sweep(
                 item["params"],
@@ -456,7 +459,6 @@ def compare(
                 progress=progress,
                 figures=figures,
             )
-        meta = _meta(samples, seed, gains, ladder, conditions, lock)
         return write_leaderboard(out, plan, meta, figures=figures, doc=doc)
     finally:
         folder_lock.release(undo=not started)

@@ -244,20 +244,30 @@ class Scenario:
         conditions' (a relative file path is taken from the working folder).
         """
         try:
-            load_conditions(spec, Path.cwd())
+            loaded = load_conditions(spec, Path.cwd())
         except FsmcError as exc:
             raise ScenarioError(f"--conditions: {exc}") from None
         self.conditions = str(spec)
         self._conditions_base = Path.cwd()
+        self._loaded_conditions = ((self.conditions, str(Path.cwd())), loaded)
         self.make_sensing(), self.make_actuation()
 
     def load_conditions(self):
-        """The :class:`~fsmc_pin.sim.conditions.Conditions` this scenario runs under."""
+        """The :class:`~fsmc_pin.sim.conditions.Conditions` this scenario runs under.
+
+        Read once for a ``conditions`` value and folder (make_sensing and
+        make_actuation each ask, at every run), again when either changes.
+        """
         base = getattr(self, "_conditions_base", None) or self.base_dir
-        try:
-            return load_conditions(self.conditions or IDEAL, base)
-        except FsmcError as exc:
-            raise ScenarioError(f"{self.source}: key 'conditions': {exc}") from None
+        key = (self.conditions or IDEAL, str(base))
+        cached = self.__dict__.get("_loaded_conditions")
+        if cached is None or cached[0] != key:
+            try:
+                cached = (key, load_conditions(key[0], base))
+            except FsmcError as exc:
+                raise ScenarioError(f"{self.source}: key 'conditions': {exc}") from None
+            self._loaded_conditions = cached
+        return cached[1]
 
     def make_sensing(self):
         """The :class:`~fsmc_pin.sim.sensing.Sensing`: the conditions', then [sensing]'s keys."""

@@ -244,7 +244,13 @@ def _plugin_files(file: Path, module: str | None, siblings: bool) -> tuple[Path,
             return None
         return next((c for c in candidates if c.is_file()), None)
 
-    found, todo = {file: module}, [file]
+    return root, _import_closure({file: module}, locate)
+
+
+def _import_closure(found: dict, locate) -> dict:
+    """``found`` (path -> module name) grown by every file its files import, as ``locate``
+    maps an imported name to a file (None: not followed); read from the disk."""
+    todo = list(found)
     while todo:
         path = todo.pop()
         try:
@@ -257,7 +263,7 @@ def _plugin_files(file: Path, module: str | None, siblings: bool) -> tuple[Path,
             if dep is not None and dep not in found:
                 found[dep] = name
                 todo.append(dep)
-    return root, found
+    return found
 
 
 def _distribution(info: ControllerInfo, module: str | None) -> dict:
@@ -398,24 +404,18 @@ def builtin_fingerprint(cls) -> dict | None:
     if file is None or not file.resolve().is_relative_to(_CONTROL):
         return None
     package = cls.__module__.rpartition(".")[0]  # fsmc_pin.control, however installed
+
+    def locate(name: str) -> Path | None:  # a module of it, not its __init__ (imports them all)
+        head, _, leaf = name.rpartition(".")
+        path = _CONTROL / f"{leaf}.py"
+        return path.resolve() if head == package and path.is_file() else None
+
     found = {file.resolve(): cls.__module__}
     for module in _law_modules(cls):  # a lazy law's module is imported by name, not by code
-        path = _CONTROL / f"{module.rpartition('.')[2]}.py"
-        if module.rpartition(".")[0] == package and path.is_file():
-            found.setdefault(path.resolve(), module)
-    todo = list(found)
-    while todo:  # the modules (not the package's __init__, which imports them all) it imports
-        path = todo.pop()
-        try:
-            tree = ast.parse(path.read_bytes())
-        except (SyntaxError, ValueError, OSError):
-            continue
-        for name in sorted(_imported_names(tree, found[path], False)):
-            head, _, leaf = name.rpartition(".")
-            dep = _CONTROL / f"{leaf}.py"
-            if head == package and dep.is_file() and dep.resolve() not in found:
-                found[dep.resolve()] = name
-                todo.append(dep.resolve())
+        path = locate(module)
+        if path is not None:
+            found.setdefault(path, module)
+    found = _import_closure(found, locate)
     # The gain rule changes no law: what it gives is in the sweep's parameters already.
     files = {path.name: code_digest(path) for path in found if path.name != "gain_rule.py"}
     return {"origin": "built-in", "file": file.name, "files": dict(sorted(files.items()))}
