@@ -21,8 +21,8 @@ A result records ``tau_cmd`` (u), ``tau`` (the setpoint r, held over the
 sample) and ``tau_applied`` (tau at ``t_k``, what the plant felt). The
 controller's ``tau_applied`` attribute, and a law's ``tau_prev``, hold the
 mean torque the plant felt over the previous sample (equal to r without lag):
-what a time-delay estimate must use. :func:`actuate_into` is steps 1 to 4,
-written once for both engines.
+what a time-delay estimate must use. :func:`actuate_into` is steps 1 to 4
+and :func:`lag_into` step 5, each written once for both engines.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ from ..errors import InputError
 from ..limits import quote
 from .sensing import json_value, model_from, nonnegative_values
 
-__all__ = ["Actuation", "as_actuation", "actuate_into", "ACTUATE_ROWS"]
+__all__ = ["Actuation", "as_actuation", "actuate_into", "lag_into", "ACTUATE_ROWS"]
 
 #: Rows of the run's device state the actuator uses: the delayed command, the
 #: rate limiter's last setpoint, the lag's torque at the sample instant.
@@ -197,3 +197,21 @@ def actuate_into(u, limit, sat_on, AP, delay, ST, row, r):
             x = last + step
         ST[row + 1, i] = x
         r[i] = x
+
+
+def lag_into(r, AP, E0, ST, row, gap, felt, mean):
+    """Step 5, the lag, for the setpoint ``r`` (both engines; with a lag only).
+
+    ``ST[row + 2]`` holds the torque at the sample instant, ``tau(t_k)``,
+    and becomes ``tau(t_k+1)``. Out: ``gap = tau(t_k) - r`` (the stage
+    torques are ``r + gap E``), ``felt = tau(t_k)`` (``E0 = E[0]``, the
+    factor at the sample instant) and ``mean``, the mean torque over the
+    sample (``AP[2]``; ``AP[3]`` is the factor at its end).
+    """
+    for i in range(r.size):
+        x = r[i]
+        g = ST[row + 2, i] - x
+        gap[i] = g
+        felt[i] = x + g * E0[i]
+        mean[i] = x + g * AP[2, i]
+        ST[row + 2, i] = x + g * AP[3, i]

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import ControllerError, FsmcError, exit_call, plugin_label, user_code_location
-from .actuation import actuate_into
+from .actuation import actuate_into, lag_into
 from .sensing import sense_into
 
 __all__ = ["LoopInputs", "run_python_loop"]
@@ -208,15 +208,11 @@ def run_python_loop(
         lag = None
         if dev is not None:
             actuate_into(TAU_CMD[k], li.limit, li.sat_on, dev.AP, dev.delay, li.ST, dev.act_row, r)
-            tau, now = r.copy(), li.ST[dev.act_row + 2]
-            felt = tau  # read only: copied into TAU_APP
+            tau = mean = felt = r.copy()  # read only below (copied into the arrays)
             if dev.has_lag:
-                gap = now - tau
-                lag, felt = (gap, dev.E), tau + gap * dev.E[0]
-                mean = tau + gap * dev.AP[2]
-                now[:] = tau + gap * dev.AP[3]  # the torque at the next sample
-            else:
-                mean = tau
+                gap, felt, mean = np.empty(n), np.empty(n), np.empty(n)
+                lag_into(tau, dev.AP, dev.E[0], li.ST, dev.act_row, gap, felt, mean)
+                lag = (gap, dev.E)
         elif li.sat_on:
             tau = mean = felt = np.minimum(np.maximum(TAU_CMD[k], neg_limit), li.limit)
         else:

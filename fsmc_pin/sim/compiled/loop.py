@@ -27,7 +27,7 @@ from numba import types as nt
 
 from ...control.binding import adapter_signature
 from ...jit import cached_njit
-from ..actuation import actuate_into
+from ..actuation import actuate_into, lag_into
 from ..sensing import SENSE_ROWS, sense_into
 from .aba import aba_into, aba_workspace
 from .terms import coriolis_into, dyn_workspace, gravity_into, mass_into, world_kinematics
@@ -38,6 +38,7 @@ _jit = numba.njit(cache=True, nogil=True)
 # The device steps are written once, in plain Python, for both engines.
 _sense = _jit(sense_into)
 _actuate = _jit(actuate_into)
+_lag = _jit(lag_into)
 
 
 @_jit
@@ -152,17 +153,13 @@ def closed_loop(
         for i in range(n):
             TAU_CMD[k, i] = mem[tau_off + i]
         _actuate(TAU_CMD[k], limit, sat_on, AP, delay, ST, row, setp)
+        if has_lag:
+            _lag(setp, AP, E[0], ST, row, gap, TAU_APP[k], tau_last)
         for i in range(n):
             x = setp[i]
             tau[i] = x
             TAU[k, i] = x
-            if has_lag:
-                g = ST[row + 2, i] - x
-                gap[i] = g
-                TAU_APP[k, i] = x + g * E[0, i]
-                tau_last[i] = x + g * AP[2, i]
-                ST[row + 2, i] = x + g * AP[3, i]
-            else:
+            if not has_lag:
                 TAU_APP[k, i] = x
                 tau_last[i] = x
             Q[k, i] = theta[i]
