@@ -65,13 +65,7 @@ class SineDisturbance:
 
     def _amplitudes(self, n: int) -> np.ndarray:
         amp = per_joint(self.amplitude, n, "sine disturbance: amplitude")
-        if self.joints is not None:
-            mask = np.zeros(n, dtype=bool)
-            for j in self.joints:
-                if not 0 <= j < n:
-                    raise InputError(f"disturbance: joint index {j} not in 0..{n - 1}")
-                mask[j] = True
-            amp[~mask] = 0.0
+        amp[_joint_mask(self.joints, n, "disturbance") == 0.0] = 0.0  # +0.0, not a product
         return amp
 
     def sample(self, t, n: int) -> np.ndarray:
