@@ -17,6 +17,7 @@ changed command, naming what changed.
 from __future__ import annotations
 
 import ast
+import functools
 import hashlib
 import importlib.metadata
 import os
@@ -247,6 +248,13 @@ def _plugin_files(file: Path, module: str | None, siblings: bool) -> tuple[Path,
     return root, _import_closure({file: module}, locate)
 
 
+@functools.lru_cache(maxsize=256)
+def _imports_of(source: bytes, module: str | None, is_package: bool) -> frozenset:
+    """:func:`_imported_names` of a module's source, by content (parsing and walking it is
+    the cost of a fingerprint, asked again at every sweep's start)."""
+    return frozenset(_imported_names(ast.parse(source), module, is_package))
+
+
 def _import_closure(found: dict, locate) -> dict:
     """``found`` (path -> module name) grown by every file its files import, as ``locate``
     maps an imported name to a file (None: not followed); read from the disk."""
@@ -254,10 +262,13 @@ def _import_closure(found: dict, locate) -> dict:
     while todo:
         path = todo.pop()
         try:
-            tree = ast.parse(path.read_bytes()) if path.suffix == ".py" else None
+            names = (
+                _imports_of(path.read_bytes(), found[path], path.name == "__init__.py")
+                if path.suffix == ".py"
+                else ()
+            )
         except (SyntaxError, ValueError, OSError):
-            tree = None  # it imported, so it parsed: it changed since, which its hash shows
-        names = _imported_names(tree, found[path], path.name == "__init__.py") if tree else ()
+            names = ()  # it imported, so it parsed: it changed since, which its hash shows
         for name in sorted(names):
             dep = locate(name)
             if dep is not None and dep not in found:
@@ -358,9 +369,16 @@ def code_digest(path: Path) -> str:
     """SHA-256 of a module's code: its syntax tree without docstrings (comments, layout and
     documentation edits leave it unchanged; any change of what runs does not)."""
     try:
-        tree = ast.parse(path.read_bytes())
+        return _code_digest_of(path.read_bytes())
     except (SyntaxError, ValueError, OSError):
         return "unreadable"
+
+
+@functools.lru_cache(maxsize=256)
+def _code_digest_of(source: bytes) -> str:
+    # By content: a sweep's start asks for the same few files once per controller (a
+    # compare, once per block too), and parsing and dumping them is the cost.
+    tree = ast.parse(source)
     for node in ast.walk(tree):
         body = getattr(node, "body", None)
         if (
